@@ -1,0 +1,1 @@
+"""Sub-commands of the cpscene CLI; each module exposes ``register(subparsers)``."""

@@ -1,0 +1,257 @@
+"""The prepared instance-selection problem: everything the exact objective and the CP-SAT
+models need, and nothing they would have to look up elsewhere.
+
+A :class:`Problem` is built from a house, its chosen category lists, the catalog, the finish
+library, the material statistics and the target palettes (``cpscene.prepare``). Both the
+verifier (``cpscene.verify``) and the CP-SAT builders (``cpscene.models``) consume only this
+type, so tiny hand-made problems exercise exactly the code real houses do.
+
+Definitions (see ``docs/formulation.md``):
+
+- A room holds :class:`CategorySlot` s. Category ``c`` gets an integer count ``theta_c`` in
+  ``[theta_min, theta_max]``; when ``theta_c >= 1`` exactly one :class:`InstanceOption`
+  is chosen for it (all copies share it) and one finish per part class of that instance.
+- Occupation ``g1 = sum_c theta_c * area(instance_c) [floor-standing only] / room.area``.
+- Group pairs carry cost tables over finish pairs, already normalised so that every cost
+  is >= 0 and an absent pair costs 0 (never better than the best present material).
+- The room palette is the set of colours of the finishes used in the room.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+from cpscene.formulation import Formulation
+
+
+@dataclass(frozen=True)
+class Colour:
+    """A colour in sRGB (0-1), HSV (h, s, v in [0, 1]) and CIELAB, with an optional weight."""
+
+    rgb: tuple[float, float, float]
+    hsv: tuple[float, float, float]
+    lab: tuple[float, float, float]
+    weight: float = 1.0
+
+
+@dataclass(frozen=True)
+class FinishOption:
+    """A finish that a part of material class ``cls`` can take."""
+
+    name: str
+    cls: str
+    tone: str
+    colour: Colour
+
+
+@dataclass(frozen=True)
+class InstanceOption:
+    """A catalog instance that fits the room."""
+
+    id: str
+    width: float
+    depth: float
+    height: float
+    floor: bool
+    #: distinct material classes of the instance's part slots (each gets one finish).
+    classes: tuple[str, ...]
+
+    @property
+    def area(self) -> float:
+        return self.width * self.depth
+
+
+@dataclass(frozen=True)
+class CategorySlot:
+    category: str
+    theta_min: int
+    theta_max: int
+    instances: tuple[InstanceOption, ...]
+
+
+@dataclass(frozen=True)
+class GroupPair:
+    """A spatial-group pair (or, for Magic Decorator, any pair) of categories in a room.
+
+    ``cost[(cls_a, cls_b)][(finish_a, finish_b)]`` is the non-negative cost (in G2 units,
+    before ``weight``) when both categories are present, their instances have parts of
+    ``cls_a`` and ``cls_b``, and those parts take ``finish_a`` and ``finish_b``. Class pairs
+    or finish pairs absent from the table cost 0.
+    """
+
+    cat_a: str
+    cat_b: str
+    weight: float
+    cost: Mapping[tuple[str, str], Mapping[tuple[str, str], float]]
+
+
+@dataclass(frozen=True)
+class RoomProblem:
+    room_id: str
+    labels: tuple[str, ...]
+    polygon: tuple[tuple[float, float], ...]
+    area: float
+    delta: float
+    sigma: float
+    ceiling: float
+    categories: tuple[CategorySlot, ...]
+    #: finishes available per material class.
+    finishes: Mapping[str, tuple[FinishOption, ...]]
+    target_palette: tuple[Colour, ...]
+    group_pairs: tuple[GroupPair, ...] = ()
+    #: the chosen list (for reporting).
+    list_id: str = ""
+
+    def slot(self, category: str) -> CategorySlot:
+        for s in self.categories:
+            if s.category == category:
+                return s
+        raise KeyError(category)
+
+
+@dataclass(frozen=True)
+class Problem:
+    name: str
+    rooms: tuple[RoomProblem, ...]
+    formulation: Formulation = field(default_factory=Formulation)
+
+    def room(self, room_id: str) -> RoomProblem:
+        for r in self.rooms:
+            if r.room_id == room_id:
+                return r
+        raise KeyError(room_id)
+
+    # --------------------------------------------------------------- JSON I/O
+    def to_json_dict(self) -> dict[str, Any]:
+        rooms = []
+        for r in self.rooms:
+            d = asdict(r)
+            d["finishes"] = {k: [asdict(f) for f in v] for k, v in r.finishes.items()}
+            d["group_pairs"] = [
+                {
+                    "cat_a": g.cat_a,
+                    "cat_b": g.cat_b,
+                    "weight": g.weight,
+                    "cost": [
+                        {"cls": list(cp), "table": [[fa, fb, c] for (fa, fb), c in tab.items()]}
+                        for cp, tab in g.cost.items()
+                    ],
+                }
+                for g in r.group_pairs
+            ]
+            rooms.append(d)
+        return {"name": self.name, "formulation": self.formulation.to_dict(), "rooms": rooms}
+
+    @classmethod
+    def from_json_dict(cls, data: Mapping[str, Any]) -> Problem:
+        def colour(d: Mapping[str, Any]) -> Colour:
+            return Colour(tuple(d["rgb"]), tuple(d["hsv"]), tuple(d["lab"]), float(d.get("weight", 1.0)))  # type: ignore[arg-type]
+
+        rooms = []
+        for r in data["rooms"]:
+            rooms.append(
+                RoomProblem(
+                    room_id=r["room_id"],
+                    labels=tuple(r["labels"]),
+                    polygon=tuple(tuple(p) for p in r["polygon"]),  # type: ignore[misc]
+                    area=float(r["area"]),
+                    delta=float(r["delta"]),
+                    sigma=float(r["sigma"]),
+                    ceiling=float(r["ceiling"]),
+                    categories=tuple(
+                        CategorySlot(
+                            s["category"],
+                            int(s["theta_min"]),
+                            int(s["theta_max"]),
+                            tuple(
+                                InstanceOption(
+                                    i["id"], float(i["width"]), float(i["depth"]), float(i["height"]),
+                                    bool(i["floor"]), tuple(i["classes"]),
+                                )
+                                for i in s["instances"]
+                            ),
+                        )
+                        for s in r["categories"]
+                    ),
+                    finishes={
+                        k: tuple(FinishOption(f["name"], f["cls"], f["tone"], colour(f["colour"])) for f in v)
+                        for k, v in r["finishes"].items()
+                    },
+                    target_palette=tuple(colour(c) for c in r["target_palette"]),
+                    group_pairs=tuple(
+                        GroupPair(
+                            g["cat_a"],
+                            g["cat_b"],
+                            float(g["weight"]),
+                            {
+                                (c["cls"][0], c["cls"][1]): {(fa, fb): float(v) for fa, fb, v in c["table"]}
+                                for c in g["cost"]
+                            },
+                        )
+                        for g in r.get("group_pairs", [])
+                    ),
+                    list_id=r.get("list_id", ""),
+                )
+            )
+        return cls(
+            name=data["name"],
+            rooms=tuple(rooms),
+            formulation=Formulation.from_dict(_drop_none(data.get("formulation", {}))),
+        )
+
+    def dumps(self) -> str:
+        return json.dumps(self.to_json_dict(), sort_keys=True)
+
+
+def _drop_none(d: Any) -> Any:
+    if isinstance(d, dict):
+        return {k: _drop_none(v) for k, v in d.items() if v is not None}
+    return d
+
+
+@dataclass(frozen=True)
+class ListOption:
+    """One candidate category list for a room (a combination of its labels' variants)."""
+
+    id: str
+    categories: tuple[str, ...]
+    #: match expectation E(L, R) of the list for the room (summed or normalised over labels).
+    score: float
+
+
+@dataclass(frozen=True)
+class ListRoom:
+    room_id: str
+    labels: tuple[str, ...]
+    options: tuple[ListOption, ...]
+
+
+@dataclass(frozen=True)
+class ListProblem:
+    """The house-level list recommendation problem (paper 5.2.2).
+
+    H = H1 + lambda * H2 with H1 = sum of the chosen options' scores and, for the default
+    ``h2 = "jaccard"``, H2 = sum over room pairs that share a label of the Jaccard distance
+    of their chosen category sets.
+    """
+
+    name: str
+    rooms: tuple[ListRoom, ...]
+    formulation: Formulation = field(default_factory=Formulation)
+
+
+__all__ = [
+    "CategorySlot",
+    "Colour",
+    "FinishOption",
+    "GroupPair",
+    "InstanceOption",
+    "ListOption",
+    "ListProblem",
+    "ListRoom",
+    "Problem",
+    "RoomProblem",
+]
