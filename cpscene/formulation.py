@@ -12,7 +12,7 @@ Sections and keys (all optional; defaults are the corrected cpscene formulation)
     ceiling, ceiling_sigmas, delta (mean|median), multilabel (mean|max)
 ``[g2]`` variant (csr|magic_decorator), xi, level (tone|finish), smoothing, resolution
 ``[g3]`` variant (corrected|paper), hue (circular|linear), distance (hsv|ciede2000),
-    w (3 floats), sigma, matching (assignment|ordered), resolution, pwl_breakpoints
+    w (3 floats), sigma, matching (nearest|weighted), resolution, pwl_breakpoints
 ``[h]`` h2 (jaccard|paper), multilabel (sum|normalised), score_threshold, resolution
 ``[lists]`` similarity_threshold, max_cooccurrence, min_probability, max_categories
 ``[joint]`` h_weight
@@ -78,8 +78,10 @@ class G3Params:
     distance: Literal["hsv", "ciede2000"] = "hsv"
     w: tuple[float, float, float] = (1.0, 1.0, 3.0)
     sigma: float = 1.0
-    #: assignment: every target colour matched to its nearest used finish; ordered: paper-literal.
-    matching: Literal["assignment", "ordered"] = "assignment"
+    #: nearest: every target colour is matched to its nearest used finish colour and the room's
+    #: distance is the plain sum over target colours (the paper's sum over 5); weighted: the same
+    #: with each target colour's term scaled by 5 * its pixel share.
+    matching: Literal["nearest", "weighted"] = "nearest"
     #: integer units per 1.0 of palette distance M.
     resolution: int = 1000
     #: breakpoints of the piecewise-linear under-estimator of the exp transform.

@@ -104,6 +104,9 @@ class RoomProblem:
     group_pairs: tuple[GroupPair, ...] = ()
     #: the chosen list (for reporting).
     list_id: str = ""
+    #: categories the user required (theta_min >= 1 already) and forbade (absent from the list).
+    required: tuple[str, ...] = ()
+    forbidden: tuple[str, ...] = ()
 
     def slot(self, category: str) -> CategorySlot:
         for s in self.categories:
@@ -194,6 +197,8 @@ class Problem:
                         for g in r.get("group_pairs", [])
                     ),
                     list_id=r.get("list_id", ""),
+                    required=tuple(r.get("required", ())),
+                    forbidden=tuple(r.get("forbidden", ())),
                 )
             )
         return cls(
