@@ -1,0 +1,1 @@
+"""Baseline solvers that do not use CP-SAT (exhaustive enumeration, heuristics)."""

@@ -1,0 +1,130 @@
+"""Plane geometry of rooms: polygon area and whether a footprint fits inside a room.
+
+:func:`rectangle_fits` is exact (up to ``tol``) for simple, possibly non-convex polygons.
+For one orientation the set of feasible centres of a ``w x d`` axis-aligned rectangle ``R``
+inside the polygon ``P`` is the erosion ``P - R``. A centre ``x`` is feasible iff ``x`` lies in
+``P`` and ``x + R`` meets no boundary point of ``P`` (a connected set that contains a point
+of ``P`` and avoids the boundary stays inside). So::
+
+    P - R = P minus (boundary(P) + R),   boundary(P) + R = union_e hull(e + R),
+
+where ``e`` runs over the edges and ``hull(e + R)`` is the convex hull of the eight points
+"edge end + rectangle corner" (the Minkowski sum of a segment and a convex set). To accept
+exact fits (a 3 x 4 table in a 3 x 4 room) the rectangle is shrunk by ``tol`` on each side
+before the test. Orientations tried: 0 and 90 degrees, and every edge direction of the
+polygon (with its 90-degree turn), which is where a maximal rectangle touches a wall.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+from functools import lru_cache
+
+Point = tuple[float, float]
+
+#: tolerance in metres for exact fits.
+FIT_TOLERANCE = 1e-6
+
+
+def polygon_area(polygon: Sequence[Sequence[float]]) -> float:
+    """Absolute shoelace area of a simple polygon given by its vertices (closing edge implied)."""
+    n = len(polygon)
+    if n < 3:
+        return 0.0
+    s = 0.0
+    for i in range(n):
+        x0, y0 = polygon[i][0], polygon[i][1]
+        x1, y1 = polygon[(i + 1) % n][0], polygon[(i + 1) % n][1]
+        s += x0 * y1 - x1 * y0
+    return abs(s) / 2.0
+
+
+def _normalise(polygon: Iterable[Sequence[float]]) -> tuple[Point, ...]:
+    pts = [(float(p[0]), float(p[1])) for p in polygon]
+    if len(pts) > 1 and pts[0] == pts[-1]:
+        pts.pop()
+    return tuple(pts)
+
+
+def edge_directions(polygon: Sequence[Sequence[float]]) -> tuple[float, ...]:
+    """Distinct edge directions in radians modulo 90 degrees, always including 0."""
+    pts = _normalise(polygon)
+    angles = [0.0]
+    quarter = math.pi / 2
+    for i in range(len(pts)):
+        (x0, y0), (x1, y1) = pts[i], pts[(i + 1) % len(pts)]
+        if (x0, y0) == (x1, y1):
+            continue
+        a = math.atan2(y1 - y0, x1 - x0) % quarter
+        if quarter - a < 1e-9:
+            a = 0.0
+        if all(abs(a - b) > 1e-9 for b in angles):
+            angles.append(a)
+    return tuple(angles)
+
+
+def _rotate(pts: Sequence[Point], angle: float) -> list[Point]:
+    c, s = math.cos(angle), math.sin(angle)
+    return [(c * x - s * y, s * x + c * y) for x, y in pts]
+
+
+def feasible_centres(polygon: Sequence[Sequence[float]], width: float, depth: float):  # type: ignore[no-untyped-def]
+    """The shapely geometry of centres at which an axis-aligned ``width x depth`` rectangle
+    (x extent ``width``) lies inside ``polygon`` (exact erosion, no tolerance)."""
+    from shapely.geometry import MultiPoint, Polygon
+    from shapely.ops import unary_union
+
+    pts = _normalise(polygon)
+    poly = Polygon(pts)
+    if not poly.is_valid:
+        poly = poly.buffer(0)
+    hw, hd = width / 2.0, depth / 2.0
+    corners = ((-hw, -hd), (hw, -hd), (hw, hd), (-hw, hd))
+    pieces = []
+    for i in range(len(pts)):
+        (x0, y0), (x1, y1) = pts[i], pts[(i + 1) % len(pts)]
+        cloud = [(x0 + cx, y0 + cy) for cx, cy in corners] + [(x1 + cx, y1 + cy) for cx, cy in corners]
+        pieces.append(MultiPoint(cloud).convex_hull)
+    return poly.difference(unary_union(pieces))
+
+
+@lru_cache(maxsize=65536)
+def _fits_cached(pts: tuple[Point, ...], width: float, depth: float, tol: float) -> bool:
+    w, d = width - 2 * tol, depth - 2 * tol
+    if w <= 0 or d <= 0:
+        return polygon_area(pts) > 0
+    if w * d > polygon_area(pts) + 1e-12:
+        return False
+    for angle in edge_directions(pts):
+        rotated = _rotate(pts, -angle)
+        for ww, dd in ((w, d), (d, w)):
+            if not feasible_centres(rotated, ww, dd).is_empty:
+                return True
+    return False
+
+
+def rectangle_fits(
+    polygon: Sequence[Sequence[float]], width: float, depth: float, tol: float = FIT_TOLERANCE
+) -> bool:
+    """Whether a ``width x depth`` rectangle fits inside ``polygon`` at some position, rotated by
+    0 or 90 degrees or aligned with an edge of the polygon (exact fits accepted within ``tol``)."""
+    if width < 0 or depth < 0:
+        raise ValueError("width and depth must be non-negative")
+    return _fits_cached(_normalise(polygon), float(width), float(depth), float(tol))
+
+
+def fitting(polygon: Sequence[Sequence[float]], footprints: Iterable[tuple[str, float, float]]) -> list[str]:
+    """The ids of ``(id, width, depth)`` footprints that fit inside ``polygon`` (for filtering
+    catalog candidates in preparation)."""
+    return [i for i, w, d in footprints if rectangle_fits(polygon, w, d)]
+
+
+__all__ = [
+    "FIT_TOLERANCE",
+    "edge_directions",
+    "feasible_centres",
+    "fitting",
+    "polygon_area",
+    "rectangle_fits",
+]

@@ -1,0 +1,409 @@
+"""The exact verifier: re-scores an answer with the continuous objective of
+``docs/formulation.md`` and checks every hard constraint.
+
+It is the ground truth of cpscene and imports nothing of ortools. ``evaluate`` never stops at
+the first violation: it returns all of them, and still computes a best-effort G (a placement
+whose instance or finish cannot be resolved contributes nothing to the term that needs it).
+
+Conventions of :class:`Evaluation`:
+
+- ``terms["G1"]``, ``terms["G2"]``, ``terms["G3"]``: the terms after their transforms,
+  unweighted; ``terms["mu1*G1"]``, ``terms["mu2*G2"]``, ``terms["mu3*G3"]``: the weighted
+  contributions, whose sum is ``g``.
+- ``rooms[id].g1`` and ``rooms[id].g2`` are the room's additive shares of ``G1`` and ``G2``
+  (unweighted; they sum to the terms). ``rooms[id].g3`` is the room's share of ``G3`` for the
+  ``corrected`` variant and ``None`` for ``paper`` (``exp(-sum D)`` does not split by room).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+from cpscene.errors import InputError
+from cpscene.formulation import Formulation
+from cpscene.geometry import rectangle_fits
+from cpscene.problem import CategorySlot, Colour, FinishOption, InstanceOption, Problem, RoomProblem
+from cpscene.scene import Placement, RoomScene, Scene
+
+#: violation codes (``Violation.code``).
+VIOLATION_CODES: tuple[str, ...] = (
+    "unknown_room",  # the scene names a room the problem does not have
+    "duplicate_room",  # the scene lists a room twice
+    "missing_room",  # a problem room is absent from the scene (scored as empty)
+    "list_mismatch",  # the room's list_id differs from the problem's
+    "missing_placement",  # a slot of the list has no placement (scored as theta = 0)
+    "duplicate_placement",  # two placements for one category (the first is scored)
+    "unknown_category",  # a placement names a category outside the list
+    "theta_bounds",  # theta outside [theta_min, theta_max]
+    "instance_missing",  # theta >= 1 without an instance
+    "instance_when_absent",  # theta == 0 with an instance or finishes
+    "instance_wrong_category",  # the instance is a candidate of another category
+    "instance_not_candidate",  # the instance is not among the slot's candidates
+    "finish_missing",  # a part class of the instance has no finish
+    "finish_extra_class",  # a finish for a class the instance does not have
+    "finish_unknown",  # the finish is not available in the room at all
+    "finish_wrong_class",  # the finish is available, but for another class
+    "ceiling",  # occupation above the room's ceiling
+    "footprint",  # the instance's footprint does not fit inside the room polygon
+    "required_absent",  # a required category has theta == 0
+    "forbidden_present",  # a forbidden category is placed
+)
+
+
+@dataclass(frozen=True)
+class Violation:
+    room_id: str
+    code: str
+    message: str
+
+
+@dataclass(frozen=True)
+class RoomEvaluation:
+    room_id: str
+    #: occupation proportion g1_i.
+    occupation: float
+    #: g1_i - delta_i.
+    deviation: float
+    #: (g1_i - delta_i)^2 (squared) or ((g1_i - delta_i) / sigma_i)^2 (sigma).
+    squared_deviation: float
+    #: the room's share of G1: squared_deviation / (2 n_r).
+    g1: float
+    #: the room's share of G2 (sum over its group pairs of weight * cost).
+    g2: float
+    #: "cat_a|cat_b" -> weight * cost of that pair.
+    pair_costs: dict[str, float]
+    #: D_i.
+    palette_distance: float
+    #: d_it per target colour, in target order.
+    target_distances: tuple[float, ...]
+    #: the room's share of G3 (corrected), None for the paper variant.
+    g3: float | None
+    #: names of the finishes whose colours form U_i (sorted).
+    used_finishes: tuple[str, ...]
+    #: HSV of the used colours, in the order of ``used_finishes``.
+    used_colours: tuple[tuple[float, float, float], ...]
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    g: float
+    terms: dict[str, float]
+    rooms: dict[str, RoomEvaluation]
+    violations: tuple[Violation, ...] = ()
+    feasible: bool = True
+    formulation: str = field(default="")
+
+    def to_json_dict(self) -> dict[str, Any]:
+        return {
+            "g": self.g,
+            "feasible": self.feasible,
+            "formulation": self.formulation,
+            "terms": dict(self.terms),
+            "rooms": {
+                rid: {
+                    **{k: v for k, v in asdict(r).items() if k not in ("target_distances", "used_finishes", "used_colours")},
+                    "target_distances": list(r.target_distances),
+                    "used_finishes": list(r.used_finishes),
+                    "used_colours": [list(c) for c in r.used_colours],
+                }
+                for rid, r in self.rooms.items()
+            },
+            "violations": [asdict(v) for v in self.violations],
+        }
+
+
+# ------------------------------------------------------------------ colours
+def colour_distance(a: tuple[float, float, float], b: tuple[float, float, float], form: Formulation) -> float:
+    """M(t, u) = w_h dh^2 + w_s ds^2 + w_v dv^2 on HSV in [0, 1] (hue circular or linear)."""
+    g3 = form.g3
+    if g3.distance != "hsv":
+        raise InputError(
+            f"g3.distance = {g3.distance!r} is not supported by the verifier (only 'hsv' is specified "
+            "in docs/formulation.md)",
+            "g3.distance",
+        )
+    dh = abs(a[0] - b[0])
+    if g3.hue == "circular":
+        dh = min(dh, 1.0 - dh)
+    ds = a[1] - b[1]
+    dv = a[2] - b[2]
+    wh, ws, wv = g3.w
+    return wh * dh * dh + ws * ds * ds + wv * dv * dv
+
+
+def max_colour_distance(form: Formulation) -> float:
+    """M_max: the distance used for every target colour of a room without any used colour."""
+    wh, ws, wv = form.g3.w
+    return wh * (0.25 if form.g3.hue == "circular" else 1.0) + ws + wv
+
+
+def palette_distances(
+    targets: tuple[Colour, ...], used: list[tuple[float, float, float]], form: Formulation
+) -> tuple[tuple[float, ...], float]:
+    """(d_it per target, D_i) for a room's target palette and used HSV colours."""
+    if used:
+        d = tuple(min(colour_distance(t.hsv, u, form) for u in used) for t in targets)
+    else:
+        m = max_colour_distance(form)
+        d = tuple(m for _ in targets)
+    if form.g3.matching == "weighted":
+        n = len(targets)
+        total = sum(n * t.weight * x for t, x in zip(targets, d, strict=True))
+    else:
+        total = sum(d)
+    return d, total
+
+
+def g1_square(room: RoomProblem, occupation: float, form: Formulation) -> float:
+    dev = occupation - room.delta
+    if form.g1.variant == "sigma":
+        if room.sigma <= 0:
+            raise InputError("sigma must be positive for g1.variant = 'sigma'", f"rooms[{room.room_id}].sigma")
+        dev /= room.sigma
+    return dev * dev
+
+
+def g3_combine(distances: list[float], form: Formulation) -> tuple[float, list[float] | None]:
+    """G3 from the rooms' D_i, and the per-room shares (corrected only)."""
+    n = max(len(distances), 1)
+    if form.g3.variant == "paper":
+        return math.exp(-sum(distances)), None
+    shares = [(1.0 - math.exp(-d / form.g3.sigma)) / n for d in distances]
+    return sum(shares), shares
+
+
+# ------------------------------------------------------------------ rooms
+@dataclass(frozen=True)
+class RoomParts:
+    """The separable parts of one room's answer (used by the exhaustive baseline)."""
+
+    occupation: float
+    squared_deviation: float
+    g2: float
+    pair_costs: dict[str, float]
+    target_distances: tuple[float, ...]
+    palette_distance: float
+    used_finishes: tuple[str, ...]
+    used_colours: tuple[tuple[float, float, float], ...]
+    violations: tuple[Violation, ...]
+
+
+def _finish_index(room: RoomProblem) -> dict[str, FinishOption]:
+    out: dict[str, FinishOption] = {}
+    for fs in room.finishes.values():
+        for f in fs:
+            out.setdefault(f.name, f)
+    return out
+
+
+def _find_instance(room: RoomProblem, slot: CategorySlot, inst_id: str) -> tuple[InstanceOption | None, str | None]:
+    """(instance, category it belongs to) searching the slot first, then the whole room."""
+    for i in slot.instances:
+        if i.id == inst_id:
+            return i, slot.category
+    for s in room.categories:
+        for i in s.instances:
+            if i.id == inst_id:
+                return i, s.category
+    return None, None
+
+
+def evaluate_room(room: RoomProblem, scene: RoomScene | None, form: Formulation) -> RoomParts:
+    """Exact separable parts and all violations of one room's answer."""
+    rid = room.room_id
+    vio: list[Violation] = []
+
+    def bad(code: str, msg: str) -> None:
+        vio.append(Violation(rid, code, msg))
+
+    placements: dict[str, Placement] = {}
+    if scene is None:
+        bad("missing_room", "the scene has no entry for this room; scored as empty")
+    else:
+        if room.list_id and scene.list_id and scene.list_id != room.list_id:
+            bad("list_mismatch", f"scene list {scene.list_id!r} differs from the problem's list {room.list_id!r}")
+        slot_names = {s.category for s in room.categories}
+        for p in scene.placements:
+            if p.category in placements:
+                bad("duplicate_placement", f"category {p.category!r} has more than one placement; the first is scored")
+                continue
+            placements[p.category] = p
+            if p.category not in slot_names:
+                bad("unknown_category", f"placement of {p.category!r}, which is not in the room's list")
+                if p.category in room.forbidden and p.theta >= 1:
+                    bad("forbidden_present", f"forbidden category {p.category!r} is placed (theta = {p.theta})")
+
+    finishes = _finish_index(room)
+    area_sum = 0.0
+    chosen: dict[str, tuple[int, InstanceOption | None, Mapping[str, str]]] = {}
+    used: dict[str, tuple[float, float, float]] = {}
+    for slot in room.categories:
+        c = slot.category
+        found = placements.get(c)
+        if found is None:
+            if scene is not None:
+                bad("missing_placement", f"slot {c!r} has no placement; scored as theta = 0")
+            theta = 0
+            if slot.theta_min > 0:
+                bad("theta_bounds", f"{c!r}: theta = 0 (missing) is outside [{slot.theta_min}, {slot.theta_max}]")
+            chosen[c] = (0, None, {})
+            continue
+        p = found
+        theta = p.theta
+        if not slot.theta_min <= theta <= slot.theta_max:
+            bad("theta_bounds", f"{c!r}: theta = {theta} is outside [{slot.theta_min}, {slot.theta_max}]")
+        if theta <= 0:
+            if p.instance_id is not None or p.finishes:
+                bad("instance_when_absent", f"{c!r}: theta = {theta} but an instance or finishes are given")
+            chosen[c] = (0, None, {})
+            continue
+        if c in room.forbidden:
+            bad("forbidden_present", f"forbidden category {c!r} is placed (theta = {theta})")
+        if p.instance_id is None:
+            bad("instance_missing", f"{c!r}: theta = {theta} but no instance is chosen")
+            chosen[c] = (theta, None, {})
+            continue
+        inst, owner = _find_instance(room, slot, p.instance_id)
+        if inst is None:
+            bad("instance_not_candidate", f"{c!r}: instance {p.instance_id!r} is not among the slot's candidates")
+        elif owner != c:
+            bad("instance_wrong_category", f"{c!r}: instance {p.instance_id!r} is a candidate of {owner!r}")
+        if inst is not None:
+            if not rectangle_fits(room.polygon, inst.width, inst.depth):
+                bad("footprint", f"{c!r}: instance {inst.id!r} ({inst.width} x {inst.depth} m) does not fit the room polygon")
+            if inst.floor:
+                area_sum += theta * inst.area
+            for k in inst.classes:
+                if k not in p.finishes:
+                    bad("finish_missing", f"{c!r}: instance {inst.id!r} has a {k!r} part but no {k!r} finish")
+            for k in p.finishes:
+                if k not in inst.classes:
+                    bad("finish_extra_class", f"{c!r}: finish for class {k!r}, which instance {inst.id!r} does not have")
+        for k, fname in p.finishes.items():
+            f = finishes.get(fname)
+            in_class = any(x.name == fname for x in room.finishes.get(k, ()))
+            if f is None and not in_class:
+                bad("finish_unknown", f"{c!r}: finish {fname!r} (class {k!r}) is not available in the room")
+                continue
+            if not in_class:
+                assert f is not None
+                bad("finish_wrong_class", f"{c!r}: finish {fname!r} is of class {f.cls!r}, not {k!r}")
+            src = next((x for x in room.finishes.get(k, ()) if x.name == fname), f)
+            if src is not None and (inst is None or k in inst.classes):
+                used[src.name] = src.colour.hsv
+        chosen[c] = (theta, inst, p.finishes)
+
+    for c in room.required:
+        t = chosen.get(c, (placements[c].theta if c in placements else 0, None, {}))[0]
+        if t < 1:
+            bad("required_absent", f"required category {c!r} is absent")
+
+    occupation = area_sum / room.area if room.area > 0 else 0.0
+    if occupation > room.ceiling + 1e-12:
+        bad("ceiling", f"occupation {occupation:.6g} exceeds the ceiling {room.ceiling:.6g}")
+    sq = g1_square(room, occupation, form)
+
+    pair_costs: dict[str, float] = {}
+    g2 = 0.0
+    for gp in room.group_pairs:
+        ta, ia, fa = chosen.get(gp.cat_a, (0, None, {}))
+        tb, ib, fb = chosen.get(gp.cat_b, (0, None, {}))
+        cost = 0.0
+        if ta >= 1 and tb >= 1 and ia is not None and ib is not None:
+            for ka in ia.classes:
+                for kb in ib.classes:
+                    tab = gp.cost.get((ka, kb))
+                    if tab is None or ka not in fa or kb not in fb:
+                        continue
+                    cost += tab.get((fa[ka], fb[kb]), 0.0)
+        contribution = gp.weight * cost
+        pair_costs[f"{gp.cat_a}|{gp.cat_b}"] = contribution
+        g2 += contribution
+
+    names = tuple(sorted(used))
+    colours = [used[n] for n in names]
+    d, total = palette_distances(room.target_palette, colours, form)
+    return RoomParts(occupation, sq, g2, pair_costs, d, total, names, tuple(colours), tuple(vio))
+
+
+def combine(problem: Problem, parts: list[RoomParts], extra: tuple[Violation, ...] = ()) -> Evaluation:
+    """An :class:`Evaluation` from the rooms' parts, in the order of ``problem.rooms``."""
+    form = problem.formulation
+    n = max(len(problem.rooms), 1)
+    g1_shares = [p.squared_deviation / (2 * n) for p in parts]
+    G1 = sum(g1_shares)
+    G2 = sum(p.g2 for p in parts)
+    G3, g3_shares = g3_combine([p.palette_distance for p in parts], form)
+    w = form.weights
+    terms = {
+        "G1": G1,
+        "G2": G2,
+        "G3": G3,
+        "mu1*G1": w.mu1 * G1,
+        "mu2*G2": w.mu2 * G2,
+        "mu3*G3": w.mu3 * G3,
+    }
+    g = terms["mu1*G1"] + terms["mu2*G2"] + terms["mu3*G3"]
+    rooms: dict[str, RoomEvaluation] = {}
+    violations: list[Violation] = list(extra)
+    for i, (room, p) in enumerate(zip(problem.rooms, parts, strict=True)):
+        rooms[room.room_id] = RoomEvaluation(
+            room_id=room.room_id,
+            occupation=p.occupation,
+            deviation=p.occupation - room.delta,
+            squared_deviation=p.squared_deviation,
+            g1=g1_shares[i],
+            g2=p.g2,
+            pair_costs=p.pair_costs,
+            palette_distance=p.palette_distance,
+            target_distances=p.target_distances,
+            g3=None if g3_shares is None else g3_shares[i],
+            used_finishes=p.used_finishes,
+            used_colours=p.used_colours,
+        )
+        violations.extend(p.violations)
+    return Evaluation(
+        g=g,
+        terms=terms,
+        rooms=rooms,
+        violations=tuple(violations),
+        feasible=not violations,
+        formulation=form.name,
+    )
+
+
+def evaluate(problem: Problem, scene: Scene) -> Evaluation:
+    """Exact G of ``scene`` for ``problem`` (weights and variants from ``problem.formulation``)
+    with every violated hard constraint."""
+    extra: list[Violation] = []
+    by_id: dict[str, RoomScene] = {}
+    known = {r.room_id for r in problem.rooms}
+    for rs in scene.rooms:
+        if rs.room_id not in known:
+            extra.append(Violation(rs.room_id, "unknown_room", f"room {rs.room_id!r} is not in the problem"))
+        elif rs.room_id in by_id:
+            extra.append(Violation(rs.room_id, "duplicate_room", f"room {rs.room_id!r} appears twice; the first is scored"))
+        else:
+            by_id[rs.room_id] = rs
+    parts = [evaluate_room(room, by_id.get(room.room_id), problem.formulation) for room in problem.rooms]
+    return combine(problem, parts, tuple(extra))
+
+
+__all__ = [
+    "VIOLATION_CODES",
+    "Evaluation",
+    "RoomEvaluation",
+    "RoomParts",
+    "Violation",
+    "colour_distance",
+    "combine",
+    "evaluate",
+    "evaluate_room",
+    "g1_square",
+    "g3_combine",
+    "max_colour_distance",
+    "palette_distances",
+]
