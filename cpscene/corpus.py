@@ -130,4 +130,79 @@ def load_corpus() -> Corpus:
     return corpus_from_json(load_json("corpus.json"))
 
 
-__all__ = ["Corpus", "Document", "ObjectRecord", "corpus_from_json", "load_corpus"]
+#: Proxy documents for room types without single-label rooms: the RoboTHOR apartments that
+#: carry the weak label (whole-apartment occupation).
+OCCUPATION_PROXY: dict[str, str] = {
+    "dining_room": "robothor apartments with the weak label dining_room",
+    "study": "robothor apartments with the weak label study",
+}
+
+
+def _fit(values: list[float]) -> dict[str, object]:
+    """Normal vs log-normal, chosen by the larger Shapiro-Wilk p-value."""
+    import numpy as np
+    from scipy import stats
+
+    x = np.asarray(values, dtype=float)
+    p_norm = float(stats.shapiro(x).pvalue) if len(x) >= 3 else float("nan")
+    pos = bool(np.all(x > 0))
+    p_log = float(stats.shapiro(np.log(x)).pvalue) if len(x) >= 3 and pos else float("nan")
+    if pos and not np.isnan(p_log) and (np.isnan(p_norm) or p_log > p_norm):
+        mu, sg = float(np.mean(np.log(x))), float(np.std(np.log(x), ddof=1))
+        mean = float(np.exp(mu + sg * sg / 2))
+        std = float(mean * np.sqrt(np.expm1(sg * sg)))
+        return {"family": "lognormal", "mu_log": mu, "sigma_log": sg, "mean": mean, "std": std,
+                "shapiro_p": p_log, "shapiro_p_normal": p_norm, "shapiro_p_lognormal": p_log}
+    mu, sg = float(np.mean(x)), float(np.std(x, ddof=1)) if len(x) > 1 else 0.0
+    return {"family": "normal", "mu": mu, "sigma": sg, "mean": mu, "std": sg,
+            "shapiro_p": p_norm, "shapiro_p_normal": p_norm, "shapiro_p_lognormal": p_log}
+
+
+def occupation_stats(corpus: Corpus | None = None) -> dict[str, dict[str, object]]:
+    """Occupation proportion per room type: n, mean, std, median and the fitted distribution.
+
+    kitchen, living_room, bedroom and bathroom use the strongly labelled iTHOR rooms;
+    dining_room and study use the proxy of ``OCCUPATION_PROXY``. ``delta``/``sigma`` are the
+    fitted distribution's mean and standard deviation (what the solver uses).
+    """
+    import numpy as np
+
+    from cpscene.vocab import ROOM_TYPES
+
+    c = corpus if corpus is not None else load_corpus()
+    out: dict[str, dict[str, object]] = {}
+    for rt in ROOM_TYPES:
+        docs = c.by_label(rt, strong_only=True)
+        source = "strong labels"
+        if not docs:
+            docs = tuple(d for d in c.weak() if rt in d.labels)
+            source = OCCUPATION_PROXY.get(rt, "weak labels")
+        vals = [d.occupation for d in docs if d.area > 0]
+        if len(vals) < 2:
+            continue
+        x = np.asarray(vals)
+        fit = _fit(vals)
+        out[rt] = {
+            "n": len(vals),
+            "source": source,
+            "mean": float(np.mean(x)),
+            "std": float(np.std(x, ddof=1)),
+            "median": float(np.median(x)),
+            "min": float(np.min(x)),
+            "max": float(np.max(x)),
+            "fit": fit,
+            "delta": fit["mean"],
+            "sigma": fit["std"],
+        }
+    return out
+
+
+__all__ = [
+    "OCCUPATION_PROXY",
+    "Corpus",
+    "Document",
+    "ObjectRecord",
+    "corpus_from_json",
+    "load_corpus",
+    "occupation_stats",
+]
