@@ -1,12 +1,37 @@
 """The house input: a validated floor plan whose rooms carry room-type labels.
 
 The types below are the contract; parsing and validation (with JSON paths in every error)
-and the AI2-THOR / ProcTHOR reader live in this module too.
+and the AI2-THOR / ProcTHOR reader live in this module too. The schema is documented in
+``docs/house.md``.
+
+Public functions:
+
+- :func:`parse_house` validates a decoded JSON value (cpscene schema or AI2-THOR / ProcTHOR
+  house JSON, detected automatically) and returns a :class:`House`.
+- :func:`load_house` reads a JSON file and parses it.
+- :func:`house_to_json_dict` / :func:`save_house` write a house back in the cpscene schema;
+  ``parse_house(house_to_json_dict(h)) == h``.
 """
 
 from __future__ import annotations
 
+import json
+import math
+import os
+import re
+import tempfile
 from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from cpscene.errors import InputError
+from cpscene.log import logger
+from cpscene.vocab import CATEGORIES, FIXTURES, ROOM_TYPE_ALIASES, ROOM_TYPES, normalise_room_type
+
+#: Two rooms overlap when their interiors intersect by more than this area (m2).
+OVERLAP_TOLERANCE_M2 = 1e-6
+#: A polygon must enclose more than this area (m2).
+MIN_AREA_M2 = 1e-6
 
 
 @dataclass(frozen=True)
@@ -45,5 +70,423 @@ class House:
                 return r
         raise KeyError(room_id)
 
+    @property
+    def area(self) -> float:
+        """Total floor area of the rooms (m2)."""
+        return sum(r.area for r in self.rooms)
 
-__all__ = ["House", "Room"]
+
+# --------------------------------------------------------------------------- helpers
+
+_HOUSE_KEYS = ("name", "style", "rooms")
+_ROOM_KEYS = ("id", "labels", "polygon", "style", "required", "forbidden")
+
+
+class _Ctx:
+    """Where the value being parsed comes from, for error messages."""
+
+    def __init__(self, source: str) -> None:
+        self.source = source
+
+    def fail(self, message: str, jpath: str) -> InputError:
+        if self.source and self.source != "house":
+            message = f"{message} (in {self.source})"
+        return InputError(message, jpath)
+
+
+def _type_name(value: Any) -> str:
+    if value is None:
+        return "null"
+    if isinstance(value, bool):
+        return "a boolean"
+    if isinstance(value, int | float):
+        return "a number"
+    if isinstance(value, str):
+        return "a string"
+    if isinstance(value, list):
+        return "a list"
+    if isinstance(value, dict):
+        return "an object"
+    return type(value).__name__
+
+
+def _known_room_types() -> str:
+    aliases = sorted(k for k, v in ROOM_TYPE_ALIASES.items() if k != v)
+    return f"known room types: {', '.join(ROOM_TYPES)} (aliases: {', '.join(aliases)})"
+
+
+def _check_keys(obj: dict[str, Any], allowed: tuple[str, ...], jpath: str, ctx: _Ctx) -> None:
+    for key in obj:
+        if key not in allowed:
+            raise ctx.fail(f"unknown key {key!r} (allowed: {', '.join(allowed)})", f"{jpath}.{key}")
+
+
+def _string(value: Any, jpath: str, ctx: _Ctx, what: str) -> str:
+    if not isinstance(value, str):
+        raise ctx.fail(f"{what} must be a string, got {_type_name(value)}", jpath)
+    if not value.strip():
+        raise ctx.fail(f"{what} must not be empty", jpath)
+    return value
+
+
+def _optional_style(obj: dict[str, Any], jpath: str, ctx: _Ctx) -> str | None:
+    value = obj.get("style")
+    if value is None:
+        return None
+    return _string(value, f"{jpath}.style", ctx, "style (an image path or 'sample:NAME')")
+
+
+def _number(value: Any, jpath: str, ctx: _Ctx) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ctx.fail(f"a coordinate must be a number, got {_type_name(value)}", jpath)
+    x = float(value)
+    if not math.isfinite(x):
+        raise ctx.fail(f"a coordinate must be finite, got {value!r}", jpath)
+    return x
+
+
+def _labels(value: Any, jpath: str, ctx: _Ctx) -> tuple[str, ...]:
+    if not isinstance(value, list):
+        raise ctx.fail(f"labels must be a list of room types, got {_type_name(value)}", jpath)
+    if not value:
+        raise ctx.fail(f"labels must hold at least one room type; {_known_room_types()}", jpath)
+    out: list[str] = []
+    for i, item in enumerate(value):
+        p = f"{jpath}[{i}]"
+        if not isinstance(item, str):
+            raise ctx.fail(f"a room type must be a string, got {_type_name(item)}", p)
+        canon = normalise_room_type(item)
+        if canon is None:
+            raise ctx.fail(f"unknown room type {item!r}; {_known_room_types()}", p)
+        if canon in out:
+            raise ctx.fail(f"room type {canon!r} is listed twice", p)
+        out.append(canon)
+    return tuple(out)
+
+
+def _normalise_category(name: str) -> str:
+    return re.sub(r"[\s\-]+", "_", name.strip().lower())
+
+
+def _categories(value: Any, jpath: str, ctx: _Ctx) -> tuple[str, ...]:
+    if value is None:
+        return ()
+    if not isinstance(value, list):
+        raise ctx.fail(f"expected a list of furniture categories, got {_type_name(value)}", jpath)
+    out: list[str] = []
+    for i, item in enumerate(value):
+        p = f"{jpath}[{i}]"
+        if not isinstance(item, str):
+            raise ctx.fail(f"a category must be a string, got {_type_name(item)}", p)
+        cat = _normalise_category(item)
+        if cat in FIXTURES:
+            raise ctx.fail(f"{item!r} is a built-in fixture, not a recommendable category; "
+                           f"known categories: {', '.join(CATEGORIES)}", p)
+        if cat not in CATEGORIES:
+            raise ctx.fail(f"unknown category {item!r}; known categories: {', '.join(CATEGORIES)}", p)
+        if cat in out:
+            raise ctx.fail(f"category {cat!r} is listed twice", p)
+        out.append(cat)
+    return tuple(out)
+
+
+def _ring(points: list[tuple[float, float]], jpath: str, ctx: _Ctx) -> tuple[tuple[float, float], ...]:
+    """Validate a ring of points; return it counter-clockwise, unclosed, without repeats."""
+    from shapely.geometry import Polygon
+    from shapely.validation import explain_validity
+
+    pts = list(points)
+    if len(pts) >= 2 and pts[0] == pts[-1]:
+        pts.pop()  # closed ring: drop the closing point
+    dedup: list[tuple[float, float]] = []
+    for p in pts:
+        if not dedup or dedup[-1] != p:
+            dedup.append(p)
+    while len(dedup) >= 2 and dedup[0] == dedup[-1]:
+        dedup.pop()
+    if len(dedup) < 3:
+        raise ctx.fail(f"a polygon needs at least 3 distinct points, got {len(dedup)}", jpath)
+    poly = Polygon(dedup)
+    if poly.convex_hull.area <= MIN_AREA_M2:
+        raise ctx.fail("polygon encloses no area (its points are collinear)", jpath)
+    if not poly.is_valid:
+        raise ctx.fail(f"invalid polygon, it must be simple: {explain_validity(poly)}", jpath)
+    if poly.area <= MIN_AREA_M2:
+        raise ctx.fail(f"polygon encloses no area ({poly.area:.3g} m2)", jpath)
+    signed = 0.0
+    for i in range(len(dedup)):
+        x1, y1 = dedup[i]
+        x2, y2 = dedup[(i + 1) % len(dedup)]
+        signed += x1 * y2 - x2 * y1
+    if signed < 0:
+        dedup.reverse()
+    return tuple(dedup)
+
+
+def _xy_points(value: Any, jpath: str, ctx: _Ctx) -> list[tuple[float, float]]:
+    if not isinstance(value, list):
+        raise ctx.fail(f"polygon must be a list of [x, y] points in metres, got {_type_name(value)}", jpath)
+    if len(value) < 3:
+        raise ctx.fail(f"a polygon needs at least 3 points, got {len(value)}", jpath)
+    out: list[tuple[float, float]] = []
+    for i, pt in enumerate(value):
+        p = f"{jpath}[{i}]"
+        if not isinstance(pt, list) or len(pt) != 2:
+            raise ctx.fail(f"a point must be a list [x, y] of two numbers, got {_type_name(pt)}"
+                           + (f" of length {len(pt)}" if isinstance(pt, list) else ""), p)
+        out.append((_number(pt[0], f"{p}[0]", ctx), _number(pt[1], f"{p}[1]", ctx)))
+    return out
+
+
+def _check_overlaps(rooms: list[Room], paths: list[str], ctx: _Ctx) -> None:
+    from shapely.geometry import Polygon
+
+    polys = [Polygon(r.polygon) for r in rooms]
+    for j in range(len(rooms)):
+        for i in range(j):
+            a, b = polys[i], polys[j]
+            if not a.intersects(b):
+                continue
+            shared = a.intersection(b).area
+            if shared > OVERLAP_TOLERANCE_M2:
+                raise ctx.fail(
+                    f"room {rooms[j].id!r} overlaps room {rooms[i].id!r} ({paths[i]}) by "
+                    f"{shared:.4g} m2; rooms may share walls but not floor",
+                    paths[j],
+                )
+
+
+def _unique_id(rid: str, seen: dict[str, str], jpath: str, ctx: _Ctx) -> None:
+    if rid in seen:
+        raise ctx.fail(f"duplicate room id {rid!r} (first used at {seen[rid]})", jpath)
+    seen[rid] = jpath
+
+
+# --------------------------------------------------------------------------- cpscene schema
+
+
+def _parse_native(data: dict[str, Any], ctx: _Ctx) -> House:
+    _check_keys(data, _HOUSE_KEYS, "$", ctx)
+    if "name" not in data:
+        raise ctx.fail("missing key 'name' (a string naming the house)", "$")
+    name = _string(data["name"], "$.name", ctx, "name")
+    style = _optional_style(data, "$", ctx)
+    if "rooms" not in data:
+        raise ctx.fail("missing key 'rooms' (a non-empty list of rooms)", "$")
+    raw_rooms = data["rooms"]
+    if not isinstance(raw_rooms, list):
+        raise ctx.fail(f"rooms must be a list, got {_type_name(raw_rooms)}", "$.rooms")
+    if not raw_rooms:
+        raise ctx.fail("rooms must not be empty: a house needs at least one room", "$.rooms")
+    rooms: list[Room] = []
+    poly_paths: list[str] = []
+    seen: dict[str, str] = {}
+    for k, raw in enumerate(raw_rooms):
+        rp = f"$.rooms[{k}]"
+        if not isinstance(raw, dict):
+            raise ctx.fail(f"a room must be an object, got {_type_name(raw)}", rp)
+        _check_keys(raw, _ROOM_KEYS, rp, ctx)
+        for key in ("id", "labels", "polygon"):
+            if key not in raw:
+                raise ctx.fail(f"missing key {key!r}", rp)
+        rid = _string(raw["id"], f"{rp}.id", ctx, "id")
+        _unique_id(rid, seen, f"{rp}.id", ctx)
+        labels = _labels(raw["labels"], f"{rp}.labels", ctx)
+        pts = _xy_points(raw["polygon"], f"{rp}.polygon", ctx)
+        ring = _ring(pts, f"{rp}.polygon", ctx)
+        required = _categories(raw.get("required"), f"{rp}.required", ctx)
+        forbidden = _categories(raw.get("forbidden"), f"{rp}.forbidden", ctx)
+        for i, cat in enumerate(forbidden):
+            if cat in required:
+                raise ctx.fail(f"category {cat!r} is both required and forbidden", f"{rp}.forbidden[{i}]")
+        rooms.append(Room(rid, labels, ring, _optional_style(raw, rp, ctx), required, forbidden))
+        poly_paths.append(f"{rp}.polygon")
+    _check_overlaps(rooms, poly_paths, ctx)
+    return House(name=name, rooms=tuple(rooms), style=style)
+
+
+# --------------------------------------------------------------------------- AI2-THOR / ProcTHOR
+
+
+def _thor_room_type(value: Any, jpath: str, ctx: _Ctx) -> tuple[str, ...]:
+    """Map a ProcTHOR roomType (or Holodeck free text) to canonical labels."""
+    if not isinstance(value, str) or not value.strip():
+        raise ctx.fail(f"roomType must be a non-empty string, got {_type_name(value)}", jpath)
+    canon = normalise_room_type(value)
+    if canon is not None:
+        return (canon,)
+    # Free text ("master bedroom", "kitchen and dining area"): every word that is an alias,
+    # also CamelCase words split apart ("MasterBedroom").
+    spaced = re.sub(r"(?<=[a-z])(?=[A-Z])", " ", value)
+    words = [w for w in re.split(r"[^a-z]+", spaced.lower()) if w]
+    found: list[str] = []
+    for i, w in enumerate(words):
+        for key in (w + (words[i + 1] if i + 1 < len(words) else ""), w):
+            c = normalise_room_type(key)
+            if c is not None:
+                if c not in found:
+                    found.append(c)
+                break
+    if not found:
+        raise ctx.fail(f"unknown room type {value!r}; {_known_room_types()}", jpath)
+    logger.info("roomType %r read as %s (%s)", value, ", ".join(found), jpath)
+    return tuple(found)
+
+
+def _xz_points(value: Any, jpath: str, ctx: _Ctx) -> list[tuple[float, float]]:
+    if not isinstance(value, list):
+        raise ctx.fail(f"floorPolygon must be a list of {{x, y, z}} points, got {_type_name(value)}", jpath)
+    if len(value) < 3:
+        raise ctx.fail(f"a polygon needs at least 3 points, got {len(value)}", jpath)
+    out: list[tuple[float, float]] = []
+    for i, pt in enumerate(value):
+        p = f"{jpath}[{i}]"
+        if not isinstance(pt, dict):
+            raise ctx.fail(f"a floorPolygon point must be an object {{x, y, z}}, got {_type_name(pt)}", p)
+        for key in ("x", "z"):
+            if key not in pt:
+                raise ctx.fail(f"a floorPolygon point needs {key!r}", p)
+        out.append((_number(pt["x"], f"{p}.x", ctx), _number(pt["z"], f"{p}.z", ctx)))
+    return out
+
+
+def is_thor_house(data: Any) -> bool:
+    """True when ``data`` looks like AI2-THOR / ProcTHOR house JSON (rooms with floorPolygon)."""
+    if not isinstance(data, dict) or not isinstance(data.get("rooms"), list):
+        return False
+    return any(isinstance(r, dict) and "floorPolygon" in r for r in data["rooms"])
+
+
+def _parse_thor(data: dict[str, Any], ctx: _Ctx, default_name: str) -> House:
+    raw_rooms = data["rooms"]
+    if not raw_rooms:
+        raise ctx.fail("rooms must not be empty: a house needs at least one room", "$.rooms")
+    meta = data.get("metadata")
+    name = default_name
+    if isinstance(meta, dict):
+        for key in ("name", "houseName"):
+            if isinstance(meta.get(key), str) and meta[key].strip():
+                name = meta[key]
+                break
+    rooms: list[Room] = []
+    poly_paths: list[str] = []
+    seen: dict[str, str] = {}
+    for k, raw in enumerate(raw_rooms):
+        rp = f"$.rooms[{k}]"
+        if not isinstance(raw, dict):
+            raise ctx.fail(f"a room must be an object, got {_type_name(raw)}", rp)
+        for key in ("id", "roomType", "floorPolygon"):
+            if key not in raw:
+                raise ctx.fail(f"missing key {key!r} (AI2-THOR house JSON)", rp)
+        rid_raw = raw["id"]
+        if isinstance(rid_raw, int) and not isinstance(rid_raw, bool):
+            rid_raw = str(rid_raw)
+        rid = _string(rid_raw, f"{rp}.id", ctx, "id")
+        _unique_id(rid, seen, f"{rp}.id", ctx)
+        labels = _thor_room_type(raw["roomType"], f"{rp}.roomType", ctx)
+        ring = _ring(_xz_points(raw["floorPolygon"], f"{rp}.floorPolygon", ctx), f"{rp}.floorPolygon", ctx)
+        rooms.append(Room(rid, labels, ring))
+        poly_paths.append(f"{rp}.floorPolygon")
+    _check_overlaps(rooms, poly_paths, ctx)
+    return House(name=name, rooms=tuple(rooms))
+
+
+# --------------------------------------------------------------------------- public API
+
+
+def parse_house(data: Any, source: str = "house", default_name: str | None = None) -> House:
+    """Validate a decoded JSON value and return the :class:`House`.
+
+    Both the cpscene schema (``docs/house.md``) and AI2-THOR / ProcTHOR house JSON (rooms
+    with ``roomType`` / ``floorPolygon``) are accepted; the latter is detected automatically.
+    ``source`` names the origin (a file) in error messages; ``default_name`` is the house name
+    of an AI2-THOR house without a name in its metadata (default: the stem of ``source``).
+    Every fault is an :class:`~cpscene.errors.InputError` whose ``path`` is the JSON path.
+    """
+    ctx = _Ctx(source)
+    if not isinstance(data, dict):
+        raise ctx.fail(f"a house must be a JSON object, got {_type_name(data)}", "$")
+    if is_thor_house(data):
+        stem = default_name or (Path(source).stem if source and source != "house" else "house")
+        logger.debug("reading %s as AI2-THOR house JSON", source)
+        return _parse_thor(data, ctx, stem)
+    return _parse_native(data, ctx)
+
+
+def _no_duplicate_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, value in pairs:
+        if key in out:
+            raise ValueError(f"duplicate key {key!r} in a JSON object")
+        out[key] = value
+    return out
+
+
+def load_house(path: str | Path) -> House:
+    """Read and validate a house JSON file (cpscene schema or AI2-THOR house JSON)."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise InputError(f"cannot read house file: {exc.strerror or exc}", str(p)) from exc
+    except UnicodeDecodeError as exc:
+        raise InputError(f"house file is not UTF-8 text: {exc.reason}", str(p)) from exc
+    try:
+        data = json.loads(text, object_pairs_hook=_no_duplicate_keys)
+    except json.JSONDecodeError as exc:
+        raise InputError(
+            f"malformed JSON at line {exc.lineno}, column {exc.colno}: {exc.msg}", str(p)
+        ) from exc
+    except ValueError as exc:
+        raise InputError(str(exc), str(p)) from exc
+    return parse_house(data, source=str(p), default_name=p.stem)
+
+
+def house_to_json_dict(house: House) -> dict[str, Any]:
+    """The house in the cpscene schema; optional fields are written only when set."""
+    out: dict[str, Any] = {"name": house.name}
+    if house.style is not None:
+        out["style"] = house.style
+    rooms: list[dict[str, Any]] = []
+    for r in house.rooms:
+        d: dict[str, Any] = {
+            "id": r.id,
+            "labels": list(r.labels),
+            "polygon": [[x, y] for x, y in r.polygon],
+        }
+        if r.style is not None:
+            d["style"] = r.style
+        if r.required:
+            d["required"] = list(r.required)
+        if r.forbidden:
+            d["forbidden"] = list(r.forbidden)
+        rooms.append(d)
+    out["rooms"] = rooms
+    return out
+
+
+def save_house(house: House, path: str | Path) -> None:
+    """Write ``house`` as cpscene-schema JSON, atomically (temp file, then rename)."""
+    p = Path(path)
+    text = json.dumps(house_to_json_dict(house), indent=2) + "\n"
+    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", dir=str(p.parent or Path(".")))
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.write(text)
+        os.replace(tmp, p)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+__all__ = [
+    "MIN_AREA_M2",
+    "OVERLAP_TOLERANCE_M2",
+    "House",
+    "Room",
+    "house_to_json_dict",
+    "is_thor_house",
+    "load_house",
+    "parse_house",
+    "save_house",
+]
