@@ -80,6 +80,7 @@ class House:
 
 _HOUSE_KEYS = ("name", "style", "rooms")
 _ROOM_KEYS = ("id", "labels", "polygon", "style", "required", "forbidden")
+_THOR_TOP_KEYS = ("walls", "doors", "windows", "objects", "proceduralParameters", "metadata")
 
 
 class _Ctx:
@@ -351,10 +352,17 @@ def _xz_points(value: Any, jpath: str, ctx: _Ctx) -> list[tuple[float, float]]:
 
 
 def is_thor_house(data: Any) -> bool:
-    """True when ``data`` looks like AI2-THOR / ProcTHOR house JSON (rooms with floorPolygon)."""
+    """True when ``data`` looks like AI2-THOR / ProcTHOR house JSON.
+
+    That is: a room has a ``floorPolygon``, or there is no ``name`` but AI2-THOR top-level keys
+    (``walls``, ``doors``, ``windows``, ``objects``, ``proceduralParameters``, ``metadata``).
+    """
     if not isinstance(data, dict) or not isinstance(data.get("rooms"), list):
         return False
-    return any(isinstance(r, dict) and "floorPolygon" in r for r in data["rooms"])
+    if any(isinstance(r, dict) and "floorPolygon" in r for r in data["rooms"]):
+        return True
+    # no room to look at (or none with a polygon): the AI2-THOR top-level keys decide
+    return "name" not in data and any(k in data for k in _THOR_TOP_KEYS)
 
 
 def _parse_thor(data: dict[str, Any], ctx: _Ctx, default_name: str) -> House:

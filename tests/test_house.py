@@ -274,3 +274,13 @@ def test_thor_faults_have_paths() -> None:
     data["rooms"][1]["id"] = "room|2"
     e = refused(data)
     assert e.path == "$.rooms[1].floorPolygon" and "overlaps" in str(e)
+
+
+def test_thor_detection() -> None:
+    assert refused({"rooms": [], "walls": [], "metadata": {"schema": "1.0.0"}}).path == "$.rooms"
+    data = thor("Kitchen")
+    del data["rooms"][0]["floorPolygon"]
+    e = refused(data)
+    assert e.path == "$.rooms[0]" and "floorPolygon" in str(e)
+    # the cpscene schema with a stray AI2-THOR key is still read as cpscene (and refused)
+    assert refused(mutate(["walls"], [])).path == "$.walls"
