@@ -1,0 +1,542 @@
+"""Category lists: GloVe similarity, substitute splits, candidate lists, the list problem.
+
+Steps (see ``docs/recommendation.md``):
+
+1. Co-occurrence ``X[i, j]`` = number of rooms (documents) in which tokens i and j are both
+   present (i != j; the diagonal is 0, several copies of a category are not "context").
+   Tokens are the list tokens (fine categories, see :data:`FINE_LISTS`) plus fixtures, as
+   in the topic model, without the per-source stop tokens.
+2. GloVe on ``X`` in numpy: full-batch AdaGrad, ``f(x) = min(1, x / x_max) ** 0.75``,
+   ``x_max`` = the 75th percentile of the non-zero counts (the paper's / GloVe's 100 is
+   larger than almost every count here), dimension 8, fixed seed; vectors ``W + C``.
+3. Substitutes: pairs of recommendable tokens with cosine >= ``similarity_threshold`` and
+   direct co-occurrence share ``X[i, j] / |rooms with i or j|`` <= ``max_cooccurrence``.
+4. A room type's candidate list: tokens with ``p(c | t) >= min_probability``, ranked by the
+   contribution ``p(c | t) * s(c, t)``, the first ``max_categories``. Iterated pairwise
+   checks split it: while some variant holds a substitute pair (a, b) it is replaced by the
+   two variants without b and without a.
+5. A room's options: the cartesian product of its labels' variants (union of categories),
+   scored with the match expectation ``E = sum_c sum_l p(c | l) s(c, l)`` (``sum``) or that
+   divided by the number of labels (``normalised``).
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections import defaultdict
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from functools import lru_cache
+from typing import Any
+
+import numpy as np
+
+from cpscene.corpus import Corpus, load_corpus
+from cpscene.errors import InfeasibleError, InputError
+from cpscene.formulation import Formulation, HParams, ListParams
+from cpscene.house import House
+from cpscene.problem import ListOption, ListProblem, ListRoom
+from cpscene.topics import (
+    TopicTable,
+    count_priors,
+    document_words,
+    fit,
+    knowledge_scores,
+    load_annotations,
+    stop_tokens,
+    topic_table,
+)
+from cpscene.vocab import CATEGORIES, FIXTURES, ROOM_TYPES
+
+#: Lists are made of fine categories (``fine_category`` of corpus objects and catalog
+#: instances, e.g. bed_single / bed_double); categories without a split keep their name.
+FINE_LISTS = True
+
+GLOVE_DIM = 8
+GLOVE_ITERATIONS = 3000
+GLOVE_LR = 0.05
+GLOVE_ALPHA = 0.75
+GLOVE_XMAX_PERCENTILE = 75.0
+GLOVE_SEED = 7
+
+#: Fallback when GloVe finds no substitute pair at the threshold (it does not on the packaged
+#: corpus, see docs/recommendation.md): the PPMI + truncated-SVD cosine (dimension
+#: :data:`GLOVE_DIM`) at the same threshold, among sibling fine categories (variants of one
+#: coarse category) only, since on 195 rooms PPMI-SVD also rates rare tokens (4 rooms) as
+#: near-identical to unrelated ones.
+FALLBACK = True
+
+#: A category enters a room type's list only with knowledge score >= this (2 is midway
+#: between "never" (1) and "possible" (3)).
+MIN_LIST_SCORE = 2.0
+
+
+# --------------------------------------------------------------------------- co-occurrence
+@dataclass(frozen=True)
+class Cooccurrence:
+    tokens: tuple[str, ...]
+    #: X[i, j] = rooms where both are present (diagonal 0).
+    counts: np.ndarray
+    #: rooms where token i is present.
+    df: np.ndarray
+    n_docs: int
+
+    def index(self, token: str) -> int:
+        return self.tokens.index(token)
+
+    def share(self, a: str, b: str) -> float:
+        i, j = self.index(a), self.index(b)
+        union = self.df[i] + self.df[j] - self.counts[i, j]
+        return float(self.counts[i, j] / union) if union > 0 else 0.0
+
+
+def cooccurrence(corpus: Corpus, fine: bool = FINE_LISTS) -> Cooccurrence:
+    stop = stop_tokens(corpus, fine=fine)
+    sets = [set(document_words(d, fine=fine, stop=stop)) for d in corpus]
+    tokens = tuple(sorted(set().union(*sets))) if sets else ()
+    idx = {t: i for i, t in enumerate(tokens)}
+    n = len(tokens)
+    x = np.zeros((n, n))
+    df = np.zeros(n)
+    for s in sets:
+        ids = sorted(idx[t] for t in s)
+        for i in ids:
+            df[i] += 1
+        for i, j in itertools.combinations(ids, 2):
+            x[i, j] += 1
+            x[j, i] += 1
+    return Cooccurrence(tokens, x, df, len(sets))
+
+
+# --------------------------------------------------------------------------- GloVe
+def glove(
+    x: np.ndarray, dim: int = GLOVE_DIM, iterations: int = GLOVE_ITERATIONS, lr: float = GLOVE_LR,
+    alpha: float = GLOVE_ALPHA, x_max: float | None = None, seed: int = GLOVE_SEED,
+) -> np.ndarray:
+    """GloVe vectors ``W + C`` of the square count matrix ``x`` (zeros carry no weight)."""
+    n = x.shape[0]
+    mask = x > 0
+    if x_max is None:
+        nz = x[mask]
+        x_max = float(np.percentile(nz, GLOVE_XMAX_PERCENTILE)) if nz.size else 1.0
+    rng = np.random.default_rng(seed)
+    w = (rng.random((n, dim)) - 0.5) / dim
+    c = (rng.random((n, dim)) - 0.5) / dim
+    bw = np.zeros(n)
+    bc = np.zeros(n)
+    log_x = np.where(mask, np.log(np.where(mask, x, 1.0)), 0.0)
+    f = np.where(mask, np.minimum(1.0, x / x_max) ** alpha, 0.0)
+    gw2 = np.full_like(w, 0.1)
+    gc2 = np.full_like(c, 0.1)
+    gbw2 = np.full(n, 0.1)
+    gbc2 = np.full(n, 0.1)
+    for _ in range(iterations):
+        diff = (w @ c.T + bw[:, None] + bc[None, :] - log_x) * mask
+        fd = 2.0 * f * diff
+        g_w = fd @ c
+        g_c = fd.T @ w
+        g_bw = fd.sum(axis=1)
+        g_bc = fd.sum(axis=0)
+        gw2 += g_w**2
+        gc2 += g_c**2
+        gbw2 += g_bw**2
+        gbc2 += g_bc**2
+        w -= lr * g_w / np.sqrt(gw2)
+        c -= lr * g_c / np.sqrt(gc2)
+        bw -= lr * g_bw / np.sqrt(gbw2)
+        bc -= lr * g_bc / np.sqrt(gbc2)
+    return w + c
+
+
+def ppmi_svd(x: np.ndarray, dim: int = GLOVE_DIM) -> np.ndarray:
+    """Deterministic cross-check: rows of U * sqrt(S) of the truncated SVD of PPMI(x)."""
+    total = x.sum()
+    if total <= 0:
+        return np.zeros((x.shape[0], dim))
+    row = x.sum(axis=1, keepdims=True)
+    col = x.sum(axis=0, keepdims=True)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        pmi = np.log(x * total / (row @ col))
+    ppmi = np.where(np.isfinite(pmi) & (pmi > 0), pmi, 0.0)
+    u, s, _ = np.linalg.svd(ppmi)
+    k = min(dim, len(s))
+    return np.asarray(u[:, :k] * np.sqrt(s[:k]))
+
+
+def cosine_matrix(v: np.ndarray) -> np.ndarray:
+    norm = np.linalg.norm(v, axis=1, keepdims=True)
+    u = v / np.where(norm > 0, norm, 1.0)
+    return np.asarray(u @ u.T)
+
+
+@dataclass(frozen=True)
+class Substitute:
+    a: str
+    b: str
+    cosine: float
+    cooccurrence: float
+    ppmi_svd_cosine: float
+
+
+def similarities(co: Cooccurrence, candidates: Sequence[str]) -> list[Substitute]:
+    """GloVe and PPMI-SVD cosines and co-occurrence shares of every candidate pair."""
+    cos_g = cosine_matrix(glove(co.counts))
+    cos_p = cosine_matrix(ppmi_svd(co.counts))
+    cands = [c for c in candidates if c in co.tokens]
+    out = []
+    for a, b in itertools.combinations(sorted(cands), 2):
+        i, j = co.index(a), co.index(b)
+        out.append(Substitute(a, b, float(cos_g[i, j]), co.share(a, b), float(cos_p[i, j])))
+    return out
+
+
+def substitutes(
+    pairs: Sequence[Substitute], params: ListParams, coarse: Mapping[str, str] | None = None,
+    fallback: bool = FALLBACK,
+) -> tuple[list[Substitute], str]:
+    """Substitute pairs and the method that found them (``glove``, ``ppmi_svd_siblings`` or
+    ``none``)."""
+    low = [s for s in pairs if s.cooccurrence <= params.max_cooccurrence]
+    found = [s for s in low if s.cosine >= params.similarity_threshold]
+    if found:
+        return found, "glove"
+    if fallback and coarse is not None:
+        found = [
+            s for s in low
+            if s.ppmi_svd_cosine >= params.similarity_threshold and coarse.get(s.a, s.a) == coarse.get(s.b, s.b)
+        ]
+        if found:
+            return found, "ppmi_svd_siblings"
+    return [], "none"
+
+
+def split_list(categories: Sequence[str], subs: Sequence[Substitute]) -> list[tuple[str, ...]]:
+    """Iterated pairwise substitutional checks: variants with no substitute pair inside."""
+    pairs = [(s.a, s.b) for s in subs]
+    variants: list[tuple[str, ...]] = [tuple(categories)]
+    done: list[tuple[str, ...]] = []
+    while variants:
+        v = variants.pop(0)
+        hit = next(((a, b) for a, b in pairs if a in v and b in v), None)
+        if hit is None:
+            if v not in done:
+                done.append(v)
+            continue
+        a, b = hit
+        variants.append(tuple(c for c in v if c != b))
+        variants.append(tuple(c for c in v if c != a))
+    # drop variants that are subsets of another (they can only score less)
+    return [v for v in done if not any(set(v) < set(w) for w in done)]
+
+
+# --------------------------------------------------------------------------- category model
+@dataclass(frozen=True)
+class CategoryModel:
+    """What the list and instance stages need, all keyed by list token (fine category)."""
+
+    fine: bool
+    #: p[room_type][token] from L-LDA (fixtures included, they are never listed).
+    p: Mapping[str, Mapping[str, float]]
+    #: scores[room_type][token] on 1..5.
+    scores: Mapping[str, Mapping[str, float]]
+    #: count_max[room_type][token] = n(c, t).
+    count_max: Mapping[str, Mapping[str, int]]
+    #: lists[room_type] = the split variants (ranked categories).
+    lists: Mapping[str, tuple[tuple[str, ...], ...]]
+    #: list token -> coarse category of cpscene.vocab.CATEGORIES.
+    coarse: Mapping[str, str]
+    substitutes: tuple[Substitute, ...] = ()
+    score_threshold: float = 2.5
+    multilabel: str = "sum"
+    #: which similarity found the substitutes (glove | ppmi_svd_siblings | none).
+    similarity_method: str = "glove"
+
+    def score(self, category: str, label: str) -> float:
+        return float(self.scores.get(label, {}).get(category, 1.0))
+
+    def prob(self, category: str, label: str) -> float:
+        return float(self.p.get(label, {}).get(category, 0.0))
+
+    def theta_min(self, category: str, labels: Sequence[str], categories: Sequence[str] | None = None) -> int:
+        """1 when the category's knowledge score exceeds the threshold for any label and it is
+        the representative of its coarse category: the most probable of the coarse category's
+        tokens in ``categories`` (the room's list; default all tokens), so that a list with
+        dining_table_small and dining_table_large requires one dining table, not two."""
+        if not any(self.score(category, lab) > self.score_threshold for lab in labels):
+            return 0
+        base = self.coarse.get(category, category)
+        pool = [c for c in (categories if categories is not None else self.coarse) if self.coarse.get(c, c) == base]
+        if category not in pool:
+            pool.append(category)
+        rep = max(pool, key=lambda c: (sum(self.prob(c, lab) for lab in labels), c))
+        return int(rep == category)
+
+    def theta_max(self, category: str, labels: Sequence[str]) -> int:
+        """The largest count prior over the room's labels (at least 1)."""
+        n = max((int(self.count_max.get(lab, {}).get(category, 0)) for lab in labels), default=0)
+        return max(1, n, self.theta_min(category, labels))
+
+    def expectation(self, categories: Sequence[str], labels: Sequence[str]) -> float:
+        """E(L, R) = sum_c sum_l p(c | l) s(c, l); divided by |labels| when normalised."""
+        labs = [lab for lab in labels if lab in self.p]
+        total = sum(self.prob(c, lab) * self.score(c, lab) for c in set(categories) for lab in labs)
+        if self.multilabel == "normalised" and labs:
+            total /= len(labs)
+        return total
+
+    def room_p(self, labels: Sequence[str]) -> dict[str, float]:
+        out: dict[str, float] = defaultdict(float)
+        labs = [lab for lab in labels if lab in self.p]
+        for lab in labs:
+            for c, v in self.p[lab].items():
+                out[c] += v
+        if self.multilabel == "normalised" and labs:
+            out = defaultdict(float, {c: v / len(labs) for c, v in out.items()})
+        return dict(out)
+
+    def tokens_of(self, category: str) -> tuple[str, ...]:
+        """List tokens that belong to coarse ``category`` (or the token itself)."""
+        return tuple(sorted(t for t, c in self.coarse.items() if c == category or t == category))
+
+
+def coarse_map(corpus: Corpus) -> dict[str, str]:
+    out: dict[str, str] = {}
+    for d in corpus:
+        for o in d.objects:
+            out.setdefault(o.fine_category, o.category)
+            out.setdefault(o.category, o.category)
+    return out
+
+
+def candidate_list(
+    table: TopicTable, scores: Mapping[str, Mapping[str, float]], coarse: Mapping[str, str],
+    room_type: str, params: ListParams,
+) -> list[str]:
+    """Recommendable tokens with p >= min_probability and s >= MIN_LIST_SCORE, ranked by
+    p * s, at most max_categories."""
+    p = table.p.get(room_type, {})
+    cands = [
+        (p[t] * scores.get(room_type, {}).get(t, 1.0), t) for t in p
+        if t not in FIXTURES and coarse.get(t, t) in CATEGORIES and p[t] >= params.min_probability
+        and scores.get(room_type, {}).get(t, 1.0) >= MIN_LIST_SCORE
+    ]
+    cands.sort(key=lambda x: (-x[0], x[1]))
+    return [t for _, t in cands[: params.max_categories]]
+
+
+def build_category_model(
+    corpus: Corpus, annotations: Mapping[str, Mapping[str, Any]], params: ListParams | None = None,
+    h: HParams | None = None, fine: bool = FINE_LISTS, table: TopicTable | None = None,
+) -> CategoryModel:
+    params = params or ListParams()
+    h = h or HParams()
+    if table is None:
+        table, _ = fit(corpus, fine=fine)
+    coarse = coarse_map(corpus)
+    tokens = sorted({t for t in coarse if coarse[t] in CATEGORIES})
+    coarse_scores = knowledge_scores(corpus, annotations, sorted(set(coarse.values())))
+    scores = {t: {tok: coarse_scores[t].get(coarse[tok], 1.0) for tok in tokens} for t in coarse_scores}
+    counts = count_priors(corpus, fine=fine)
+    co = cooccurrence(corpus, fine=fine)
+    rec = [t for t in tokens if t in co.tokens]
+    subs, method = substitutes(similarities(co, rec), params, coarse)
+    lists: dict[str, tuple[tuple[str, ...], ...]] = {}
+    for t in ROOM_TYPES:
+        if t not in table.p:
+            continue
+        base = candidate_list(table, scores, coarse, t, params)
+        lists[t] = tuple(split_list(base, subs))
+    return CategoryModel(
+        fine=fine, p=table.p, scores=scores, count_max=counts, lists=lists, coarse=coarse,
+        substitutes=tuple(subs), score_threshold=h.score_threshold, multilabel=h.multilabel,
+        similarity_method=method,
+    )
+
+
+@lru_cache(maxsize=8)
+def _packaged_model(params: ListParams, h: HParams, fine: bool) -> CategoryModel:
+    return build_category_model(
+        load_corpus(), load_annotations(), params, h, fine, table=topic_table(fine)
+    )
+
+
+def category_model(formulation: Formulation | None = None, fine: bool = FINE_LISTS) -> CategoryModel:
+    """The category model of the packaged data for ``formulation`` (cached)."""
+    f = formulation or Formulation()
+    return _packaged_model(f.lists, f.h, fine)
+
+
+# --------------------------------------------------------------------------- list problem
+def room_options(
+    model: CategoryModel, labels: Sequence[str], required: Sequence[str] = (), forbidden: Sequence[str] = (),
+) -> tuple[ListOption, ...]:
+    """The cartesian product of the labels' variants, with required/forbidden applied."""
+    labs = [lab for lab in labels if lab in model.lists]
+    if not labs:
+        raise InputError(f"no category list for room labels {list(labels)}")
+    banned = set(forbidden)
+    opts: dict[frozenset[str], ListOption] = {}
+    for combo_idx in itertools.product(*(range(len(model.lists[lab])) for lab in labs)):
+        cats: list[str] = []
+        for lab, k in zip(labs, combo_idx, strict=True):
+            for c in model.lists[lab][k]:
+                if c not in cats:
+                    cats.append(c)
+        cats = [c for c in cats if c not in banned and model.coarse.get(c, c) not in banned]
+        for r in required:
+            if any(c == r or model.coarse.get(c, c) == r for c in cats):
+                continue
+            toks = [t for t in model.tokens_of(r) if t not in banned] or [r]
+            best = max(toks, key=lambda t: (sum(model.prob(t, lab) for lab in labs), t))
+            cats.append(best)
+        key = frozenset(cats)
+        oid = "+".join(f"{lab}.{k}" for lab, k in zip(labs, combo_idx, strict=True))
+        opt = ListOption(id=oid, categories=tuple(cats), score=model.expectation(cats, labs))
+        if key not in opts:
+            opts[key] = opt
+    return tuple(opts.values())
+
+
+def build_list_problem(
+    house: House, formulation: Formulation | None = None, model: CategoryModel | None = None
+) -> ListProblem:
+    """One :class:`ListRoom` per house room, its options from the category model."""
+    f = formulation or Formulation()
+    m = model or category_model(f)
+    rooms = []
+    for r in house.rooms:
+        try:
+            opts = room_options(m, r.labels, r.required, r.forbidden)
+        except InputError as exc:
+            raise InputError(str(exc), f"room {r.id}") from exc
+        rooms.append(ListRoom(room_id=r.id, labels=tuple(r.labels), options=opts))
+    return ListProblem(name=house.name, rooms=tuple(rooms), formulation=f)
+
+
+# --------------------------------------------------------------------------- evaluation
+def jaccard_distance(a: Sequence[str], b: Sequence[str]) -> float:
+    sa, sb = set(a), set(b)
+    union = sa | sb
+    return 1.0 - len(sa & sb) / len(union) if union else 0.0
+
+
+def label_pairs(lp: ListProblem) -> list[tuple[int, int]]:
+    """Index pairs of rooms that share at least one label."""
+    return [
+        (i, j) for i, j in itertools.combinations(range(len(lp.rooms)), 2)
+        if set(lp.rooms[i].labels) & set(lp.rooms[j].labels)
+    ]
+
+
+def repeated_rooms(lp: ListProblem) -> set[int]:
+    return {k for pair in label_pairs(lp) for k in pair}
+
+
+def _option(room: ListRoom, option_id: str) -> ListOption:
+    for o in room.options:
+        if o.id == option_id:
+            return o
+    raise InputError(f"unknown option {option_id!r}", f"room {room.room_id}")
+
+
+def evaluate_lists(lp: ListProblem, choice: Mapping[str, str]) -> dict[str, float]:
+    """Exact H1, H2 and H = H1 + lambda * H2 (floats) of a choice {room_id: option_id}."""
+    lam = lp.formulation.weights.lam
+    chosen = []
+    for r in lp.rooms:
+        if r.room_id not in choice:
+            raise InputError("no option chosen", f"room {r.room_id}")
+        chosen.append(_option(r, choice[r.room_id]))
+    if lp.formulation.h.h2 == "paper":
+        rep = repeated_rooms(lp)
+        h1 = sum(o.score for k, o in enumerate(chosen) if k not in rep)
+        h2 = sum(o.score for k, o in enumerate(chosen) if k in rep)
+    else:
+        h1 = sum(o.score for o in chosen)
+        h2 = sum(jaccard_distance(chosen[i].categories, chosen[j].categories) for i, j in label_pairs(lp))
+    return {"H1": h1, "H2": h2, "H": h1 + lam * h2, "lambda": lam}
+
+
+def integer_coefficients(
+    lp: ListProblem,
+) -> tuple[list[list[int]], dict[tuple[int, int], list[list[int]]]]:
+    """Objective coefficients in integer units (``h.resolution`` per 1.0 of H): per room and
+    option, and per label-sharing room pair and option pair. CP-SAT and the enumerator use
+    exactly these."""
+    res = lp.formulation.h.resolution
+    lam = lp.formulation.weights.lam
+    paper = lp.formulation.h.h2 == "paper"
+    rep = repeated_rooms(lp)
+    unary = [
+        [round(res * (lam if paper and k in rep else 1.0) * o.score) for o in r.options]
+        for k, r in enumerate(lp.rooms)
+    ]
+    pairwise: dict[tuple[int, int], list[list[int]]] = {}
+    if not paper:
+        for i, j in label_pairs(lp):
+            pairwise[(i, j)] = [
+                [round(res * lam * jaccard_distance(a.categories, b.categories)) for b in lp.rooms[j].options]
+                for a in lp.rooms[i].options
+            ]
+    return unary, pairwise
+
+
+def integer_objective(lp: ListProblem, choice: Mapping[str, str]) -> int:
+    unary, pairwise = integer_coefficients(lp)
+    idx = [[o.id for o in r.options].index(choice[r.room_id]) for r in lp.rooms]
+    total = sum(unary[k][idx[k]] for k in range(len(lp.rooms)))
+    total += sum(tab[idx[i]][idx[j]] for (i, j), tab in pairwise.items())
+    return total
+
+
+def enumerate_lists(lp: ListProblem) -> tuple[dict[str, str], int]:
+    """Exhaustive optimum of the integer objective (ties: first in enumeration order)."""
+    for r in lp.rooms:
+        if not r.options:
+            raise InfeasibleError("no list option", [f"room {r.room_id} has no candidate list"])
+    best: tuple[dict[str, str], int] | None = None
+    for combo in itertools.product(*(r.options for r in lp.rooms)):
+        choice = {r.room_id: o.id for r, o in zip(lp.rooms, combo, strict=True)}
+        val = integer_objective(lp, choice)
+        if best is None or val > best[1]:
+            best = (choice, val)
+    assert best is not None
+    return best
+
+
+def split_report(model: CategoryModel) -> dict[str, Any]:
+    """The variants per room type and the substitute pairs (for docs and the CLI)."""
+    return {
+        "similarity_method": model.similarity_method,
+        "substitutes": [
+            {"a": s.a, "b": s.b, "cosine": s.cosine, "cooccurrence": s.cooccurrence, "ppmi_svd_cosine": s.ppmi_svd_cosine}
+            for s in model.substitutes
+        ],
+        "lists": {t: [list(v) for v in vs] for t, vs in model.lists.items()},
+    }
+
+
+__all__ = [
+    "FINE_LISTS",
+    "CategoryModel",
+    "Cooccurrence",
+    "Substitute",
+    "build_category_model",
+    "build_list_problem",
+    "candidate_list",
+    "category_model",
+    "cooccurrence",
+    "cosine_matrix",
+    "enumerate_lists",
+    "evaluate_lists",
+    "glove",
+    "integer_coefficients",
+    "integer_objective",
+    "jaccard_distance",
+    "label_pairs",
+    "ppmi_svd",
+    "room_options",
+    "similarities",
+    "split_list",
+    "split_report",
+]
