@@ -116,36 +116,39 @@ class Evaluation:
 
 
 # ------------------------------------------------------------------ colours
-def colour_distance(a: tuple[float, float, float], b: tuple[float, float, float], form: Formulation) -> float:
-    """M(t, u) = w_h dh^2 + w_s ds^2 + w_v dv^2 on HSV in [0, 1] (hue circular or linear)."""
+def colour_distance(a: Colour, b: Colour, form: Formulation) -> float:
+    """M(t, u) of two colours under ``form.g3``.
+
+    ``distance = "hsv"``: ``w_h dh^2 + w_s ds^2 + w_v dv^2`` on HSV in [0, 1], hue circular
+    or linear (``cpscene.style.colour_distance``); ``"ciede2000"``: ``(Delta E00 / 100)^2`` on
+    CIELAB (``cpscene.style.ciede2000``, colour-science).
+    """
+    from cpscene import style
+
     g3 = form.g3
-    if g3.distance != "hsv":
-        raise InputError(
-            f"g3.distance = {g3.distance!r} is not supported by the verifier (only 'hsv' is specified "
-            "in docs/formulation.md)",
-            "g3.distance",
-        )
-    dh = abs(a[0] - b[0])
-    if g3.hue == "circular":
-        dh = min(dh, 1.0 - dh)
-    ds = a[1] - b[1]
-    dv = a[2] - b[2]
-    wh, ws, wv = g3.w
-    return wh * dh * dh + ws * ds * ds + wv * dv * dv
+    if g3.distance == "ciede2000":
+        return (style.ciede2000(a.lab, b.lab) / 100.0) ** 2
+    return style.colour_distance(a.hsv, b.hsv, g3.w, g3.hue)
 
 
 def max_colour_distance(form: Formulation) -> float:
-    """M_max: the distance used for every target colour of a room without any used colour."""
+    """M_max: the distance of every target colour of a room without any used colour.
+
+    hsv: ``w_h * (0.25 circular | 1 linear) + w_s + w_v`` (the largest value M can take);
+    ciede2000: 1.0 (Delta E00 = 100, black against white).
+    """
+    if form.g3.distance == "ciede2000":
+        return 1.0
     wh, ws, wv = form.g3.w
     return wh * (0.25 if form.g3.hue == "circular" else 1.0) + ws + wv
 
 
 def palette_distances(
-    targets: tuple[Colour, ...], used: list[tuple[float, float, float]], form: Formulation
+    targets: tuple[Colour, ...], used: list[Colour], form: Formulation
 ) -> tuple[tuple[float, ...], float]:
-    """(d_it per target, D_i) for a room's target palette and used HSV colours."""
+    """(d_it per target, D_i) for a room's target palette and its used colours."""
     if used:
-        d = tuple(min(colour_distance(t.hsv, u, form) for u in used) for t in targets)
+        d = tuple(min(colour_distance(t, u, form) for u in used) for t in targets)
     else:
         m = max_colour_distance(form)
         d = tuple(m for _ in targets)
@@ -239,7 +242,7 @@ def evaluate_room(room: RoomProblem, scene: RoomScene | None, form: Formulation)
     finishes = _finish_index(room)
     area_sum = 0.0
     chosen: dict[str, tuple[int, InstanceOption | None, Mapping[str, str]]] = {}
-    used: dict[str, tuple[float, float, float]] = {}
+    used: dict[str, Colour] = {}
     for slot in room.categories:
         c = slot.category
         found = placements.get(c)
@@ -293,7 +296,7 @@ def evaluate_room(room: RoomProblem, scene: RoomScene | None, form: Formulation)
                 bad("finish_wrong_class", f"{c!r}: finish {fname!r} is of class {f.cls!r}, not {k!r}")
             src = next((x for x in room.finishes.get(k, ()) if x.name == fname), f)
             if src is not None and (inst is None or k in inst.classes):
-                used[src.name] = src.colour.hsv
+                used[src.name] = src.colour
         chosen[c] = (theta, inst, p.finishes)
 
     for c in room.required:
@@ -326,7 +329,8 @@ def evaluate_room(room: RoomProblem, scene: RoomScene | None, form: Formulation)
     names = tuple(sorted(used))
     colours = [used[n] for n in names]
     d, total = palette_distances(room.target_palette, colours, form)
-    return RoomParts(occupation, sq, g2, pair_costs, d, total, names, tuple(colours), tuple(vio))
+    hsv = tuple(c.hsv for c in colours)
+    return RoomParts(occupation, sq, g2, pair_costs, d, total, names, hsv, tuple(vio))
 
 
 def combine(problem: Problem, parts: list[RoomParts], extra: tuple[Violation, ...] = ()) -> Evaluation:

@@ -1,0 +1,120 @@
+"""``cpscene verify HOUSE_OR_PROBLEM.json SCENE.json [--formulation F] [--json]``.
+
+Re-scores a scene with the exact objective of ``docs/formulation.md`` and lists every violated
+hard constraint. The first file is either a prepared Problem JSON (``Problem.to_json_dict``;
+recognised by ``rooms`` whose entries have ``categories``) or a house file, from which the
+problem of the scene's lists is rebuilt (``cpscene.prepare.build_problem_for_scene``).
+
+Exit code: 0 when the scene is feasible, 3 when it violates a hard constraint, 2 for bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import Any
+
+from cpscene.errors import InputError
+
+EXIT_VIOLATIONS = 3
+
+
+def register(subparsers: Any) -> None:
+    p = subparsers.add_parser(
+        "verify",
+        help="score a scene exactly and check its hard constraints",
+        description="Score SCENE.json with the exact objective G (docs/formulation.md) and list "
+        "every violated hard constraint. Exit code 0: feasible; 3: violations.",
+    )
+    p.add_argument("problem", metavar="HOUSE_OR_PROBLEM.json", help="a house file or a prepared problem JSON")
+    p.add_argument("scene", metavar="SCENE.json", help="the scene to verify")
+    p.add_argument("--formulation", "-f", default=None,
+                   help="formulation name or .toml path (default: the problem's own, or cpscene)")
+    p.add_argument("--json", action="store_true", help="print the evaluation as JSON")
+    p.set_defaults(func=run)
+
+
+def _read_json(path: str) -> Any:
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except OSError as exc:
+        raise InputError(f"cannot read file: {exc.strerror}", path) from exc
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise InputError(f"not valid JSON: {exc}", path) from exc
+
+
+def is_problem_json(data: Any) -> bool:
+    rooms = data.get("rooms") if isinstance(data, dict) else None
+    return isinstance(rooms, list) and bool(rooms) and all(isinstance(r, dict) and "categories" in r for r in rooms)
+
+
+def load_problem_and_scene(problem_path: str, scene_path: str, formulation: str | None) -> tuple[Any, Any]:
+    import dataclasses
+
+    from cpscene.formulation import load_formulation
+    from cpscene.problem import Problem
+    from cpscene.scene import Scene
+
+    scene_data = _read_json(scene_path)
+    try:
+        scene = Scene.from_json_dict(scene_data)
+    except (KeyError, TypeError, ValueError, AttributeError) as exc:
+        raise InputError(f"not a scene JSON ({type(exc).__name__}: {exc})", scene_path) from exc
+    data = _read_json(problem_path)
+    if is_problem_json(data):
+        try:
+            problem = Problem.from_json_dict(data)
+        except (KeyError, TypeError, ValueError, AttributeError) as exc:
+            raise InputError(f"not a problem JSON ({type(exc).__name__}: {exc})", problem_path) from exc
+        if formulation is not None:
+            problem = dataclasses.replace(problem, formulation=load_formulation(formulation))
+        return problem, scene
+    try:
+        from cpscene.prepare import build_problem_for_scene
+    except ImportError as exc:
+        raise InputError(
+            "verifying against a house file needs cpscene.prepare.build_problem_for_scene, which is "
+            "not available in this build; pass a prepared problem JSON instead",
+            problem_path,
+        ) from exc
+    from cpscene.house import load_house
+
+    house = load_house(problem_path)
+    problem = build_problem_for_scene(house, scene, load_formulation(formulation), style=None)
+    return problem, scene
+
+
+def format_evaluation(ev: Any) -> str:
+    lines = [f"G = {ev.g:.9g}   ({'feasible' if ev.feasible else 'INFEASIBLE'}, formulation {ev.formulation})"]
+    t = ev.terms
+    for k in ("1", "2", "3"):
+        lines.append(f"  G{k} = {t['G' + k]:.9g}   mu{k}*G{k} = {t[f'mu{k}*G{k}']:.9g}")
+    lines.append("rooms:")
+    for rid, r in ev.rooms.items():
+        g3 = "-" if r.g3 is None else f"{r.g3:.6g}"
+        lines.append(
+            f"  {rid}: occupation {r.occupation:.4f} (deviation {r.deviation:+.4f}) g1 {r.g1:.6g} | "
+            f"g2 {r.g2:.6g} | D {r.palette_distance:.6g} g3 {g3} | colours {', '.join(r.used_finishes) or '-'}"
+        )
+    if ev.violations:
+        lines.append(f"violations ({len(ev.violations)}):")
+        for v in ev.violations:
+            lines.append(f"  {v.room_id}: {v.code}: {v.message}")
+    else:
+        lines.append("violations: none")
+    return "\n".join(lines)
+
+
+def run(args: argparse.Namespace) -> int:
+    from cpscene.verify import evaluate
+
+    problem, scene = load_problem_and_scene(args.problem, args.scene, args.formulation)
+    ev = evaluate(problem, scene)
+    if args.json:
+        print(json.dumps(ev.to_json_dict(), indent=2, sort_keys=True))
+    else:
+        print(format_evaluation(ev))
+    return 0 if ev.feasible else EXIT_VIOLATIONS
