@@ -189,7 +189,7 @@ def _build(cls: type, data: Any, where: str) -> Any:
 
 def _coerce(tp: Any, value: Any, where: str) -> Any:
     origin = get_origin(tp)
-    if dataclasses.is_dataclass(tp):
+    if isinstance(tp, type) and dataclasses.is_dataclass(tp):
         return _build(tp, value, where)
     if origin is Literal:
         allowed = get_args(tp)
@@ -197,10 +197,10 @@ def _coerce(tp: Any, value: Any, where: str) -> Any:
             raise InputError(f"{value!r} is not one of {', '.join(map(repr, allowed))}", where)
         return value
     if origin in (typing.Union, types.UnionType):
-        args = [a for a in get_args(tp) if a is not type(None)]
+        members = [a for a in get_args(tp) if a is not type(None)]
         if value is None or (isinstance(value, str) and value.lower() == "none"):
             return None
-        return _coerce(args[0], value, where)
+        return _coerce(members[0], value, where)
     if origin is tuple:
         args = get_args(tp)
         if not isinstance(value, list | tuple) or len(value) != len(args):
