@@ -1,0 +1,386 @@
+"""Dispatchers: run queued jobs in local worker processes or on a Dask cluster.
+
+A dispatcher is a thread in the server process. Each tick it reaps finished solves, enforces
+cancel requests and deadlines, and starts queued jobs (FIFO) while fewer than
+``config.workers`` run. All state lives in the :class:`~cpscene.service.store.JobStore`, so
+a dispatcher can die with the server at any moment; :meth:`JobStore.recover` at start-up
+re-queues what was running.
+
+Escalation for a running job (local): cancel flag (the worker polls it and stops the search
+keeping its incumbent) -> SIGTERM after ``cancel_grace_s`` -> SIGKILL after ``term_grace_s``.
+A solve still running at ``time_limit_s + kill_grace_s`` gets SIGTERM then SIGKILL and ends
+``failed`` with its best incumbent kept. A worker that dies without writing its result
+(a crash, a signal) ends ``failed`` with its exit status and the tail of its stderr.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from dataclasses import dataclass, field
+from typing import IO, Any
+
+from cpscene.errors import CpsceneError
+from cpscene.log import logger
+from cpscene.service.config import ServiceConfig
+from cpscene.service.runner import run_request
+from cpscene.service.store import JobStore
+
+STDERR_TAIL = 2000
+
+
+@dataclass
+class _Running:
+    job_id: str
+    attempt: int
+    started: float
+    deadline: float
+    proc: subprocess.Popen[bytes] | None = None
+    stderr: IO[bytes] | None = None
+    future: Any = None
+    cancel_seen: float | None = None
+    term_sent: float | None = None
+    reason: str | None = None
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+class Dispatcher:
+    """Base: the loop, recovery and the bookkeeping shared by both engines."""
+
+    engine = "base"
+
+    def __init__(self, store: JobStore, config: ServiceConfig) -> None:
+        self.store = store
+        self.config = config
+        self.running: dict[str, _Running] = {}
+        self._wake = threading.Event()
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self.last_tick = 0.0
+
+    def start(self) -> None:
+        for job_id, status in self.store.recover(self.config.max_attempts):
+            logger.warning("job %s was running when the server stopped: now %s", job_id, status)
+        self._thread = threading.Thread(target=self._loop, name="cpscene-dispatch", daemon=True)
+        self._thread.start()
+
+    def wake(self) -> None:
+        self._wake.set()
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._wake.set()
+        if self._thread is not None:
+            self._thread.join(timeout=10)
+        self.shutdown()
+
+    def alive(self) -> bool:
+        return self._thread is not None and self._thread.is_alive()
+
+    def _loop(self) -> None:
+        while not self._stop.is_set():
+            try:
+                self.tick()
+            except Exception:  # noqa: BLE001 - the loop must survive anything
+                logger.exception("dispatcher tick failed")
+            self.last_tick = time.time()
+            self._wake.wait(self.config.poll_s)
+            self._wake.clear()
+
+    def tick(self) -> None:
+        for run in list(self.running.values()):
+            if self.reap(run):
+                del self.running[run.job_id]
+                continue
+            self.enforce(run)
+        free = self.config.workers - len(self.running)
+        if free > 0:
+            for job in self.store.queued(free):
+                attempt = self.store.start(job["id"], self.engine)
+                if attempt is None:
+                    continue
+                now = time.monotonic()
+                run = _Running(job["id"], attempt, now,
+                               now + float(job["time_limit_s"]) + self.config.kill_grace_s)
+                try:
+                    self.launch(run)
+                except Exception as exc:  # noqa: BLE001
+                    logger.exception("cannot start job %s", job["id"])
+                    self.store.finish(job["id"], attempt, "failed", error=f"cannot start the solve: {exc}")
+                    continue
+                self.running[run.job_id] = run
+
+    # engine hooks
+    def launch(self, run: _Running) -> None:
+        raise NotImplementedError
+
+    def reap(self, run: _Running) -> bool:
+        raise NotImplementedError
+
+    def enforce(self, run: _Running) -> None:
+        raise NotImplementedError
+
+    def shutdown(self) -> None:
+        pass
+
+
+class LocalDispatcher(Dispatcher):
+    """Each solve in its own ``python -m cpscene.service.worker`` process."""
+
+    engine = "local"
+
+    def launch(self, run: _Running) -> None:
+        cmd = [sys.executable, "-m", "cpscene.service.worker", run.job_id,
+               str(self.store.path), str(run.attempt), "--parent", str(os.getpid())]
+        if self.config.style_root is not None:
+            cmd += ["--style-root", str(self.config.style_root)]
+        run.stderr = tempfile.TemporaryFile(prefix="cpscene-worker-")  # noqa: SIM115 - closed in reap
+        run.proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                                    stderr=run.stderr)
+        self.store.set_worker(run.job_id, run.attempt, f"pid:{run.proc.pid}")
+        logger.info("job %s attempt %d: worker pid %d", run.job_id, run.attempt, run.proc.pid)
+
+    def _stderr_tail(self, run: _Running) -> str:
+        if run.stderr is None:
+            return ""
+        try:
+            run.stderr.seek(0, os.SEEK_END)
+            size = run.stderr.tell()
+            run.stderr.seek(max(0, size - STDERR_TAIL))
+            text = run.stderr.read().decode("utf-8", "replace").strip()
+        finally:
+            run.stderr.close()
+        return text
+
+    def reap(self, run: _Running) -> bool:
+        assert run.proc is not None
+        code = run.proc.poll()
+        if code is None:
+            return False
+        tail = self._stderr_tail(run)
+        job = self.store.get(run.job_id)
+        if job is None or job["status"] != "running" or int(job["attempts"]) != run.attempt:
+            return True  # the worker wrote its result (or the job is gone)
+        how = f"signal {-code}" if code < 0 else f"exit code {code}"
+        if job["cancel_requested"]:
+            self.store.finish(run.job_id, run.attempt, "cancelled",
+                              error=None if code == 0 else f"worker stopped by {how}")
+        elif run.reason == "deadline":
+            self.store.finish(run.job_id, run.attempt, "failed",
+                              error=f"killed ({how}) after exceeding time_limit_s + "
+                                    f"{self.config.kill_grace_s:g} s grace; best incumbent kept")
+        else:
+            msg = f"the worker process died ({how}) without a result; best incumbent kept"
+            if tail:
+                msg += f"; stderr tail: {tail[-500:]}"
+            self.store.finish(run.job_id, run.attempt, "failed", error=msg)
+        return True
+
+    def _signal(self, run: _Running, sig: int) -> None:
+        assert run.proc is not None
+        with contextlib.suppress(ProcessLookupError):
+            run.proc.send_signal(sig)
+
+    def enforce(self, run: _Running) -> None:
+        now = time.monotonic()
+        job = self.store.get(run.job_id)
+        if job is None:  # deleted: no one wants the answer
+            self._signal(run, signal.SIGKILL)
+            return
+        if job["cancel_requested"] and run.cancel_seen is None:
+            run.cancel_seen = now
+        if run.term_sent is None:
+            if run.cancel_seen is not None and now - run.cancel_seen > self.config.cancel_grace_s:
+                run.reason = run.reason or "cancel"
+                run.term_sent = now
+                self._signal(run, signal.SIGTERM)
+            elif now > run.deadline:
+                run.reason = "deadline"
+                run.term_sent = now
+                logger.warning("job %s exceeded its deadline: SIGTERM", run.job_id)
+                self._signal(run, signal.SIGTERM)
+        elif now - run.term_sent > self.config.term_grace_s:
+            self._signal(run, signal.SIGKILL)
+
+    def shutdown(self) -> None:
+        # the jobs stay 'running' in the store and are re-queued at the next start
+        for run in self.running.values():
+            if run.proc is not None and run.proc.poll() is None:
+                self._signal(run, signal.SIGKILL)
+                run.proc.wait(timeout=5)
+        self.running.clear()
+
+
+# ----------------------------------------------------------------------------- Dask
+
+def _queue_name(job_id: str) -> str:
+    return f"cpscene-incumbents-{job_id}"
+
+
+def _event_name(job_id: str) -> str:
+    return f"cpscene-cancel-{job_id}"
+
+
+def run_job(request: dict[str, Any], job_id: str | None = None, stream: bool = False) -> dict[str, Any]:
+    """Solve one validated request; the Dask task (also usable directly).
+
+    Returns ``{"status": "succeeded"|"failed"|"cancelled", "result": Result JSON or None,
+    "error": str or None, "incumbents": [...], "elapsed_s": float}``. With ``stream`` (inside a
+    Dask task, with ``job_id``), incumbents are also put on the distributed Queue
+    ``cpscene-incumbents-<job_id>`` and the distributed Event ``cpscene-cancel-<job_id>`` stops
+    the search, keeping the incumbent.
+    """
+    t0 = time.monotonic()
+    incumbents: list[dict[str, Any]] = []
+    stop = threading.Event()
+    queue = event = None
+    if stream and job_id:
+        from distributed import Event, Queue, get_client
+
+        client = get_client()
+        queue = Queue(_queue_name(job_id), client=client)
+        event = Event(_event_name(job_id), client=client)
+
+        def poll() -> None:
+            while not stop.is_set():
+                try:
+                    if event.is_set():
+                        stop.set()
+                        return
+                except Exception:  # noqa: BLE001
+                    return
+                stop.wait(0.25)
+
+        threading.Thread(target=poll, name="cancel-poll", daemon=True).start()
+
+    def on_incumbent(inc: dict[str, Any]) -> None:
+        incumbents.append(inc)
+        if queue is not None:
+            try:
+                queue.put(inc)
+            except Exception:  # noqa: BLE001 - streaming is best effort
+                logger.debug("cannot stream an incumbent", exc_info=True)
+
+    out: dict[str, Any] = {"status": "succeeded", "result": None, "error": None}
+    try:
+        out["result"] = run_request(request, on_incumbent, stop)
+        if event is not None and event.is_set():
+            out["status"] = "cancelled"
+    except CpsceneError as exc:
+        out.update(status="failed", error=f"{type(exc).__name__}: {exc}")
+    except Exception as exc:  # noqa: BLE001
+        out.update(status="failed", error=f"internal error: {type(exc).__name__}: {exc}")
+    finally:
+        stop.set()
+    out["incumbents"] = incumbents
+    out["elapsed_s"] = time.monotonic() - t0
+    return out
+
+
+class DaskDispatcher(Dispatcher):
+    """Jobs go to a Dask distributed scheduler as ``run_job`` tasks."""
+
+    engine = "dask"
+
+    def __init__(self, store: JobStore, config: ServiceConfig) -> None:
+        super().__init__(store, config)
+        from distributed import Client
+
+        assert config.scheduler is not None
+        self.client = Client(config.scheduler, timeout=30)
+
+    def launch(self, run: _Running) -> None:
+        from distributed import Event, Queue
+
+        request = self.store.request(run.job_id)
+        run.extra["queue"] = Queue(_queue_name(run.job_id), client=self.client)
+        run.extra["event"] = Event(_event_name(run.job_id), client=self.client)
+        run.extra["event"].clear()
+        run.future = self.client.submit(run_job, request, run.job_id, True, pure=False,
+                                        key=f"cpscene-{run.job_id}-{run.attempt}")
+        self.store.set_worker(run.job_id, run.attempt, f"dask:{run.future.key}")
+
+    def _drain(self, run: _Running) -> int:
+        n = 0
+        try:
+            items = run.extra["queue"].get(batch=True)
+        except Exception:  # noqa: BLE001
+            return 0
+        for inc in items or []:
+            self.store.add_incumbent(run.job_id, run.attempt, inc)
+            n += 1
+        run.extra["streamed"] = run.extra.get("streamed", 0) + n
+        return n
+
+    def reap(self, run: _Running) -> bool:
+        self._drain(run)
+        fut = run.future
+        if not fut.done():
+            return False
+        job = self.store.get(run.job_id)
+        try:
+            out = fut.result()
+        except Exception as exc:  # noqa: BLE001 - a lost worker, a cancelled future
+            out = {"status": "failed", "result": None, "incumbents": [],
+                   "error": f"the Dask task failed: {type(exc).__name__}: {exc}"}
+        if job is not None and job["status"] == "running":
+            if not run.extra.get("streamed"):
+                for inc in out.get("incumbents") or []:
+                    self.store.add_incumbent(run.job_id, run.attempt, inc)
+            status = out["status"]
+            if job["cancel_requested"]:
+                status = "cancelled"
+            elif run.reason == "deadline":
+                status = "failed"
+                out["error"] = (f"stopped after exceeding time_limit_s + {self.config.kill_grace_s:g} s "
+                                "grace; best incumbent kept")
+            self.store.finish(run.job_id, run.attempt, status, result=out.get("result"),
+                              error=out.get("error"))
+        self._cleanup(run)
+        return True
+
+    def _cleanup(self, run: _Running) -> None:
+        for key in ("queue",):
+            with contextlib.suppress(Exception):
+                run.extra[key].close()
+
+    def enforce(self, run: _Running) -> None:
+        now = time.monotonic()
+        job = self.store.get(run.job_id)
+        if job is None:
+            run.extra["event"].set()
+            run.future.cancel()
+            return
+        if job["cancel_requested"] and run.cancel_seen is None:
+            run.cancel_seen = now
+            run.extra["event"].set()
+        if run.term_sent is None:
+            if run.cancel_seen is not None and now - run.cancel_seen > self.config.cancel_grace_s:
+                run.term_sent = now
+                run.future.cancel()
+            elif now > run.deadline:
+                run.reason = "deadline"
+                run.term_sent = now
+                run.extra["event"].set()
+        elif now - run.term_sent > self.config.term_grace_s:
+            run.future.cancel()
+
+    def shutdown(self) -> None:
+        for run in self.running.values():
+            with contextlib.suppress(Exception):
+                run.future.cancel()
+        self.running.clear()
+        self.client.close()
+
+
+def make_dispatcher(store: JobStore, config: ServiceConfig) -> Dispatcher:
+    return DaskDispatcher(store, config) if config.scheduler else LocalDispatcher(store, config)
+
+
+__all__ = ["DaskDispatcher", "Dispatcher", "LocalDispatcher", "make_dispatcher", "run_job"]
