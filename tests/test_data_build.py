@@ -7,6 +7,7 @@ import json
 import os
 import tempfile
 import zipfile
+from collections.abc import Mapping
 from pathlib import Path
 
 import pytest
@@ -14,10 +15,10 @@ import pytest
 from cpscene.data import build as B
 from cpscene.errors import DataError
 
-MINIMAL = {name: {} for name in B.SOURCE_FILES}
+MINIMAL: dict[str, dict[str, object]] = {name: {} for name in B.SOURCE_FILES}
 
 
-def _wheel(path: Path, files: dict[str, bytes | str] | None = None, licence: bool = True) -> Path:
+def _wheel(path: Path, files: Mapping[str, bytes | str] | None = None, licence: bool = True) -> Path:
     files = files if files is not None else {n: json.dumps(v) for n, v in MINIMAL.items()}
     with zipfile.ZipFile(path, "w") as zf:
         for name, data in files.items():
