@@ -167,3 +167,17 @@ def test_cli_check_exit_code(real_wheel: Path, tmp_path: Path, capsys: pytest.Ca
     assert "annotations.json" in capsys.readouterr().out
 
 
+
+
+def test_groups_command_without_module(monkeypatch: pytest.MonkeyPatch) -> None:
+    import argparse
+    import importlib.util
+
+    from cpscene.commands import data as cmd
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(
+        importlib.util, "find_spec", lambda name, *a: None if name == "cpscene.groups" else real(name, *a)
+    )
+    with pytest.raises(DataError, match="cpscene.groups"):
+        cmd._groups(argparse.Namespace(json=True))
