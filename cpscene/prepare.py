@@ -1,0 +1,305 @@
+"""Preparation: a House, the packaged data and a formulation become the two problems.
+
+- :func:`build_list_problem` - the list stage (`ListProblem`): candidate lists per room.
+- :func:`build_problem` - the instance stage (`Problem`) for a chosen list per room:
+  theta bounds from the category model, fitting catalog instances, the finishes of their
+  part classes, occupation targets from the corpus, CSR group pairs with their cost tables,
+  and the target palettes.
+- :func:`build_room_options` - every option of every room as a `RoomProblem` (joint mode).
+
+Everything is deterministic; the expensive parts (topic model, CSR tests, material statistics)
+are cached by their modules.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from functools import lru_cache
+from typing import Any
+
+from cpscene.catalog import Catalog, Instance, load_catalog
+from cpscene.errors import InputError
+from cpscene.finishes import Finishes, load_finishes
+from cpscene.formulation import Formulation, load_formulation
+from cpscene.geometry import rectangle_fits
+from cpscene.house import House, Room
+from cpscene.lists import CategoryModel, category_model
+from cpscene.lists import build_list_problem as _build_list_problem
+from cpscene.log import logger
+from cpscene.problem import (
+    CategorySlot,
+    Colour,
+    FinishOption,
+    GroupPair,
+    InstanceOption,
+    ListOption,
+    ListProblem,
+    Problem,
+    RoomProblem,
+)
+from cpscene.scene import Scene
+
+
+@dataclass(frozen=True)
+class DataBundle:
+    """The packaged data the preparation reads (replaceable for tests and ablations)."""
+
+    catalog: Catalog
+    finishes: Finishes
+    occupation: Mapping[str, Mapping[str, Any]]
+
+
+@lru_cache(maxsize=1)
+def packaged_data() -> DataBundle:
+    from cpscene.corpus import occupation_stats
+
+    return DataBundle(load_catalog(), load_finishes(), occupation_stats())
+
+
+def resolve_formulation(formulation: Formulation | str | None) -> Formulation:
+    if isinstance(formulation, Formulation):
+        return formulation
+    return load_formulation(formulation)
+
+
+# ------------------------------------------------------------------ occupation targets
+def occupation_target(
+    labels: Sequence[str], formulation: Formulation, data: DataBundle | None = None
+) -> tuple[float, float, float]:
+    """(delta, sigma, ceiling) of a room with ``labels``.
+
+    delta is the fitted distribution's mean (``g1.delta = "mean"``) or median of each label;
+    multi-label rooms take the mean of their labels' deltas (``g1.multilabel = "mean"``) or the
+    largest (``"max"``), and the matching sigma (mean of sigmas, or the sigma of the max label).
+    The ceiling is ``g1.ceiling``, lowered to ``delta + ceiling_sigmas * sigma`` when set.
+    """
+    d = data or packaged_data()
+    stats = [(d.occupation[lab], lab) for lab in labels if lab in d.occupation]
+    if not stats:
+        raise InputError(f"no occupation statistics for labels {list(labels)}")
+    key = "delta" if formulation.g1.delta == "mean" else "median"
+    pairs = [(float(s[key]), float(s["sigma"])) for s, _ in stats]  # type: ignore[arg-type]
+    if formulation.g1.multilabel == "max":
+        delta, sigma = max(pairs)
+    else:
+        delta = sum(p[0] for p in pairs) / len(pairs)
+        sigma = sum(p[1] for p in pairs) / len(pairs)
+    ceiling = formulation.g1.ceiling
+    if formulation.g1.ceiling_sigmas is not None:
+        ceiling = min(ceiling, delta + formulation.g1.ceiling_sigmas * sigma)
+    return delta, max(sigma, 1e-6), ceiling
+
+
+# ------------------------------------------------------------------ candidates
+def instances_for(token: str, catalog: Catalog, model: CategoryModel) -> tuple[Instance, ...]:
+    """Catalog instances of a list token: by fine category, else by (coarse) category."""
+    fine = tuple(i for i in catalog if i.fine_category == token)
+    if fine:
+        return fine
+    return catalog.by_category(model.coarse.get(token, token))
+
+
+def _instance_option(inst: Instance) -> InstanceOption:
+    return InstanceOption(inst.id, inst.width, inst.depth, inst.height, inst.floor, inst.classes)
+
+
+def _finish_options(finishes: Finishes, cls: str) -> tuple[FinishOption, ...]:
+    return tuple(FinishOption(f.name, f.cls, f.tone, f.colour) for f in finishes.by_class(cls))
+
+
+def _group_pairs(
+    tokens: Sequence[str],
+    classes_of: Mapping[str, Sequence[str]],
+    finishes_by_class: Mapping[str, Sequence[FinishOption]],
+    model: CategoryModel,
+    formulation: Formulation,
+) -> tuple[GroupPair, ...]:
+    """Group pairs over list tokens: the CSR pairs are coarse categories; a token pair is a
+    group pair when its coarse pair passes. Components, weights and tables follow
+    :func:`cpscene.groups.group_pairs_for_room` on the tokens."""
+    from cpscene.groups import group_pairs_for_room, grouped_pairs
+
+    params = formulation.g2
+    coarse = {t: model.coarse.get(t, t) for t in tokens}
+    if params.variant == "magic_decorator":
+        pairs: frozenset[tuple[str, str]] | None = None
+    else:
+        passing = grouped_pairs()
+        pairs = frozenset(
+            (a, b) if a < b else (b, a)
+            for i, a in enumerate(tokens)
+            for b in tokens[i + 1:]
+            if coarse[a] != coarse[b] and tuple(sorted((coarse[a], coarse[b]))) in passing
+        )
+    by_token = group_pairs_for_room(tokens, classes_of, finishes_by_class, params, pairs=pairs)
+    if all(coarse[t] == t for t in tokens):
+        return by_token
+    # cost tables are looked up by the coarse categories the statistics are counted over
+    from cpscene.groups import g2_cost_table
+
+    out = []
+    for gp in by_token:
+        ca, cb = coarse[gp.cat_a], coarse[gp.cat_b]
+        tables = {
+            cls_pair: g2_cost_table(
+                ca, cb, cls_pair[0], cls_pair[1],
+                finishes_by_class[cls_pair[0]], finishes_by_class[cls_pair[1]], params,
+            )
+            for cls_pair in gp.cost
+        }
+        out.append(GroupPair(gp.cat_a, gp.cat_b, gp.weight, tables))
+    return tuple(out)
+
+
+def build_room_problem(
+    room: Room,
+    option: ListOption,
+    formulation: Formulation,
+    palette: Sequence[Colour],
+    model: CategoryModel | None = None,
+    data: DataBundle | None = None,
+) -> RoomProblem:
+    """The instance-stage problem of one room for one of its list options."""
+    d = data or packaged_data()
+    m = model or category_model(formulation)
+    delta, sigma, ceiling = occupation_target(room.labels, formulation, d)
+    slots = []
+    classes_of: dict[str, list[str]] = {}
+    for token in option.categories:
+        cands = instances_for(token, d.catalog, m)
+        fitting = tuple(_instance_option(i) for i in cands if rectangle_fits(room.polygon, i.width, i.depth))
+        tmin = m.theta_min(token, room.labels, option.categories)
+        base = m.coarse.get(token, token)
+        if token in room.required or base in room.required:
+            tmin = max(tmin, 1)
+        tmax = max(m.theta_max(token, room.labels), tmin)
+        slots.append(CategorySlot(token, tmin, tmax, fitting))
+        seen: list[str] = []
+        for inst in fitting:
+            for c in inst.classes:
+                if c not in seen:
+                    seen.append(c)
+        classes_of[token] = seen
+    classes = sorted({c for cs in classes_of.values() for c in cs})
+    finishes_by_class = {c: _finish_options(d.finishes, c) for c in classes}
+    groups = _group_pairs(list(option.categories), classes_of, finishes_by_class, m, formulation)
+    return RoomProblem(
+        room_id=room.id,
+        labels=tuple(room.labels),
+        polygon=tuple(room.polygon),
+        area=room.area,
+        delta=delta,
+        sigma=sigma,
+        ceiling=ceiling,
+        categories=tuple(slots),
+        finishes=finishes_by_class,
+        target_palette=tuple(palette),
+        group_pairs=groups,
+        list_id=option.id,
+        required=tuple(room.required),
+        forbidden=tuple(room.forbidden),
+    )
+
+
+# ------------------------------------------------------------------ the public builders
+def build_list_problem(house: House, formulation: Formulation | str | None = None) -> ListProblem:
+    f = resolve_formulation(formulation)
+    return _build_list_problem(house, f, category_model(f))
+
+
+def _palettes(house: House, palettes: Mapping[str, Any] | None, style: Any) -> dict[str, tuple[Colour, ...]]:
+    if palettes is None:
+        from cpscene.style import target_palettes
+
+        palettes = target_palettes(house, style)
+    out: dict[str, tuple[Colour, ...]] = {}
+    for r in house.rooms:
+        if r.id not in palettes:
+            raise InputError(f"no target palette for room {r.id!r}")
+        p = palettes[r.id]
+        out[r.id] = tuple(p.colours) if hasattr(p, "colours") else tuple(p)  # type: ignore[arg-type]
+    return out
+
+
+def _option(list_problem: ListProblem, room_id: str, option_id: str) -> ListOption:
+    for lr in list_problem.rooms:
+        if lr.room_id == room_id:
+            for o in lr.options:
+                if o.id == option_id:
+                    return o
+            known = ", ".join(o.id for o in lr.options)
+            raise InputError(f"room {room_id!r} has no list option {option_id!r} (options: {known})")
+    raise InputError(f"unknown room {room_id!r}")
+
+
+def build_problem(
+    house: House,
+    choice: Mapping[str, str],
+    formulation: Formulation | str | None = None,
+    palettes: Mapping[str, Any] | None = None,
+    *,
+    style: Any = None,
+    list_problem: ListProblem | None = None,
+) -> Problem:
+    """The instance-stage Problem for ``choice`` (room id -> list option id)."""
+    f = resolve_formulation(formulation)
+    lp = list_problem or build_list_problem(house, f)
+    pals = _palettes(house, palettes, style)
+    m = category_model(f)
+    rooms = tuple(
+        build_room_problem(r, _option(lp, r.id, choice[r.id]), f, pals[r.id], m) for r in house.rooms
+    )
+    logger.debug("prepared %s: %d rooms", house.name, len(rooms))
+    return Problem(name=house.name, rooms=rooms, formulation=f)
+
+
+def build_room_options(
+    house: House,
+    formulation: Formulation | str | None = None,
+    palettes: Mapping[str, Any] | None = None,
+    *,
+    style: Any = None,
+    list_problem: ListProblem | None = None,
+) -> tuple[ListProblem, dict[str, dict[str, RoomProblem]]]:
+    """Every list option of every room as a RoomProblem (for the joint mode)."""
+    f = resolve_formulation(formulation)
+    lp = list_problem or build_list_problem(house, f)
+    pals = _palettes(house, palettes, style)
+    m = category_model(f)
+    out: dict[str, dict[str, RoomProblem]] = {}
+    for lr in lp.rooms:
+        room = house.room(lr.room_id)
+        out[lr.room_id] = {o.id: build_room_problem(room, o, f, pals[room.id], m) for o in lr.options}
+    return lp, out
+
+
+def build_problem_for_scene(
+    house: House,
+    scene: Scene,
+    formulation: Formulation | str | None = None,
+    style: Any = None,
+    palettes: Mapping[str, Any] | None = None,
+) -> Problem:
+    """The Problem a scene answers: its rooms' list ids pick the options."""
+    choice: dict[str, str] = {}
+    for r in house.rooms:
+        rs = scene.room(r.id)
+        if rs is None:
+            raise InputError(f"the scene has no room {r.id!r}", "$.rooms")
+        choice[r.id] = rs.list_id
+    return build_problem(house, choice, formulation, palettes, style=style)
+
+
+__all__ = [
+    "DataBundle",
+    "build_list_problem",
+    "build_problem",
+    "build_problem_for_scene",
+    "build_room_options",
+    "build_room_problem",
+    "instances_for",
+    "occupation_target",
+    "packaged_data",
+    "resolve_formulation",
+]

@@ -1,0 +1,90 @@
+"""Preparation of the list and instance problems from a house and the packaged data."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from cpscene.errors import InputError
+from cpscene.formulation import Formulation
+from cpscene.geometry import rectangle_fits
+from cpscene.house import load_house
+from cpscene.prepare import (
+    build_list_problem,
+    build_problem,
+    build_problem_for_scene,
+    occupation_target,
+)
+from cpscene.scene import RoomScene, Scene
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "instances" / "examples"
+
+
+@pytest.fixture(scope="module")
+def house():  # type: ignore[no-untyped-def]
+    return load_house(EXAMPLES / "two-bedroom.json")
+
+
+@pytest.fixture(scope="module")
+def problem(house):  # type: ignore[no-untyped-def]
+    lp = build_list_problem(house)
+    choice = {r.room_id: r.options[0].id for r in lp.rooms}
+    return build_problem(house, choice, palettes=None, style="sample:coffee", list_problem=lp)
+
+
+def test_every_room_has_options(house) -> None:  # type: ignore[no-untyped-def]
+    lp = build_list_problem(house)
+    assert [r.room_id for r in lp.rooms] == [r.id for r in house.rooms]
+    assert all(r.options for r in lp.rooms)
+
+
+def test_candidates_fit_and_match_their_category(house, problem) -> None:  # type: ignore[no-untyped-def]
+    for rp in problem.rooms:
+        room = house.room(rp.room_id)
+        assert rp.area == pytest.approx(room.area)
+        for slot in rp.categories:
+            assert 0 <= slot.theta_min <= slot.theta_max
+            for inst in slot.instances:
+                assert rectangle_fits(room.polygon, inst.width, inst.depth)
+                assert set(inst.classes) <= set(rp.finishes)
+
+
+def test_group_tables_are_normalised(problem) -> None:  # type: ignore[no-untyped-def]
+    seen = 0
+    for rp in problem.rooms:
+        cats = {s.category for s in rp.categories}
+        for gp in rp.group_pairs:
+            assert gp.cat_a in cats and gp.cat_b in cats and gp.weight > 0
+            for table in gp.cost.values():
+                if table:
+                    seen += 1
+                    assert min(table.values()) == pytest.approx(0.0)
+                    assert all(v >= 0 for v in table.values())
+    assert seen > 0
+
+
+def test_target_palettes_have_five_colours(problem) -> None:  # type: ignore[no-untyped-def]
+    for rp in problem.rooms:
+        assert len(rp.target_palette) == 5
+
+
+def test_occupation_target_multilabel_mean_and_max() -> None:
+    f = Formulation()
+    d1, s1, _ = occupation_target(("living_room",), f)
+    d2, s2, _ = occupation_target(("bathroom",), f)
+    dm, _, _ = occupation_target(("living_room", "bathroom"), f)
+    assert dm == pytest.approx((d1 + d2) / 2)
+    dx, _, _ = occupation_target(("living_room", "bathroom"), f.replace(**{"g1.multilabel": "max"}))
+    assert dx == pytest.approx(max(d1, d2))
+    _, _, ceil = occupation_target(("bathroom",), f.replace(**{"g1.ceiling_sigmas": 2.0}))
+    assert ceil == pytest.approx(min(f.g1.ceiling, d2 + 2 * s2))
+
+
+def test_scene_list_ids_pick_the_options(house, problem) -> None:  # type: ignore[no-untyped-def]
+    scene = Scene(tuple(RoomScene(rp.room_id, rp.list_id, ()) for rp in problem.rooms))
+    again = build_problem_for_scene(house, scene, style="sample:coffee")
+    assert [r.list_id for r in again.rooms] == [r.list_id for r in problem.rooms]
+    bad = Scene((RoomScene(problem.rooms[0].room_id, "no-such-list", ()),))
+    with pytest.raises(InputError):
+        build_problem_for_scene(house, bad, style="sample:coffee")
