@@ -1,0 +1,88 @@
+"""The CP-SAT list model against exhaustive enumeration."""
+
+from __future__ import annotations
+
+import random
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from cpscene import lists
+from cpscene.formulation import Formulation
+from cpscene.house import House, Room
+from cpscene.models.lists import solve_lists
+from cpscene.problem import ListOption, ListProblem, ListRoom
+
+SQUARE = ((0.0, 0.0), (4.0, 0.0), (4.0, 4.0), (0.0, 4.0))
+POOL = ("a", "b", "c", "d", "e", "f")
+LABELS = ("bedroom", "kitchen", "bathroom")
+
+
+def random_problem(seed: int, lam: float, h2: str) -> ListProblem:
+    rng = random.Random(seed)
+    rooms = []
+    for k in range(rng.randint(1, 4)):
+        labels = tuple(sorted(rng.sample(LABELS, rng.randint(1, 2))))
+        opts = []
+        for o in range(rng.randint(1, 3)):
+            cats = tuple(sorted(rng.sample(POOL, rng.randint(1, 4))))
+            opts.append(ListOption(f"o{o}", cats, round(rng.uniform(0.0, 3.0), 3)))
+        rooms.append(ListRoom(f"r{k}", labels, tuple(opts)))
+    f = Formulation().replace(**{"weights.lambda": lam, "h.h2": h2})
+    return ListProblem(f"rand{seed}", tuple(rooms), f)
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 10_000), lam=st.sampled_from([0.0, 0.5, 1.0, 3.0]),
+       h2=st.sampled_from(["jaccard", "paper"]))
+def test_cpsat_equals_enumeration(seed: int, lam: float, h2: str) -> None:
+    lp = random_problem(seed, lam, h2)
+    sol = solve_lists(lp)
+    _, best = lists.enumerate_lists(lp)
+    assert sol.optimal
+    assert sol.objective_units == best == lists.integer_objective(lp, sol.choice)
+    assert sol.bound_units == best
+    ev = lists.evaluate_lists(lp, sol.choice)
+    assert sol.objective == pytest.approx(ev["H"]) and ev["H1"] == sol.H1 and ev["H2"] == sol.H2
+
+
+def _two_bedrooms(lam: float) -> ListProblem:
+    f = Formulation().replace(**{"weights.lambda": lam})
+    a = ListOption("double", ("bed_double", "side_table", "dresser"), 2.0)
+    b = ListOption("single", ("bed_single", "side_table", "dresser"), 1.9)
+    return ListProblem("two", (ListRoom("b1", ("bedroom",), (a, b)), ListRoom("b2", ("bedroom",), (a, b))), f)
+
+
+def test_lambda_zero_same_lambda_one_different() -> None:
+    s0 = solve_lists(_two_bedrooms(0.0))
+    assert s0.choice == {"b1": "double", "b2": "double"} and s0.H2 == 0.0
+    s1 = solve_lists(_two_bedrooms(1.0))
+    assert s1.choice["b1"] != s1.choice["b2"]
+    assert pytest.approx(0.5) == s1.H2  # Jaccard distance: 2 of 4 categories differ
+    assert s1.objective == pytest.approx(3.9 + 0.5)
+
+
+def test_packaged_two_bedrooms_split_above_break_even_lambda() -> None:
+    house = House("two-bed", (Room("b1", ("bedroom",), SQUARE), Room("b2", ("bedroom",), SQUARE)))
+    lp0 = lists.build_list_problem(house, Formulation().replace(**{"weights.lambda": 0.0}))
+    opts = sorted(lp0.rooms[0].options, key=lambda o: -o.score)
+    assert len(opts) >= 2
+    s0 = solve_lists(lp0)
+    assert s0.choice["b1"] == s0.choice["b2"] == opts[0].id
+    # splitting pays once lambda * d_J(best, second) exceeds their score difference
+    gap = opts[0].score - opts[1].score
+    d = lists.jaccard_distance(opts[0].categories, opts[1].categories)
+    lam = gap / d + 0.1
+    lp = lists.build_list_problem(house, Formulation().replace(**{"weights.lambda": lam}))
+    s = solve_lists(lp)
+    assert s.choice["b1"] != s.choice["b2"]
+    assert s.objective >= lists.evaluate_lists(lp, s0.choice)["H"]
+
+
+def test_no_option_is_infeasible() -> None:
+    from cpscene.errors import InfeasibleError
+
+    lp = ListProblem("empty", (ListRoom("r", ("bedroom",), ()),))
+    with pytest.raises(InfeasibleError):
+        solve_lists(lp)
