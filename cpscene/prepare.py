@@ -164,15 +164,19 @@ def build_room_problem(
     d = data or packaged_data()
     m = model or category_model(formulation)
     delta, sigma, ceiling = occupation_target(room.labels, formulation, d)
+    tmins = {t: m.theta_min(t, room.labels, option.categories) for t in option.categories}
+    for req in room.required:
+        # a required (coarse) category needs one of its tokens, not all of them: the
+        # category model's representative, else the list's first token of that category
+        tokens = [t for t in option.categories if t == req or m.coarse.get(t, t) == req]
+        if tokens and max(tmins[t] for t in tokens) == 0:
+            tmins[tokens[0]] = 1
     slots = []
     classes_of: dict[str, list[str]] = {}
     for token in option.categories:
         cands = instances_for(token, d.catalog, m)
         fitting = tuple(_instance_option(i) for i in cands if rectangle_fits(room.polygon, i.width, i.depth))
-        tmin = m.theta_min(token, room.labels, option.categories)
-        base = m.coarse.get(token, token)
-        if token in room.required or base in room.required:
-            tmin = max(tmin, 1)
+        tmin = tmins[token]
         tmax = max(m.theta_max(token, room.labels), tmin)
         slots.append(CategorySlot(token, tmin, tmax, fitting))
         seen: list[str] = []
