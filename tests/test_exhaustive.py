@@ -7,11 +7,18 @@ import math
 
 import pytest
 
-from cpscene.baselines.exhaustive import enumerate_scenes, room_space_size, solve_exhaustive
+from cpscene.baselines.exhaustive import (
+    enumerate_room_answers,
+    enumerate_scenes,
+    room_candidates,
+    room_space_size,
+    solve_exhaustive,
+)
 from cpscene.errors import InputError
 from cpscene.formulation import Formulation
+from cpscene.scene import RoomScene
 from cpscene.synthetic import random_problem, search_space_size
-from cpscene.verify import evaluate
+from cpscene.verify import evaluate, evaluate_room
 
 
 def _naive(problem):  # type: ignore[no-untyped-def]
@@ -78,6 +85,30 @@ def test_synthetic_is_deterministic_and_feasible() -> None:
                 assert min(table.values()) == 0.0
     _, ev = solve_exhaustive(random_problem(11, n_instances=2, n_finishes=2))
     assert ev.feasible
+
+
+def _key(rs: RoomScene) -> tuple[object, ...]:
+    return tuple((p.category, p.theta, p.instance_id, tuple(sorted(p.finishes.items()))) for p in rs.placements)
+
+
+@pytest.mark.parametrize("variant", ["corrected", "paper"])
+def test_fast_room_path_agrees_with_evaluate_room(variant: str) -> None:
+    form = Formulation().replace(**{"g3.variant": variant, "g1.variant": "sigma"})
+    problem = random_problem(5, 2, 3, 2, 2, 2, formulation=form)
+    for room in problem.rooms:
+        fast = {_key(rs): (sq, g2, d) for sq, g2, d, rs in room_candidates(room, form)}
+        feasible = 0
+        for rs in enumerate_room_answers(room):
+            parts = evaluate_room(room, rs, form)
+            if parts.violations:
+                assert _key(rs) not in fast
+                continue
+            feasible += 1
+            sq, g2, d = fast[_key(rs)]
+            assert sq == pytest.approx(parts.squared_deviation, abs=1e-12)
+            assert g2 == pytest.approx(parts.g2, abs=1e-12)
+            assert d == pytest.approx(parts.palette_distance, abs=1e-12)
+        assert feasible == len(fast) > 0
 
 
 def test_max_states() -> None:

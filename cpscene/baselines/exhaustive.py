@@ -23,12 +23,15 @@ from __future__ import annotations
 import itertools
 import math
 from collections.abc import Iterator
+from dataclasses import dataclass
 
 from cpscene.errors import InfeasibleError, InputError
-from cpscene.problem import CategorySlot, Problem, RoomProblem
+from cpscene.formulation import Formulation
+from cpscene.geometry import rectangle_fits
+from cpscene.problem import CategorySlot, Colour, InstanceOption, Problem, RoomProblem
 from cpscene.scene import Placement, RoomScene, Scene
 from cpscene.synthetic import slot_options
-from cpscene.verify import Evaluation, RoomParts, evaluate, evaluate_room
+from cpscene.verify import Evaluation, evaluate, g1_square, palette_distances
 
 
 def slot_placements(room: RoomProblem, slot: CategorySlot) -> Iterator[Placement]:
@@ -74,6 +77,88 @@ def _pareto(items: list[tuple[float, float, int]]) -> list[tuple[float, float, i
     return front
 
 
+@dataclass(frozen=True)
+class _Option:
+    placement: Placement
+    area: float
+    inst: InstanceOption | None
+    finishes: frozenset[str]
+
+
+def room_candidates(room: RoomProblem, form: Formulation) -> list[tuple[float, float, float, RoomScene]]:
+    """``(squared_deviation, g2, D, answer)`` of every feasible answer of one room, in
+    enumeration order.
+
+    A fast path of :func:`cpscene.verify.evaluate_room`: the enumeration only produces
+    in-domain placements, so the checks left are footprint, forbidden, required and the
+    ceiling; pair costs are tabulated per option pair and palette distances cached per set of
+    used finishes. ``tests/test_exhaustive.py`` checks it against ``evaluate`` on every answer.
+    """
+    slots = list(room.categories)
+    names = {s.category for s in slots}
+    if any(c not in names for c in room.required):
+        return []
+    per_slot: list[list[_Option]] = []
+    for slot in slots:
+        opts: list[_Option] = []
+        for p in slot_placements(room, slot):
+            if p.theta == 0:
+                if slot.category not in room.required:
+                    opts.append(_Option(p, 0.0, None, frozenset()))
+                continue
+            if slot.category in room.forbidden:
+                continue
+            inst = next(i for i in slot.instances if i.id == p.instance_id)
+            if not rectangle_fits(room.polygon, inst.width, inst.depth):
+                continue
+            area = p.theta * inst.area if inst.floor else 0.0
+            opts.append(_Option(p, area, inst, frozenset(p.finishes.values())))
+        if not opts:
+            return []
+        per_slot.append(opts)
+    index = {s.category: i for i, s in enumerate(slots)}
+    pair_tables: list[tuple[int, int, dict[tuple[int, int], float]]] = []
+    for gp in room.group_pairs:
+        if gp.cat_a not in index or gp.cat_b not in index:
+            continue
+        ia, ib = index[gp.cat_a], index[gp.cat_b]
+        table: dict[tuple[int, int], float] = {}
+        for xa, oa in enumerate(per_slot[ia]):
+            for xb, ob in enumerate(per_slot[ib]):
+                if oa.inst is None or ob.inst is None:
+                    continue
+                cost = 0.0
+                for ka in oa.inst.classes:
+                    for kb in ob.inst.classes:
+                        tab = gp.cost.get((ka, kb))
+                        if tab is not None:
+                            cost += tab.get((oa.placement.finishes[ka], ob.placement.finishes[kb]), 0.0)
+                table[(xa, xb)] = gp.weight * cost
+        pair_tables.append((ia, ib, table))
+    colours: dict[str, Colour] = {}
+    for k in sorted(room.finishes):
+        for f in room.finishes[k]:
+            colours.setdefault(f.name, f.colour)
+    d_cache: dict[frozenset[str], float] = {}
+    out: list[tuple[float, float, float, RoomScene]] = []
+    for combo in itertools.product(*(range(len(o)) for o in per_slot)):
+        opts = [per_slot[i][x] for i, x in enumerate(combo)]
+        occupation = sum(o.area for o in opts) / room.area if room.area > 0 else 0.0
+        if occupation > room.ceiling + 1e-12:
+            continue
+        used = frozenset().union(*(o.finishes for o in opts))
+        d = d_cache.get(used)
+        if d is None:
+            d = palette_distances(room.target_palette, [colours[u] for u in sorted(used)], form)[1]
+            d_cache[used] = d
+        g2 = 0.0
+        for ia, ib, table in pair_tables:
+            g2 += table.get((combo[ia], combo[ib]), 0.0)
+        scene = RoomScene(room.room_id, room.list_id, tuple(o.placement for o in opts))
+        out.append((g1_square(room, occupation, form), g2, d, scene))
+    return out
+
+
 def solve_exhaustive(problem: Problem, max_states: int = 2_000_000) -> tuple[Scene, Evaluation]:
     """The exact optimum of G over all feasible answers.
 
@@ -90,36 +175,28 @@ def solve_exhaustive(problem: Problem, max_states: int = 2_000_000) -> tuple[Sce
     w = form.weights
     n = max(len(problem.rooms), 1)
     paper = form.g3.variant == "paper"
-    fronts: list[list[tuple[float, float, RoomScene, RoomParts]]] = []
+    fronts: list[list[tuple[float, float, RoomScene]]] = []
     reasons: list[str] = []
-    for room in problem.rooms:
-        answers: list[tuple[RoomScene, RoomParts]] = []
-        items: list[tuple[float, float, int]] = []
-        for rs in enumerate_room_answers(room):
-            parts = evaluate_room(room, rs, form)
-            if parts.violations:
-                continue
-            a = w.mu1 * parts.squared_deviation / (2 * n) + w.mu2 * parts.g2
-            if not paper:
-                a += w.mu3 * (1.0 - math.exp(-parts.palette_distance / form.g3.sigma)) / n
-            items.append((a, parts.palette_distance, len(answers)))
-            answers.append((rs, parts))
+    for room, size in zip(problem.rooms, sizes, strict=True):
+        answers = room_candidates(room, form)
         if not answers:
-            reasons.append(f"room {room.room_id}: no feasible answer among {room_space_size(room)}")
+            reasons.append(f"room {room.room_id}: no feasible answer among {size}")
             continue
-        if paper:
-            front = _pareto(items)
-        else:
-            best = min(items, key=lambda t: (t[0], t[2]))
-            front = [best]
-        fronts.append([(a, d, answers[i][0], answers[i][1]) for a, d, i in front])
+        items: list[tuple[float, float, int]] = []
+        for idx, (sq, g2, d, _) in enumerate(answers):
+            a = w.mu1 * sq / (2 * n) + w.mu2 * g2
+            if not paper:
+                a += w.mu3 * (1.0 - math.exp(-d / form.g3.sigma)) / n
+            items.append((a, d, idx))
+        front = _pareto(items) if paper else [min(items, key=lambda t: (t[0], t[2]))]
+        fronts.append([(a, d, answers[i][3]) for a, d, i in front])
     if reasons:
         raise InfeasibleError(f"problem {problem.name!r} has no feasible answer", reasons)
     combos = math.prod(len(f) for f in fronts)
     if combos > max_states:
         raise InputError(f"product of Pareto fronts too large: {combos} > max_states = {max_states}", problem.name)
     best_val = math.inf
-    best_combo: tuple[tuple[float, float, RoomScene, RoomParts], ...] | None = None
+    best_combo: tuple[tuple[float, float, RoomScene], ...] | None = None
     for combo in itertools.product(*fronts):
         val = sum(c[0] for c in combo)
         if paper:
@@ -129,12 +206,16 @@ def solve_exhaustive(problem: Problem, max_states: int = 2_000_000) -> tuple[Sce
             best_combo = combo
     assert best_combo is not None
     scene = Scene(tuple(c[2] for c in best_combo))
-    return scene, evaluate(problem, scene)
+    ev = evaluate(problem, scene)
+    if not ev.feasible or abs(ev.g - best_val) > 1e-9:
+        raise AssertionError(f"exhaustive fast path disagrees with the verifier: {best_val} vs {ev.g} {ev.violations}")
+    return scene, ev
 
 
 __all__ = [
     "enumerate_room_answers",
     "enumerate_scenes",
+    "room_candidates",
     "room_space_size",
     "slot_placements",
     "solve_exhaustive",
