@@ -29,6 +29,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     p.add_argument("--max-queue", type=int, default=100, help="queued jobs before 429")
     p.add_argument("--kill-grace", type=float, default=60.0,
                    help="a solve is killed at time_limit_s + this many seconds")
+    p.add_argument("--cancel-grace", type=float, default=5.0,
+                   help="seconds a cancelled solve may take to stop before SIGTERM")
+    p.add_argument("--term-grace", type=float, default=3.0,
+                   help="seconds after SIGTERM before SIGKILL")
     p.add_argument("--max-attempts", type=int, default=3,
                    help="re-queues of a job interrupted by a server stop, in total attempts")
     p.set_defaults(func=run)
@@ -59,6 +63,8 @@ def run(args: argparse.Namespace) -> int:
         limits=limits,
         kill_grace_s=args.kill_grace,
         max_attempts=args.max_attempts,
+        cancel_grace_s=args.cancel_grace,
+        term_grace_s=args.term_grace,
         style_root=args.style_root,
     )
     app = create_app(config)

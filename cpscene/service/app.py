@@ -17,6 +17,7 @@ from starlette.concurrency import run_in_threadpool
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from cpscene import __version__
+from cpscene.errors import CpsceneError
 from cpscene.log import logger
 from cpscene.service.config import ServiceConfig
 from cpscene.service.dispatch import Dispatcher, make_dispatcher
@@ -116,6 +117,31 @@ def job_view(store: JobStore, job: dict[str, Any], *, full: bool = True) -> dict
         if job["result_json"]:
             out["result"] = json.loads(job["result_json"])
     return out
+
+
+def _export_subject(fn: Any, request: dict[str, Any], result: dict[str, Any]) -> Any:
+    """The first argument of an exporter: a House if it asks for ``house``, else the Problem
+    (from the request, or the prepared problem a house result carries under ``problem``)."""
+    import inspect
+
+    from cpscene.service.request import load_problem
+
+    try:
+        first = next(iter(inspect.signature(fn).parameters))
+    except (StopIteration, TypeError, ValueError):
+        first = "problem"
+    if first == "house":
+        if "house" not in request:
+            raise RequestError(404, "export_unavailable", "this exporter needs a house request")
+        from cpscene.house import parse_house
+
+        return parse_house(request["house"])
+    if "problem" in request:
+        return load_problem(request["problem"])
+    if isinstance(result.get("problem"), dict):
+        return load_problem(result["problem"])
+    raise RequestError(404, "export_unavailable",
+                       "the result does not carry the prepared problem the exporter needs")
 
 
 def create_app(config: ServiceConfig | None = None, *, start_dispatcher: bool = True) -> FastAPI:
@@ -309,18 +335,17 @@ def create_app(config: ServiceConfig | None = None, *, start_dispatcher: bool = 
         if fn is None:
             return _error(404, "export_unavailable",
                           f"cpscene.export.{fname} is not available in this installation")
-        request_body = json.loads(job["request_json"])
-        if "house" not in request_body:
-            return _error(404, "export_unavailable",
-                          "exports need a house request (this job was a prepared problem)")
         if not job["result_json"]:
             return _error(409, "not_ready", f"the job is {job['status']}; no result to export yet")
-        from cpscene.house import parse_house
-
-        house = parse_house(request_body["house"])
         result = json.loads(job["result_json"])
         try:
-            data = await run_in_threadpool(fn, house, result)
+            subject = _export_subject(fn, json.loads(job["request_json"]), result)
+        except RequestError as exc:
+            return _error(exc.status, exc.error, exc.detail)
+        try:
+            data = await run_in_threadpool(fn, subject, result)
+        except CpsceneError as exc:
+            return _error(409, "export_failed", str(exc))
         except Exception as exc:  # noqa: BLE001
             logger.exception("export failed")
             return _error(500, "export_failed", f"{type(exc).__name__}: {exc}")
