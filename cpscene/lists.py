@@ -250,6 +250,8 @@ class CategoryModel:
     multilabel: str = "sum"
     #: which similarity found the substitutes (glove | ppmi_svd_siblings | none).
     similarity_method: str = "glove"
+    #: similarity figures of every pair of recommendable tokens (for reports).
+    pairs: tuple[Substitute, ...] = ()
 
     def score(self, category: str, label: str) -> float:
         return float(self.scores.get(label, {}).get(category, 1.0))
@@ -339,7 +341,8 @@ def build_category_model(
     counts = count_priors(corpus, fine=fine)
     co = cooccurrence(corpus, fine=fine)
     rec = [t for t in tokens if t in co.tokens]
-    subs, method = substitutes(similarities(co, rec), params, coarse)
+    all_pairs = similarities(co, rec)
+    subs, method = substitutes(all_pairs, params, coarse)
     lists: dict[str, tuple[tuple[str, ...], ...]] = {}
     for t in ROOM_TYPES:
         if t not in table.p:
@@ -349,7 +352,7 @@ def build_category_model(
     return CategoryModel(
         fine=fine, p=table.p, scores=scores, count_max=counts, lists=lists, coarse=coarse,
         substitutes=tuple(subs), score_threshold=h.score_threshold, multilabel=h.multilabel,
-        similarity_method=method,
+        similarity_method=method, pairs=tuple(all_pairs),
     )
 
 
@@ -504,15 +507,26 @@ def enumerate_lists(lp: ListProblem) -> tuple[dict[str, str], int]:
     return best
 
 
-def split_report(model: CategoryModel) -> dict[str, Any]:
-    """The variants per room type and the substitute pairs (for docs and the CLI)."""
+def split_report(model: CategoryModel, max_cooccurrence: float | None = None, top: int = 5) -> dict[str, Any]:
+    """The variants per room type, the substitute pairs, the figures of every sibling pair
+    (variants of one coarse category) and the GloVe-closest pairs with co-occurrence share
+    <= ``max_cooccurrence`` (for docs and the CLI)."""
+
+    def row(s: Substitute) -> dict[str, Any]:
+        return {"a": s.a, "b": s.b, "cosine": s.cosine, "cooccurrence": s.cooccurrence,
+                "ppmi_svd_cosine": s.ppmi_svd_cosine}
+
+    low = [s for s in model.pairs if max_cooccurrence is None or s.cooccurrence <= max_cooccurrence]
+    low.sort(key=lambda s: (-s.cosine, s.a, s.b))
+    siblings = [s for s in model.pairs if s.a != s.b and model.coarse.get(s.a, s.a) == model.coarse.get(s.b, s.b)]
     return {
         "similarity_method": model.similarity_method,
-        "substitutes": [
-            {"a": s.a, "b": s.b, "cosine": s.cosine, "cooccurrence": s.cooccurrence, "ppmi_svd_cosine": s.ppmi_svd_cosine}
-            for s in model.substitutes
-        ],
+        "substitutes": [row(s) for s in model.substitutes],
+        "siblings": [row(s) for s in siblings],
+        "glove_closest_low_cooccurrence": [row(s) for s in low[:top]],
         "lists": {t: [list(v) for v in vs] for t, vs in model.lists.items()},
+        "scores": {t: dict(sorted(row.items())) for t, row in model.scores.items()},
+        "count_max": {t: dict(sorted(row.items())) for t, row in model.count_max.items()},
     }
 
 

@@ -91,7 +91,7 @@ def run_lists(args: argparse.Namespace) -> int:
     from cpscene.lists import category_model, split_report
 
     f = load_formulation(args.formulation)
-    rep = split_report(category_model(f))
+    rep = split_report(category_model(f), f.lists.max_cooccurrence)
     rep["similarity_threshold"] = f.lists.similarity_threshold
     rep["max_cooccurrence"] = f.lists.max_cooccurrence
     if args.json:
@@ -102,6 +102,12 @@ def run_lists(args: argparse.Namespace) -> int:
     for s in rep["substitutes"]:
         print(f"  {s['a']} / {s['b']}: GloVe {s['cosine']:.3f}, PPMI-SVD {s['ppmi_svd_cosine']:.3f}, "
               f"co-occurrence {s['cooccurrence']:.3f}")
+    print("sibling pairs (GloVe cosine, PPMI-SVD cosine, co-occurrence share):")
+    for s in rep["siblings"]:
+        print(f"  {s['a']} / {s['b']}: {s['cosine']:.3f}, {s['ppmi_svd_cosine']:.3f}, {s['cooccurrence']:.3f}")
+    print(f"GloVe-closest pairs with co-occurrence share <= {f.lists.max_cooccurrence}:")
+    for s in rep["glove_closest_low_cooccurrence"]:
+        print(f"  {s['a']} / {s['b']}: {s['cosine']:.3f}, {s['ppmi_svd_cosine']:.3f}, {s['cooccurrence']:.3f}")
     for t, variants in rep["lists"].items():
         for k, v in enumerate(variants):
             print(f"{t}.{k}: {', '.join(v)}")
