@@ -374,3 +374,16 @@ def test_json_round_trip_and_cli(tmp_path) -> None:  # type: ignore[no-untyped-d
     assert ev.g == pytest.approx(0.3440469996744569, abs=1e-9)
     d = ev.to_json_dict()
     assert json.loads(json.dumps(d))["terms"]["G2"] == pytest.approx(0.5)
+
+
+def test_committed_fixture_files_match() -> None:
+    """tests/data/verify-fixture-*.json (quoted in docs/formulation.md) are this file's fixture."""
+    import json
+    from pathlib import Path
+
+    data = Path(__file__).parent / "data"
+    problem = Problem.from_json_dict(json.loads((data / "verify-fixture-problem.json").read_text()))
+    scene = Scene.from_json_dict(json.loads((data / "verify-fixture-scene.json").read_text()))
+    assert problem.dumps() == fixture_problem().dumps()
+    assert scene.to_json_dict() == fixture_scene().to_json_dict()
+    assert evaluate(problem, scene).g == pytest.approx(0.3440469996744569, abs=1e-9)
