@@ -387,3 +387,29 @@ def test_committed_fixture_files_match() -> None:
     assert problem.dumps() == fixture_problem().dumps()
     assert scene.to_json_dict() == fixture_scene().to_json_dict()
     assert evaluate(problem, scene).g == pytest.approx(0.3440469996744569, abs=1e-9)
+
+
+def test_cli_house_file_goes_through_prepare(tmp_path, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    import json
+    import types
+
+    from cpscene.cli import main
+
+    house = tmp_path / "house.json"
+    house.write_text(json.dumps({"name": "h", "rooms": [{"id": "a", "labels": ["bedroom"],
+                                                          "polygon": [[0, 0], [4, 0], [4, 3], [0, 3]]}]}))
+    sf = tmp_path / "s.json"
+    sf.write_text(json.dumps(fixture_scene().to_json_dict()))
+    monkeypatch.setitem(sys.modules, "cpscene.prepare", None)  # prepare missing -> clear input error
+    assert main(["verify", str(house), str(sf)]) == 2
+    calls = []
+
+    def build_problem_for_scene(house, scene, formulation, style=None):  # type: ignore[no-untyped-def]
+        calls.append((house.name, formulation.name, style))
+        return fixture_problem(formulation)
+
+    fake = types.ModuleType("cpscene.prepare")
+    fake.build_problem_for_scene = build_problem_for_scene  # type: ignore[attr-defined]
+    monkeypatch.setitem(sys.modules, "cpscene.prepare", fake)
+    assert main(["verify", str(house), str(sf), "-f", "sigma-g1"]) == 0
+    assert calls == [("h", "sigma-g1", None)]
