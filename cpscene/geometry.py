@@ -91,15 +91,19 @@ def feasible_centres(polygon: Sequence[Sequence[float]], width: float, depth: fl
 
 @lru_cache(maxsize=65536)
 def _fits_cached(pts: tuple[Point, ...], width: float, depth: float, tol: float) -> bool:
+    if tol <= 0:
+        raise ValueError("tol must be positive")
     w, d = width - 2 * tol, depth - 2 * tol
     if w <= 0 or d <= 0:
-        return polygon_area(pts) > 0
+        w, d = max(w, tol), max(d, tol)
     if w * d > polygon_area(pts) + 1e-12:
         return False
     for angle in edge_directions(pts):
         rotated = _rotate(pts, -angle)
         for ww, dd in ((w, d), (d, w)):
-            if not feasible_centres(rotated, ww, dd).is_empty:
+            centres = feasible_centres(rotated, ww, dd)
+            # a true fit leaves at least a 2 tol x 2 tol square of centres; float slivers are far smaller
+            if not centres.is_empty and centres.area > tol * tol:
                 return True
     return False
 
