@@ -384,7 +384,9 @@ def test_committed_fixture_files_match() -> None:
     data = Path(__file__).parent / "data"
     problem = Problem.from_json_dict(json.loads((data / "verify-fixture-problem.json").read_text()))
     scene = Scene.from_json_dict(json.loads((data / "verify-fixture-scene.json").read_text()))
-    assert problem.dumps() == fixture_problem().dumps()
+    # the file carries no formulation (cpscene verify then uses the default or --formulation)
+    assert problem.rooms == fixture_problem().rooms
+    assert problem.formulation == Formulation()
     assert scene.to_json_dict() == fixture_scene().to_json_dict()
     assert evaluate(problem, scene).g == pytest.approx(0.3440469996744569, abs=1e-9)
 
