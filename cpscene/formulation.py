@@ -13,7 +13,7 @@ Sections and keys (all optional; defaults are the corrected cpscene formulation)
 ``[g2]`` variant (csr|magic_decorator), xi, level (tone|finish), smoothing, resolution
 ``[g3]`` variant (corrected|paper), hue (circular|linear), distance (hsv|ciede2000),
     w (3 floats), sigma, matching (nearest|weighted), resolution, pwl_breakpoints
-``[h]`` h2 (jaccard|paper), multilabel (sum|normalised), score_threshold, resolution
+``[h]`` h2 (expectation|jaccard|paper), multilabel (sum|normalised), score_threshold, resolution
 ``[lists]`` similarity_threshold, max_cooccurrence, min_probability, max_categories
 ``[joint]`` h_weight
 """
@@ -90,8 +90,11 @@ class G3Params:
 
 @dataclass(frozen=True)
 class HParams:
-    #: jaccard: H2 rewards the Jaccard distance of same-type rooms' lists; paper: as printed.
-    h2: Literal["jaccard", "paper"] = "jaccard"
+    #: expectation: H2 rewards, for every pair of rooms sharing a label, the match expectation
+    #: of the categories in which their lists differ (half of each side's E over the symmetric
+    #: difference; same units as H1); jaccard: the Jaccard distance of the two category sets;
+    #: paper: H2 as printed (does not reward dissimilarity).
+    h2: Literal["expectation", "jaccard", "paper"] = "expectation"
     #: multi-label rooms: the paper's sum of label probabilities, or their mean.
     multilabel: Literal["sum", "normalised"] = "sum"
     #: knowledge score above which a category must appear at least once (theta >= 1).
@@ -229,12 +232,10 @@ def _check_ranges(obj: Any, where: str) -> None:
         for k in ("mu1", "mu2", "mu3", "lam"):
             if getattr(obj, k) < 0:
                 bad("lambda" if k == "lam" else k, "weights must be non-negative")
-    if isinstance(obj, G1Params | G2Params | G3Params | HParams):
-        if not 1 <= obj.resolution <= 1_000_000:
-            bad("resolution", "resolution must be between 1 and 1000000")
-    if isinstance(obj, G1Params):
-        if not 0 < obj.ceiling <= 1:
-            bad("ceiling", "ceiling must be in (0, 1]")
+    if isinstance(obj, G1Params | G2Params | G3Params | HParams) and not 1 <= obj.resolution <= 1_000_000:
+        bad("resolution", "resolution must be between 1 and 1000000")
+    if isinstance(obj, G1Params) and not 0 < obj.ceiling <= 1:
+        bad("ceiling", "ceiling must be in (0, 1]")
     if isinstance(obj, G2Params):
         if not 0 < obj.xi < 1:
             bad("xi", "xi must be in (0, 1)")

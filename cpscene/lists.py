@@ -394,7 +394,8 @@ def room_options(
             cats.append(best)
         key = frozenset(cats)
         oid = "+".join(f"{lab}.{k}" for lab, k in zip(labs, combo_idx, strict=True))
-        opt = ListOption(id=oid, categories=tuple(cats), score=model.expectation(cats, labs))
+        contrib = tuple((c, model.expectation([c], labs)) for c in cats)
+        opt = ListOption(id=oid, categories=tuple(cats), score=model.expectation(cats, labs), contributions=contrib)
         if key not in opts:
             opts[key] = opt
     return tuple(opts.values())
@@ -421,6 +422,28 @@ def jaccard_distance(a: Sequence[str], b: Sequence[str]) -> float:
     sa, sb = set(a), set(b)
     union = sa | sb
     return 1.0 - len(sa & sb) / len(union) if union else 0.0
+
+
+def expectation_distance(a: ListOption, b: ListOption) -> float:
+    """Half the match expectation of the lists' symmetric difference: categories only in ``a``
+    valued by ``a``'s contributions, only in ``b`` by ``b``'s. 0 for identical lists; in the
+    units of H1, so lambda = 1 trades one unit of dissimilarity for one of match expectation.
+    Options without contributions fall back to a uniform share of their score."""
+
+    def value(o: ListOption, cats: set[str]) -> float:
+        if o.contributions:
+            return sum(o.contribution(c) for c in cats)
+        return o.score * len(cats) / len(o.categories) if o.categories else 0.0
+
+    sa, sb = set(a.categories), set(b.categories)
+    return 0.5 * (value(a, sa - sb) + value(b, sb - sa))
+
+
+def pair_distance(a: ListOption, b: ListOption, h2: str) -> float:
+    """The H2 dissimilarity of two rooms' options for ``h2`` in {expectation, jaccard}."""
+    if h2 == "jaccard":
+        return jaccard_distance(a.categories, b.categories)
+    return expectation_distance(a, b)
 
 
 def label_pairs(lp: ListProblem) -> list[tuple[int, int]]:
@@ -456,7 +479,7 @@ def evaluate_lists(lp: ListProblem, choice: Mapping[str, str]) -> dict[str, floa
         h2 = sum(o.score for k, o in enumerate(chosen) if k in rep)
     else:
         h1 = sum(o.score for o in chosen)
-        h2 = sum(jaccard_distance(chosen[i].categories, chosen[j].categories) for i, j in label_pairs(lp))
+        h2 = sum(pair_distance(chosen[i], chosen[j], lp.formulation.h.h2) for i, j in label_pairs(lp))
     return {"H1": h1, "H2": h2, "H": h1 + lam * h2, "lambda": lam}
 
 
@@ -478,7 +501,7 @@ def integer_coefficients(
     if not paper:
         for i, j in label_pairs(lp):
             pairwise[(i, j)] = [
-                [round(res * lam * jaccard_distance(a.categories, b.categories)) for b in lp.rooms[j].options]
+                [round(res * lam * pair_distance(a, b, lp.formulation.h.h2)) for b in lp.rooms[j].options]
                 for a in lp.rooms[i].options
             ]
     return unary, pairwise

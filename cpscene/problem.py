@@ -225,6 +225,14 @@ class ListOption:
     categories: tuple[str, ...]
     #: match expectation E(L, R) of the list for the room (summed or normalised over labels).
     score: float
+    #: per category, its share of ``score`` (sum over labels of p(c | l) s(c, l)).
+    contributions: tuple[tuple[str, float], ...] = ()
+
+    def contribution(self, category: str) -> float:
+        for c, v in self.contributions:
+            if c == category:
+                return v
+        return 0.0
 
 
 @dataclass(frozen=True)
@@ -238,9 +246,11 @@ class ListRoom:
 class ListProblem:
     """The house-level list recommendation problem (paper 5.2.2).
 
-    H = H1 + lambda * H2 with H1 = sum of the chosen options' scores and, for the default
-    ``h2 = "jaccard"``, H2 = sum over room pairs that share a label of the Jaccard distance
-    of their chosen category sets.
+    H = H1 + lambda * H2 with H1 = sum of the chosen options' scores and H2 a sum over room
+    pairs that share a label of a dissimilarity of their chosen lists: for the default
+    ``h2 = "expectation"`` half the match expectation of the symmetric difference (each side's
+    categories valued with their own room's contributions), for ``"jaccard"`` the Jaccard
+    distance of the category sets.
     """
 
     name: str

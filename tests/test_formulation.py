@@ -23,6 +23,7 @@ CHANGES: dict[str, dict[str, Any]] = {
     "linear-hue": {"g3.hue": "linear"},
     "weighted-palette": {"g3.matching": "weighted"},
     "paper-h2": {"h.h2": "paper"},
+    "jaccard-h2": {"h.h2": "jaccard"},
     "sigma-g1": {"g1.variant": "sigma"},
     "g1-product": {"g1.encoding": "product"},
     "g1-coarse": {"g1.encoding": "coarse"},

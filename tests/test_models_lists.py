@@ -35,7 +35,7 @@ def random_problem(seed: int, lam: float, h2: str) -> ListProblem:
 
 @settings(max_examples=25, deadline=None)
 @given(seed=st.integers(0, 10_000), lam=st.sampled_from([0.0, 0.5, 1.0, 3.0]),
-       h2=st.sampled_from(["jaccard", "paper"]))
+       h2=st.sampled_from(["expectation", "jaccard", "paper"]))
 def test_cpsat_equals_enumeration(seed: int, lam: float, h2: str) -> None:
     lp = random_problem(seed, lam, h2)
     sol = solve_lists(lp)
@@ -47,8 +47,8 @@ def test_cpsat_equals_enumeration(seed: int, lam: float, h2: str) -> None:
     assert sol.objective == pytest.approx(ev["H"]) and ev["H1"] == sol.H1 and ev["H2"] == sol.H2
 
 
-def _two_bedrooms(lam: float) -> ListProblem:
-    f = Formulation().replace(**{"weights.lambda": lam})
+def _two_bedrooms(lam: float, h2: str = "jaccard") -> ListProblem:
+    f = Formulation().replace(**{"weights.lambda": lam, "h.h2": h2})
     a = ListOption("double", ("bed_double", "side_table", "dresser"), 2.0)
     b = ListOption("single", ("bed_single", "side_table", "dresser"), 1.9)
     return ListProblem("two", (ListRoom("b1", ("bedroom",), (a, b)), ListRoom("b2", ("bedroom",), (a, b))), f)
@@ -63,9 +63,28 @@ def test_lambda_zero_same_lambda_one_different() -> None:
     assert s1.objective == pytest.approx(3.9 + 0.5)
 
 
+def test_expectation_h2_values_the_differing_categories() -> None:
+    s0 = solve_lists(_two_bedrooms(0.0, "expectation"))
+    assert s0.choice == {"b1": "double", "b2": "double"} and s0.H2 == 0.0
+    s1 = solve_lists(_two_bedrooms(1.0, "expectation"))
+    assert s1.choice["b1"] != s1.choice["b2"]
+    # no contributions given: each category carries an equal share of its option's score
+    assert s1.H2 == pytest.approx(0.5 * (2.0 / 3 + 1.9 / 3))
+
+
+def test_packaged_two_bedrooms_split_at_lambda_one() -> None:
+    """With the default (expectation) H2 the paper's lambda = 1 diversifies two bedrooms."""
+    house = House("two-bed", (Room("b1", ("bedroom",), SQUARE), Room("b2", ("bedroom",), SQUARE)))
+    s0 = solve_lists(lists.build_list_problem(house, Formulation().replace(**{"weights.lambda": 0.0})))
+    assert s0.choice["b1"] == s0.choice["b2"]
+    s1 = solve_lists(lists.build_list_problem(house, Formulation()))
+    assert s1.choice["b1"] != s1.choice["b2"] and s1.H2 > 0
+
+
 def test_packaged_two_bedrooms_split_above_break_even_lambda() -> None:
     house = House("two-bed", (Room("b1", ("bedroom",), SQUARE), Room("b2", ("bedroom",), SQUARE)))
-    lp0 = lists.build_list_problem(house, Formulation().replace(**{"weights.lambda": 0.0}))
+    jac = Formulation().replace(**{"h.h2": "jaccard"})
+    lp0 = lists.build_list_problem(house, jac.replace(**{"weights.lambda": 0.0}))
     opts = sorted(lp0.rooms[0].options, key=lambda o: -o.score)
     assert len(opts) >= 2
     s0 = solve_lists(lp0)
@@ -74,7 +93,7 @@ def test_packaged_two_bedrooms_split_above_break_even_lambda() -> None:
     gap = opts[0].score - opts[1].score
     d = lists.jaccard_distance(opts[0].categories, opts[1].categories)
     lam = gap / d + 0.1
-    lp = lists.build_list_problem(house, Formulation().replace(**{"weights.lambda": lam}))
+    lp = lists.build_list_problem(house, jac.replace(**{"weights.lambda": lam}))
     s = solve_lists(lp)
     assert s.choice["b1"] != s.choice["b2"]
     assert s.objective >= lists.evaluate_lists(lp, s0.choice)["H"]

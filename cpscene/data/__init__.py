@@ -7,7 +7,7 @@ views are ``cpscene.corpus``, ``cpscene.catalog`` and ``cpscene.finishes``.
 from __future__ import annotations
 
 import json
-from functools import lru_cache
+from functools import cache
 from importlib import resources
 from typing import Any
 
@@ -16,7 +16,7 @@ from cpscene.errors import DataError
 DATA_FILES: tuple[str, ...] = ("corpus.json", "catalog.json", "finishes.json", "annotations.json")
 
 
-@lru_cache(maxsize=None)
+@cache
 def load_json(name: str) -> Any:
     """Read one packaged JSON file (cached)."""
     try:
