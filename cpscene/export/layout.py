@@ -1,0 +1,222 @@
+"""An *indicative* arrangement of the chosen objects, for display only.
+
+cpscene selects objects, counts and finishes; it does not arrange them (the solver only checks
+that each footprint fits the room on its own). To draw a plan and build a 3D scene, every
+object copy still needs a position, so this module packs the copies of a room with a simple
+deterministic first-fit: copies sorted by (floor-standing first, footprint area descending,
+category, copy number), each put at the lowest, then left-most candidate corner (the room's
+vertex coordinates and the far edges of copies already placed, plus a 0.25 m grid) where its
+axis-aligned rectangle - as given or turned by 90 degrees - lies inside the room polygon,
+shrunk by a small wall margin, and keeps a small gap to every copy placed before. A copy
+that finds no such spot is put at the room's pole of inaccessibility with ``fits = False``
+(the plan draws it hatched). The same inputs always give the same arrangement.
+
+The *main finish* of an object is the finish of the first part class of its instance
+(``InstanceOption.classes[0]``); it colours the object in the plan and the GLB.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from cpscene.problem import Colour, FinishOption, InstanceOption, Problem, RoomProblem
+from cpscene.scene import Scene
+
+#: distance kept from the walls (m).
+WALL_MARGIN = 0.05
+#: gap kept between two copies (m).
+GAP = 0.05
+#: spacing of the fallback candidate grid (m).
+GRID = 0.25
+#: grey used for an object whose main finish cannot be resolved.
+UNKNOWN_RGB = (0.6, 0.6, 0.6)
+
+
+@dataclass(frozen=True)
+class FinishInfo:
+    cls: str
+    name: str
+    tone: str
+    colour: Colour | None
+
+
+@dataclass(frozen=True)
+class Item:
+    """One object copy with its indicative position."""
+
+    room_id: str
+    category: str
+    copy: int
+    instance_id: str
+    width: float
+    depth: float
+    height: float
+    floor: bool
+    finishes: tuple[FinishInfo, ...]
+    #: centre of the footprint on the plan (m).
+    x: float
+    y: float
+    #: True when the footprint is turned by 90 degrees (the plan extent is depth x width).
+    rotated: bool
+    #: False when the packing found no free spot (the copy overlaps others or the walls).
+    fits: bool
+
+    @property
+    def extent(self) -> tuple[float, float]:
+        """(x extent, y extent) on the plan."""
+        return (self.depth, self.width) if self.rotated else (self.width, self.depth)
+
+    @property
+    def main_rgb(self) -> tuple[float, float, float]:
+        for f in self.finishes:
+            if f.colour is not None:
+                return f.colour.rgb
+        return UNKNOWN_RGB
+
+    @property
+    def node_name(self) -> str:
+        return f"obj:{self.room_id}:{self.category}:{self.copy}"
+
+
+@dataclass(frozen=True)
+class RoomLayout:
+    room_id: str
+    items: tuple[Item, ...] = field(default_factory=tuple)
+
+
+def _finish_lookup(room: RoomProblem) -> dict[tuple[str, str], FinishOption]:
+    out: dict[tuple[str, str], FinishOption] = {}
+    for cls, fs in room.finishes.items():
+        for f in fs:
+            out[(cls, f.name)] = f
+    return out
+
+
+def _instance(room: RoomProblem, category: str, instance_id: str | None) -> InstanceOption | None:
+    if instance_id is None:
+        return None
+    for s in room.categories:
+        if s.category == category:
+            for i in s.instances:
+                if i.id == instance_id:
+                    return i
+    return None
+
+
+def finish_infos(room: RoomProblem, inst: InstanceOption, finishes: dict[str, str]) -> tuple[FinishInfo, ...]:
+    """The chosen finish of every part class of ``inst``, in the instance's class order."""
+    lookup = _finish_lookup(room)
+    out = []
+    classes = list(inst.classes) + sorted(k for k in finishes if k not in inst.classes)
+    for cls in classes:
+        name = finishes.get(cls)
+        if name is None:
+            continue
+        f = lookup.get((cls, name))
+        out.append(FinishInfo(cls, name, f.tone if f else "", f.colour if f else None))
+    return tuple(out)
+
+
+def _copies(room: RoomProblem, scene: Scene) -> list[tuple[InstanceOption, str, int, tuple[FinishInfo, ...]]]:
+    rs = scene.room(room.room_id)
+    out: list[tuple[InstanceOption, str, int, tuple[FinishInfo, ...]]] = []
+    if rs is None:
+        return out
+    for p in rs.placements:
+        inst = _instance(room, p.category, p.instance_id)
+        if inst is None or p.theta <= 0:
+            continue
+        infos = finish_infos(room, inst, dict(p.finishes))
+        for k in range(p.theta):
+            out.append((inst, p.category, k, infos))
+    return out
+
+
+def _pack_room(room: RoomProblem, scene: Scene) -> RoomLayout:
+    from shapely.geometry import Polygon, box
+    from shapely.ops import polylabel
+    from shapely.prepared import prep
+
+    poly = Polygon(room.polygon)
+    inner = poly.buffer(-WALL_MARGIN, join_style="mitre")
+    if inner.is_empty or inner.area <= 0:
+        inner = poly
+    inner_p = prep(inner)
+    minx, miny, maxx, maxy = inner.bounds
+    vx = sorted({round(x, 6) for x, _ in inner.exterior.coords})
+    vy = sorted({round(y, 6) for _, y in inner.exterior.coords})
+    grid_x = [minx + i * GRID for i in range(int((maxx - minx) / GRID) + 1)]
+    grid_y = [miny + i * GRID for i in range(int((maxy - miny) / GRID) + 1)]
+    copies = _copies(room, scene)
+    copies.sort(key=lambda c: (not c[0].floor, -c[0].area, c[1], c[2]))
+    placed: list[Any] = []  # shapely boxes, grown by GAP / 2
+    edges_x: set[float] = set()
+    edges_y: set[float] = set()
+    items: list[Item] = []
+    pole = polylabel(inner, tolerance=0.05) if inner.geom_type == "Polygon" else inner.representative_point()
+    for inst, cat, k, infos in copies:
+        xs = sorted(set(vx) | set(grid_x) | edges_x)
+        ys = sorted(set(vy) | set(grid_y) | edges_y)
+        spot: tuple[float, float, bool] | None = None
+        for y in ys:
+            for x in xs:
+                for rotated in (False, True):
+                    ex, ey = (inst.depth, inst.width) if rotated else (inst.width, inst.depth)
+                    if x + ex > maxx + 1e-9 or y + ey > maxy + 1e-9:
+                        continue
+                    rect = box(x, y, x + ex, y + ey)
+                    if not inner_p.contains(rect):
+                        continue
+                    if any(rect.intersects(o) and rect.intersection(o).area > 1e-9 for o in placed):
+                        continue
+                    spot = (x, y, rotated)
+                    break
+                if spot:
+                    break
+            if spot:
+                break
+        if spot is None:
+            rotated = False
+            cx, cy = float(pole.x), float(pole.y)
+            fits = False
+        else:
+            x, y, rotated = spot
+            ex, ey = (inst.depth, inst.width) if rotated else (inst.width, inst.depth)
+            cx, cy = x + ex / 2.0, y + ey / 2.0
+            fits = True
+            placed.append(box(x - GAP / 2, y - GAP / 2, x + ex + GAP / 2, y + ey + GAP / 2))
+            edges_x.add(round(x + ex + GAP, 6))
+            edges_y.add(round(y + ey + GAP, 6))
+        items.append(
+            Item(
+                room_id=room.room_id,
+                category=cat,
+                copy=k,
+                instance_id=inst.id,
+                width=inst.width,
+                depth=inst.depth,
+                height=inst.height,
+                floor=inst.floor,
+                finishes=infos,
+                x=round(cx, 4),
+                y=round(cy, 4),
+                rotated=rotated,
+                fits=fits,
+            )
+        )
+    items.sort(key=lambda it: (it.category, it.copy))
+    return RoomLayout(room.room_id, tuple(items))
+
+
+def arrange(problem: Problem, scene: Scene) -> dict[str, RoomLayout]:
+    """Room id -> indicative layout of its object copies (deterministic)."""
+    return {room.room_id: _pack_room(room, scene) for room in problem.rooms}
+
+
+def hex_of(rgb: tuple[float, float, float]) -> str:
+    r, g, b = (max(0, min(255, int(round(c * 255)))) for c in rgb)
+    return f"#{r:02x}{g:02x}{b:02x}"
+
+
+__all__ = ["FinishInfo", "Item", "RoomLayout", "arrange", "finish_infos", "hex_of"]

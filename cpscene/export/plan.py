@@ -1,0 +1,262 @@
+"""``plan.svg`` / ``plan.png``: a top-down floor plan of the answer (matplotlib, Agg).
+
+Left: the rooms (outline, id, labels, area) and every chosen object copy as a rectangle of
+its footprint, filled with its main finish colour and labelled with a short category name,
+at the *indicative* position of :mod:`cpscene.export.layout` (selection is solved, not the
+arrangement). Dashed outline: not floor-standing (wall art, television); hatched red
+outline: the display packing found no free spot for it.
+
+Right, per room: the objects with their counts, then two rows of swatches - the target
+palette (top, widths proportional to the colour weights) and, under each target colour, the
+used finish colour the objective matches it to, with the distance ``d`` of that pair; used
+colours that are nobody's nearest follow after a gap. Equal-looking columns mean a match.
+"""
+
+from __future__ import annotations
+
+import io
+from typing import Any
+
+from cpscene.export.layout import Item, RoomLayout, arrange
+from cpscene.export.result_view import ResultView, view
+from cpscene.problem import Colour, FinishOption, Problem, RoomProblem
+from cpscene.verify import colour_distance
+
+SHORT_NAMES: dict[str, str] = {
+    "coffee_table": "coffee tbl",
+    "dining_table": "dining tbl",
+    "side_table": "side tbl",
+    "shelving_unit": "shelves",
+    "laundry_hamper": "hamper",
+    "house_plant": "plant",
+    "floor_lamp": "lamp",
+    "television": "TV",
+    "tv_stand": "TV stand",
+    "wall_art": "art",
+}
+
+
+def short_name(category: str) -> str:
+    """A short plan label: ``coffee_table`` -> ``coffee tbl``, ``shelving_unit_low`` -> ``shelves low``."""
+    if category in SHORT_NAMES:
+        return SHORT_NAMES[category]
+    for key in sorted(SHORT_NAMES, key=len, reverse=True):
+        if category.startswith(key + "_"):
+            return SHORT_NAMES[key] + " " + category[len(key) + 1:].replace("_", " ")
+    return category.replace("_", " ")
+
+
+def _ink(rgb: tuple[float, float, float]) -> str:
+    r, g, b = rgb
+    lum = 0.2126 * r + 0.7152 * g + 0.0722 * b
+    return "black" if lum > 0.5 else "white"
+
+
+def _fmt(x: float | None, spec: str = ".4f") -> str:
+    return "n/a" if x is None else format(x, spec)
+
+
+def _title(problem: Problem, rv: ResultView) -> str:
+    gap = "n/a" if rv.gap_rel is None else f"{rv.gap_rel:.2%}"
+    feas = "" if rv.evaluation.feasible else f" | {len(rv.evaluation.violations)} VIOLATIONS"
+    return (
+        f"{problem.name}: G = {rv.g_exact:.4f} | certified lower bound {_fmt(rv.certified_lower_bound)} | "
+        f"gap {gap} | {rv.status} | formulation {problem.formulation.name}{feas}"
+    )
+
+
+def _room_label_point(room: RoomProblem, layout: RoomLayout) -> tuple[float, float]:
+    from shapely.geometry import Polygon, box
+    from shapely.ops import polylabel, unary_union
+
+    poly = Polygon(room.polygon)
+    rects = []
+    for it in layout.items:
+        ex, ey = it.extent
+        rects.append(box(it.x - ex / 2, it.y - ey / 2, it.x + ex / 2, it.y + ey / 2))
+    free = poly.difference(unary_union(rects)) if rects else poly
+    if free.is_empty:
+        free = poly
+    if free.geom_type != "Polygon":
+        free = max(getattr(free, "geoms", [poly]), key=lambda g: g.area if g.geom_type == "Polygon" else 0)
+        if free.geom_type != "Polygon":
+            free = poly
+    p = polylabel(free, tolerance=0.05)
+    return float(p.x), float(p.y)
+
+
+def _draw_plan(ax: Any, problem: Problem, layouts: dict[str, RoomLayout]) -> None:
+    from matplotlib.patches import Polygon as MplPolygon
+    from matplotlib.patches import Rectangle
+
+    for room in problem.rooms:
+        ax.add_patch(MplPolygon(room.polygon, closed=True, facecolor="#f5f2ea", edgecolor="#333333",
+                                linewidth=2.0, zorder=1))
+    for room in problem.rooms:
+        for it in layouts[room.room_id].items:
+            _draw_item(ax, it, Rectangle)
+        lx, ly = _room_label_point(room, layouts[room.room_id])
+        labels = " + ".join(room.labels)
+        head = room.room_id if labels == room.room_id else f"{room.room_id}\n{labels}"
+        text = f"{head}\n{room.area:.1f} m²"
+        ax.text(lx, ly, text, ha="center", va="center", fontsize=7.5, color="#222222", zorder=5,
+                bbox={"boxstyle": "round,pad=0.2", "facecolor": "white", "edgecolor": "#999999",
+                      "alpha": 0.85, "linewidth": 0.5})
+
+
+def _draw_item(ax: Any, it: Item, rectangle: Any) -> None:
+    ex, ey = it.extent
+    rgb = it.main_rgb
+    kw: dict[str, Any] = {"facecolor": rgb, "edgecolor": "#222222", "linewidth": 0.8, "zorder": 3}
+    if not it.floor:
+        kw.update(linestyle="--", zorder=4)
+    if not it.fits:
+        kw.update(hatch="///", edgecolor="#cc0000", linewidth=1.2, zorder=4)
+    ax.add_patch(rectangle((it.x - ex / 2, it.y - ey / 2), ex, ey, **kw))
+    label = short_name(it.category)
+    vertical = ey > ex * 1.3 and ex < 0.6
+    size = max(4.0, min(7.0, 9.0 * min(max(ex, ey) / max(len(label) * 0.12, 0.1), 1.0)))
+    if min(ex, ey) < 0.12:  # too thin to write in: write beside
+        ax.text(it.x, it.y + ey / 2 + 0.03, label, ha="center", va="bottom", fontsize=4.5,
+                color="#222222", zorder=6)
+        return
+    ax.text(it.x, it.y, label, ha="center", va="center", fontsize=size, color=_ink(rgb),
+            rotation=90 if vertical else 0, zorder=6, clip_on=True)
+
+
+def _nearest(room: RoomProblem, used: list[FinishOption], problem: Problem) -> list[tuple[Colour, FinishOption | None, float]]:
+    out: list[tuple[Colour, FinishOption | None, float]] = []
+    for t in room.target_palette:
+        if not used:
+            out.append((t, None, float("nan")))
+            continue
+        d, f = min(((colour_distance(t, u.colour, problem.formulation), u) for u in used), key=lambda p: (p[0], p[1].name))
+        out.append((t, f, d))
+    return out
+
+
+def _draw_palettes(ax: Any, problem: Problem, rv: ResultView, layouts: dict[str, RoomLayout]) -> None:
+    from matplotlib.patches import Rectangle
+
+    block = 4.2
+    n = len(problem.rooms)
+    ax.set_xlim(0, 10)
+    ax.set_ylim(0, n * block + 0.9)
+    ax.axis("off")
+    finishes_by_name = {f.name: f for r in problem.rooms for fs in r.finishes.values() for f in fs}
+    ax.text(0.0, n * block + 0.3, "per room: target palette; under each target colour the used finish colour "
+            "it is matched to (d = distance);\nafter the gap: used colours nobody's nearest",
+            fontsize=5.5, va="top", ha="left", color="#555555")
+    for i, room in enumerate(problem.rooms):
+        top = n * block - i * block - 0.3
+        ev = rv.evaluation.rooms.get(room.room_id)
+        d_text = f"palette distance D = {ev.palette_distance:.3f}" if ev else ""
+        ax.text(0.0, top, f"{room.room_id}", fontsize=9, fontweight="bold", va="top", ha="left")
+        ax.text(10.0, top, d_text, fontsize=7, va="top", ha="right", color="#444444")
+        counts: dict[str, int] = {}
+        for it in layouts[room.room_id].items:
+            counts[it.category] = counts.get(it.category, 0) + 1
+        objs = ", ".join(f"{short_name(c)} x{k}" if k > 1 else short_name(c) for c, k in sorted(counts.items()))
+        ax.text(0.0, top - 0.75, objs or "(no objects)", fontsize=6.5, va="top", ha="left", color="#222222",
+                wrap=True)
+        used = [finishes_by_name[nm] for nm in (ev.used_finishes if ev else ()) if nm in finishes_by_name]
+        x0, width = 1.6, 8.4
+        y_t, y_a, h = top - 2.05, top - 3.35, 0.95
+        ax.text(x0 - 0.1, y_t + h / 2, "target", fontsize=7, ha="right", va="center")
+        ax.text(x0 - 0.1, y_a + h / 2, "achieved", fontsize=7, ha="right", va="center")
+        pairs = _nearest(room, used, problem)
+        matched = {f.name for _, f, _ in pairs if f is not None}
+        extra = [u for u in used if u.name not in matched]
+        total_w = sum(max(t.weight, 0.0) for t in room.target_palette) or 1.0
+        main_w = width * (0.78 if extra else 1.0)
+        x = x0
+        for t, f, d in pairs:
+            w = main_w * max(t.weight, 0.0) / total_w if total_w else main_w / max(len(pairs), 1)
+            ax.add_patch(Rectangle((x, y_t), w, h, facecolor=t.rgb, edgecolor="white", linewidth=0.8))
+            if f is not None:
+                ax.add_patch(Rectangle((x, y_a), w, h, facecolor=f.colour.rgb, edgecolor="white", linewidth=0.8))
+                if w > 0.5:
+                    ax.text(x + w / 2, y_a + h / 2, f"d={d:.2f}", fontsize=5, ha="center", va="center",
+                            color=_ink(f.colour.rgb))
+            else:
+                ax.add_patch(Rectangle((x, y_a), w, h, facecolor="none", edgecolor="#999999", hatch="xx",
+                                       linewidth=0.5))
+            x += w
+        if extra:
+            x = x0 + main_w + 0.2
+            w = (width - main_w - 0.2) / len(extra)
+            for u in extra:
+                ax.add_patch(Rectangle((x, y_a), w, h, facecolor=u.colour.rgb, edgecolor="white", linewidth=0.8))
+                x += w
+
+
+def _figure(problem: Problem, result: Any) -> Any:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Patch
+
+    rv = view(problem, result)
+    layouts = arrange(problem, rv.scene)
+    xs = [x for r in problem.rooms for x, _ in r.polygon]
+    ys = [y for r in problem.rooms for _, y in r.polygon]
+    minx, maxx, miny, maxy = min(xs), max(xs), min(ys), max(ys)
+    w_m, h_m = max(maxx - minx, 1.0), max(maxy - miny, 1.0)
+    scale = min(1.0, 9.0 / w_m, 8.0 / h_m)  # inches per metre
+    plan_w, plan_h = w_m * scale + 0.6, h_m * scale + 0.6
+    panel_w = 4.6
+    panel_h = 1.05 * len(problem.rooms) + 0.3
+    fig_w = plan_w + panel_w + 0.4
+    fig_h = max(plan_h, panel_h) + 1.2
+    fig = plt.figure(figsize=(fig_w, fig_h), dpi=100)
+    ax = fig.add_axes((0.2 / fig_w, 0.5 / fig_h, plan_w / fig_w, (fig_h - 1.2) / fig_h))
+    ax.set_aspect("equal", adjustable="box")
+    ax.set_xlim(minx - 0.3, maxx + 0.3)
+    ax.set_ylim(miny - 0.3, maxy + 0.3)
+    ax.axis("off")
+    _draw_plan(ax, problem, layouts)
+    axp = fig.add_axes(((plan_w + 0.35) / fig_w, 0.5 / fig_h, panel_w / fig_w, (fig_h - 1.2) / fig_h))
+    _draw_palettes(axp, problem, rv, layouts)
+    fig.suptitle(_title(problem, rv), fontsize=9, y=1 - 0.18 / fig_h, va="top")
+    fig.text(0.5, 1 - 0.5 / fig_h, "Object positions are an INDICATIVE ARRANGEMENT (packed for display; cpscene "
+             "selects objects and finishes, it does not arrange them). Colour = main finish.",
+             ha="center", va="top", fontsize=7, color="#aa3300")
+    handles = [
+        Patch(facecolor="#c8a070", edgecolor="#222222", label="object (footprint, main finish colour)"),
+        Patch(facecolor="#c8a070", edgecolor="#222222", linestyle="--", label="not floor-standing"),
+        Patch(facecolor="white", edgecolor="#cc0000", hatch="///", label="no free spot in the display packing"),
+    ]
+    fig.legend(handles=handles, loc="lower left", fontsize=6.5, ncol=3, frameon=False,
+               bbox_to_anchor=(0.2 / fig_w, 0.0))
+    return fig
+
+
+def _render(problem: Problem, result: Any, fmt: str, dpi: int) -> bytes:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig = _figure(problem, result)
+    buf = io.BytesIO()
+    try:
+        with matplotlib.rc_context({"svg.hashsalt": "cpscene", "hatch.linewidth": 0.6}):
+            metadata: dict[str, Any] = {"Date": None} if fmt == "svg" else {}
+            fig.savefig(buf, format=fmt, dpi=dpi, metadata=metadata)
+    finally:
+        plt.close(fig)
+    return buf.getvalue()
+
+
+def plan_svg(problem: Problem, result: Any) -> bytes:
+    """The plan as SVG bytes (deterministic for the same inputs)."""
+    return _render(problem, result, "svg", 100)
+
+
+def plan_png(problem: Problem, result: Any, dpi: int = 120) -> bytes:
+    """The plan as PNG bytes."""
+    return _render(problem, result, "png", dpi)
+
+
+__all__ = ["plan_png", "plan_svg", "short_name"]

@@ -1,0 +1,276 @@
+"""Exporters (scene.json, plan.svg/png, scene.glb) on small synthetic problems."""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import json
+import struct
+import xml.etree.ElementTree as ET
+from functools import lru_cache
+from pathlib import Path
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from cpscene.baselines.exhaustive import solve_exhaustive
+from cpscene.errors import InputError
+from cpscene.export import (
+    OUTPUT_FILES,
+    check_output_dir,
+    plan_png,
+    plan_svg,
+    scene_glb,
+    write_outputs,
+)
+from cpscene.export.glb import FLOOR_THICKNESS, build_scene, floor_mesh, load_glb
+from cpscene.export.layout import arrange
+from cpscene.export.scene_json import load_schema, scene_document
+from cpscene.export.schema_check import validation_errors
+from cpscene.problem import Problem
+from cpscene.scene import Scene
+from cpscene.synthetic import random_problem
+from cpscene.verify import evaluate
+
+
+def side_by_side(problem: Problem) -> Problem:
+    """Shift the synthetic rooms (all at the origin) so that they lie side by side."""
+    rooms, x0 = [], 0.0
+    for r in problem.rooms:
+        w = max(x for x, _ in r.polygon)
+        rooms.append(dataclasses.replace(r, polygon=tuple((x + x0, y) for x, y in r.polygon)))
+        x0 += w
+    return dataclasses.replace(problem, rooms=tuple(rooms))
+
+
+@lru_cache(maxsize=8)
+def solved(seed: int = 1) -> tuple[Problem, Scene, dict]:
+    p = side_by_side(random_problem(seed, n_rooms=2, n_categories=3, n_instances=2, n_finishes=2))
+    scene, ev = solve_exhaustive(p)
+    result = {
+        "status": "proven_optimal",
+        "g_exact": ev.g,
+        "certified_lower_bound": ev.g - 1e-6,
+        "gap_abs": 1e-6,
+        "gap_rel": 1e-6,
+        "time_s": 0.5,
+        "scene": scene.to_json_dict(),
+        "mode": "instances",
+    }
+    return p, scene, result
+
+
+def copies(scene: Scene) -> int:
+    return sum(pl.theta for r in scene.rooms for pl in r.placements if pl.instance_id)
+
+
+# ----------------------------------------------------------------------------- scene.json
+def test_scene_json_validates_against_its_schema() -> None:
+    p, scene, result = solved()
+    doc = scene_document(p, result, params={"time_limit_s": 5.0})
+    schema = load_schema()
+    assert validation_errors(doc, schema) == []
+    assert doc["schema_version"] == "1.0" and doc["$schema"] == schema["$id"]
+    # json-serialisable without NaN/Infinity
+    json.loads(json.dumps(doc, allow_nan=False))
+
+
+def test_scene_json_agrees_with_jsonschema_when_installed() -> None:
+    jsonschema = pytest.importorskip("jsonschema")
+    p, _, result = solved()
+    doc = scene_document(p, result)
+    schema = load_schema()
+    jsonschema.Draft202012Validator.check_schema(schema)
+    jsonschema.Draft202012Validator(schema).validate(doc)
+    bad = copy.deepcopy(doc)
+    bad["rooms"][0]["placements"][0]["theta"] = -1
+    assert list(jsonschema.Draft202012Validator(schema).iter_errors(bad))
+    assert validation_errors(bad, schema)
+
+
+def test_schema_violations_name_their_json_path() -> None:
+    p, _, result = solved()
+    doc = scene_document(p, result)
+    schema = load_schema()
+    bad = copy.deepcopy(doc)
+    del bad["house"]["g"]
+    bad["rooms"][1]["target_palette"][0]["hex"] = "red"
+    bad["rooms"][0]["placements"][0]["theta"] = "two"
+    errs = validation_errors(bad, schema)
+    assert any(e.startswith("$.house:") and "'g'" in e for e in errs)
+    assert any(e.startswith("$.rooms[1].target_palette[0].hex:") for e in errs)
+    assert any(e.startswith("$.rooms[0].placements[0].theta:") for e in errs)
+
+
+def test_scene_json_content_matches_the_verifier() -> None:
+    p, scene, result = solved()
+    doc = scene_document(p, result)
+    ev = evaluate(p, scene)
+    assert doc["house"]["g"] == pytest.approx(ev.g)
+    assert doc["house"]["certified_lower_bound"] == pytest.approx(result["certified_lower_bound"])
+    assert doc["house"]["status"] == "proven_optimal"
+    # the rooms are RoomScene JSON: the file re-scores to the same G
+    again = Scene.from_json_dict(doc)
+    assert evaluate(p, again).g == pytest.approx(ev.g)
+    for room, rd in zip(p.rooms, doc["rooms"], strict=True):
+        re_ = ev.rooms[room.room_id]
+        assert rd["objective"]["g1"] == pytest.approx(re_.g1)
+        assert [c["finish"] for c in rd["achieved_palette"]] == list(re_.used_finishes)
+        assert len(rd["target_palette"]) == len(room.target_palette)
+        for pl in rd["placements"]:
+            if pl["theta"] > 0:
+                assert len(pl["copies"]) == pl["theta"]
+                assert {part["class"] for part in pl["parts"]} == set(pl["finishes"])
+                assert all(part["hex"].startswith("#") for part in pl["parts"])
+
+
+def test_a_bare_scene_exports_with_status_given() -> None:
+    p, scene, _ = solved()
+    doc = scene_document(p, scene)
+    assert doc["house"]["status"] == "given" and doc["house"]["certified_lower_bound"] is None
+    assert validation_errors(doc, load_schema()) == []
+
+
+def test_a_result_without_scene_is_refused() -> None:
+    p, _, _ = solved()
+    with pytest.raises(InputError, match="no scene"):
+        scene_document(p, {"status": "unknown", "scene": None})
+
+
+# ----------------------------------------------------------------------------- layout
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.integers(min_value=0, max_value=10_000))
+def test_layout_is_inside_the_room_without_overlaps(seed: int) -> None:
+    from shapely.geometry import Polygon, box
+
+    p = random_problem(seed, n_rooms=1, n_categories=4, n_instances=2, n_finishes=2, with_groups=False)
+    room = p.rooms[0]
+    # the answer with every slot at theta_max and its first instance (not necessarily feasible)
+    from cpscene.scene import Placement, RoomScene
+
+    placements = []
+    for s in room.categories:
+        inst = s.instances[0]
+        placements.append(Placement(s.category, s.theta_max, inst.id, {k: room.finishes[k][0].name for k in inst.classes}))
+    scene = Scene((RoomScene(room.room_id, room.list_id, tuple(placements)),))
+    layout = arrange(p, scene)[room.room_id]
+    assert len(layout.items) == sum(s.theta_max for s in room.categories)
+    poly = Polygon(room.polygon)
+    rects = []
+    for it in layout.items:
+        ex, ey = it.extent
+        r = box(it.x - ex / 2, it.y - ey / 2, it.x + ex / 2, it.y + ey / 2)
+        if it.fits:
+            assert poly.buffer(1e-6).contains(r)
+            rects.append(r)
+    for i in range(len(rects)):
+        for j in range(i):
+            assert rects[i].intersection(rects[j]).area < 1e-9
+    assert arrange(p, scene)[room.room_id] == layout  # deterministic
+
+
+# ----------------------------------------------------------------------------- GLB
+def test_glb_loads_back_with_one_box_per_copy() -> None:
+    p, scene, result = solved()
+    data = scene_glb(p, result)
+    assert data[:4] == b"glTF"
+    loaded = load_glb(data)
+    nodes = sorted(loaded.graph.nodes_geometry)
+    objs = [n for n in nodes if n.startswith("obj:")]
+    floors = [n for n in nodes if n.startswith("floor:")]
+    assert len(objs) == copies(scene)
+    assert sorted(floors) == sorted(f"floor:{r.room_id}" for r in p.rooms)
+    dims = {}
+    for r in p.rooms:
+        for s in r.categories:
+            for i in s.instances:
+                dims[i.id] = sorted((i.width, i.depth, i.height))
+    for rs in scene.rooms:
+        for pl in rs.placements:
+            for k in range(pl.theta):
+                _, geom = loaded.graph[f"obj:{rs.room_id}:{pl.category}:{k}"]
+                mesh = loaded.geometry[geom]
+                assert len(mesh.vertices) == 8  # a box
+                assert sorted(mesh.extents) == pytest.approx(dims[pl.instance_id], abs=1e-4)
+
+
+def test_glb_is_y_up_and_objects_stand_on_the_floor() -> None:
+    p, _, result = solved()
+    sc = build_scene(p, result)
+    lo, hi = sc.bounds
+    tallest = max(i.height for r in p.rooms for s in r.categories for i in s.instances)
+    assert lo[1] == pytest.approx(-FLOOR_THICKNESS, abs=1e-6)  # floors below y = 0
+    assert hi[1] <= max(tallest, 1.8) + 1e-6
+    assert hi[2] <= 1e-6  # plan y (north) maps to -z
+
+
+def test_floor_mesh_of_an_l_shaped_room() -> None:
+    poly = ((0.0, 0.0), (4.0, 0.0), (4.0, 2.0), (2.0, 2.0), (2.0, 3.0), (0.0, 3.0))
+    m = floor_mesh(poly, 0.1)
+    assert m.is_watertight
+    assert m.volume == pytest.approx(10.0 * 0.1)
+
+
+# ----------------------------------------------------------------------------- plan
+def _png_size(data: bytes) -> tuple[int, int]:
+    assert data[:8] == b"\x89PNG\r\n\x1a\n"
+    assert data[12:16] == b"IHDR"
+    w, h = struct.unpack(">II", data[16:24])
+    return w, h
+
+
+def test_plan_png_and_svg() -> None:
+    p, _, result = solved()
+    png = plan_png(p, result)
+    w, h = _png_size(png)
+    assert 600 <= w <= 4000 and 300 <= h <= 4000
+    svg = plan_svg(p, result)
+    root = ET.fromstring(svg)
+    assert root.tag.endswith("svg")
+    text = svg.decode("utf-8")
+    for r in p.rooms:
+        assert r.room_id in text
+    assert "INDICATIVE ARRANGEMENT" in text
+    assert plan_svg(p, result) == svg  # deterministic
+
+
+# ----------------------------------------------------------------------------- writing
+def test_write_outputs_creates_all_files(tmp_path: Path) -> None:
+    p, _, result = solved()
+    out = tmp_path / "run"
+    paths = write_outputs(p, result, out)
+    assert sorted(x.name for x in out.iterdir()) == sorted(OUTPUT_FILES)
+    assert set(paths) == set(OUTPUT_FILES)
+    assert [x.name for x in tmp_path.iterdir()] == ["run"]  # no temp folder left
+    # into an existing folder: files replaced, other files kept
+    (out / "notes.txt").write_text("mine")
+    write_outputs(p, result, out)
+    assert (out / "notes.txt").read_text() == "mine"
+
+
+def test_write_outputs_leaves_nothing_on_failure(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import cpscene.export as export
+
+    p, _, result = solved()
+
+    def boom(*_a: object, **_k: object) -> bytes:
+        raise RuntimeError("renderer crashed")
+
+    monkeypatch.setattr(export, "scene_glb", boom)
+    with pytest.raises(RuntimeError):
+        write_outputs(p, result, tmp_path / "run")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_check_output_dir_refuses_bad_folders(tmp_path: Path) -> None:
+    f = tmp_path / "file.txt"
+    f.write_text("x")
+    with pytest.raises(InputError, match="not a folder"):
+        check_output_dir(f)
+    with pytest.raises(InputError, match="is a file, not a folder"):
+        check_output_dir(f / "out")
+    with pytest.raises(InputError, match="does not exist"):
+        check_output_dir(tmp_path / "missing" / "out")
+    assert check_output_dir(tmp_path / "new") == (tmp_path / "new").resolve()
+    assert not (tmp_path / "new").exists()
