@@ -49,6 +49,32 @@ def real(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
     srv.stop()
 
 
+try:
+    import cpscene.export as _export
+
+    HAVE_EXPORT = hasattr(_export, "plan_svg") and hasattr(_export, "scene_glb")
+except ImportError:  # pragma: no cover
+    HAVE_EXPORT = False
+EXAMPLES = Path(__file__).resolve().parents[1] / "instances" / "examples"
+
+
+@pytest.fixture(scope="module")
+def house_job(real: Server) -> dict[str, Any]:
+    """A real house job, submitted first and checked last (preparation takes a while)."""
+    pytest.importorskip("cpscene.prepare", reason="cpscene.prepare not built yet")
+    house = json.loads((EXAMPLES / "studio.json").read_text(encoding="utf-8"))
+    body = {"house": house, "style": {"sample": "coffee"}, "formulation": "cpscene",
+            "limits": {"time_limit_s": 5, "workers": 1, "seed": 0, "deterministic": True}}
+    r = real.post(body, key="studio-1")
+    return {"response": r, "house": house}
+
+
+def test_house_accepted(house_job: dict[str, Any]) -> None:
+    r = house_job["response"]
+    assert r.status_code == 202, r.text
+    assert r.json()["status"] == "queued"
+
+
 # --------------------------------------------------------------------------- job life cycle
 def test_submit_poll_stream_and_replay(fake: Server) -> None:
     r = fake.post({"problem": problem(), "limits": {"time_limit_s": 1.0}})
@@ -182,6 +208,8 @@ def _png(w: int, h: int) -> str:
         ({"problem": "P", "style": {"image_base64": "IMG2000"}}, 413, "image_too_large", "pixels"),
         ({"problem": "MANY"}, 422, "too_many_rooms", "4 rooms exceeds the limit of 3"),
         ({"problem": "P", "pad": "x" * (1024 * 1024)}, 413, "request_too_large", "1048576 bytes"),
+        ({"house": "HOUSE4"}, 422, "too_many_rooms", "4 rooms exceeds the limit of 3"),
+        ({"house": "HOUSE_PATH"}, 422, "invalid_style", "$.rooms[0].style"),
     ],
 )
 def test_refusals(fake: Server, body: Any, status: int, error: str, needle: str) -> None:
@@ -192,6 +220,13 @@ def test_refusals(fake: Server, body: Any, status: int, error: str, needle: str)
             return problem(6, n_rooms=4)
         if v == "IMG2000":
             return _png(2000, 1000)
+        if v in ("HOUSE4", "HOUSE_PATH"):
+            rooms = [{"id": f"r{i}", "labels": ["bedroom"],
+                      "polygon": [[4 * i, 0], [4 * i + 3, 0], [4 * i + 3, 3], [4 * i, 3]]}
+                     for i in range(4 if v == "HOUSE4" else 1)]
+            if v == "HOUSE_PATH":
+                rooms[0]["style"] = "/etc/hostname"
+            return {"name": "h", "style": "sample:coffee", "rooms": rooms}
         if isinstance(v, dict):
             return {k: fill(x) for k, x in v.items()}
         return v
@@ -218,11 +253,26 @@ def test_openapi_and_exports(fake: Server) -> None:
     assert {"/v1/solves", "/v1/solves/{job_id}", "/v1/solves/{job_id}/events",
             "/v1/solves/{job_id}/cancel", "/v1/health"} <= set(spec["paths"])
     assert "requestBody" in spec["paths"]["/v1/solves"]["post"]
-    jid = fake.post({"problem": problem(8), "limits": {"time_limit_s": 0.2}}).json()["id"]
-    fake.wait(jid)
-    for name in ("plan.svg", "scene.glb"):
-        r = httpx.get(f"{fake.base}/v1/solves/{jid}/{name}")
+    jid = fake.post({"problem": problem(8), "limits": {"time_limit_s": 3}}).json()["id"]
+    r = httpx.get(f"{fake.base}/v1/solves/{jid}/plan.svg")  # queued or running: no result yet
+    if HAVE_EXPORT:
+        assert r.status_code == 409 and r.json()["error"] == "not_ready"
+    else:
         assert r.status_code == 404 and r.json()["error"] == "export_unavailable"
+    httpx.post(f"{fake.base}/v1/solves/{jid}/cancel")
+    fake.wait(jid)
+
+
+def check_exports(srv: Server, jid: str) -> None:
+    for name, media, magic in (("plan.svg", "image/svg+xml", b"<svg"),
+                               ("scene.glb", "model/gltf-binary", b"glTF")):
+        r = httpx.get(f"{srv.base}/v1/solves/{jid}/{name}", timeout=60)
+        if HAVE_EXPORT:
+            assert r.status_code == 200, r.text
+            assert r.headers["content-type"].startswith(media)
+            assert magic in r.content[:400]
+        else:
+            assert r.status_code == 404 and r.json()["error"] == "export_unavailable"
 
 
 # --------------------------------------------------------------------------- restart
@@ -289,3 +339,15 @@ def test_real_solve_matches_library(real: Server) -> None:
     if incs:
         assert min(i["g_exact"] for i in incs) == pytest.approx(job["progress"]["best_g_exact"])
     assert job["result"]["scene"]["rooms"]
+    check_exports(real, jid)
+
+
+def test_house_job_done(real: Server, house_job: dict[str, Any]) -> None:
+    jid = house_job["response"].json()["id"]
+    job = real.wait(jid, timeout=180)
+    assert job["status"] == "succeeded", job.get("error")
+    rooms = {r["room_id"] for r in job["result"]["scene"]["rooms"]}
+    assert rooms == {r["id"] for r in house_job["house"]["rooms"]}
+    assert job["result"]["g_exact"] == pytest.approx(job["progress"]["best_g_exact"])
+    assert "problem" not in job["result"]  # the prepared problem is stored apart
+    check_exports(real, jid)

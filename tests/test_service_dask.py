@@ -29,7 +29,7 @@ def cluster() -> Iterator[Any]:
     env = {"CPSCENE_SOLVE_FUNC": FAKE,
            "PYTHONPATH": os.pathsep.join([str(TESTS_DIR), os.environ.get("PYTHONPATH", "")])}
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  host="127.0.0.1", dashboard_address=None, env=env) as c:
+                                  host="127.0.0.1", dashboard_address=":0", env=env) as c:
         yield c
 
 
@@ -37,7 +37,7 @@ def cluster() -> Iterator[Any]:
 def real_cluster() -> Iterator[Any]:
     pytest.importorskip("cpscene.solve", reason="cpscene.solve not built yet")
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  host="127.0.0.1", dashboard_address=None) as c:
+                                  host="127.0.0.1", dashboard_address=":0") as c:
         yield c
 
 

@@ -46,7 +46,7 @@ class LimitsBody(BaseModel):
     mode: str | None = None
     presolve: bool | None = None
     log: bool | None = None
-    hint: Any = None
+    hint: bool | None = None
 
 
 class SolveBody(BaseModel):
@@ -119,9 +119,9 @@ def job_view(store: JobStore, job: dict[str, Any], *, full: bool = True) -> dict
     return out
 
 
-def _export_subject(fn: Any, request: dict[str, Any], result: dict[str, Any]) -> Any:
+def _export_subject(fn: Any, request: dict[str, Any], prepared: dict[str, Any] | None) -> Any:
     """The first argument of an exporter: a House if it asks for ``house``, else the Problem
-    (from the request, or the prepared problem a house result carries under ``problem``)."""
+    (from the request, or the prepared problem the solve of a house request stored)."""
     import inspect
 
     from cpscene.service.request import load_problem
@@ -138,8 +138,8 @@ def _export_subject(fn: Any, request: dict[str, Any], result: dict[str, Any]) ->
         return parse_house(request["house"])
     if "problem" in request:
         return load_problem(request["problem"])
-    if isinstance(result.get("problem"), dict):
-        return load_problem(result["problem"])
+    if prepared is not None:
+        return load_problem(prepared)
     raise RequestError(404, "export_unavailable",
                        "the result does not carry the prepared problem the exporter needs")
 
@@ -339,7 +339,8 @@ def create_app(config: ServiceConfig | None = None, *, start_dispatcher: bool = 
             return _error(409, "not_ready", f"the job is {job['status']}; no result to export yet")
         result = json.loads(job["result_json"])
         try:
-            subject = _export_subject(fn, json.loads(job["request_json"]), result)
+            prepared = json.loads(job["problem_json"]) if job.get("problem_json") else None
+            subject = _export_subject(fn, json.loads(job["request_json"]), prepared)
         except RequestError as exc:
             return _error(exc.status, exc.error, exc.detail)
         try:

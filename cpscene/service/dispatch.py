@@ -29,7 +29,7 @@ from typing import IO, Any
 from cpscene.errors import CpsceneError
 from cpscene.log import logger
 from cpscene.service.config import ServiceConfig
-from cpscene.service.runner import run_request
+from cpscene.service.runner import outcome, run_request
 from cpscene.service.store import JobStore
 
 STDERR_TAIL = 2000
@@ -272,6 +272,8 @@ def run_job(request: dict[str, Any], job_id: str | None = None, stream: bool = F
         out["result"] = run_request(request, on_incumbent, stop)
         if event is not None and event.is_set():
             out["status"] = "cancelled"
+        else:
+            out["status"], out["error"] = outcome(out["result"])
     except CpsceneError as exc:
         out.update(status="failed", error=f"{type(exc).__name__}: {exc}")
     except Exception as exc:  # noqa: BLE001

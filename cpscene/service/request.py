@@ -248,7 +248,7 @@ def make_params(limits: dict[str, Any]) -> Any:
     mod = importlib.import_module(hook.partition(":")[0] if hook else "cpscene.solve")
     cls = mod.SolveParams
     factory = getattr(cls, "from_dict", None)
-    return factory(limits) if callable(factory) else cls(**limits)
+    return factory(limits, "limits") if callable(factory) else cls(**limits)
 
 
 def validate_request(

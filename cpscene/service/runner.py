@@ -94,7 +94,25 @@ def run_request(
             stop_event=stop_event,
         )
     out: dict[str, Any] = to_jsonable(result)
+    prepared: Any = getattr(result, "problem", None)
+    if "house" in request and "problem" not in out and prepared is not None \
+            and hasattr(prepared, "to_json_dict"):
+        # the prepared problem of a house request, for the exporters (stored apart from the result)
+        out["problem"] = prepared.to_json_dict()
     return out
 
 
-__all__ = ["SOLVE_FUNC_ENV", "incumbent_to_json", "run_request", "to_jsonable"]
+def outcome(result: dict[str, Any]) -> tuple[str, str | None]:
+    """Job status and error of a finished solve: ``succeeded`` when the result holds an answer
+    (a scene, or the lists of a lists-only solve); else ``failed`` with the reason (the result
+    is kept either way)."""
+    if result.get("scene") or (result.get("mode") == "lists" and result.get("lists")):
+        return "succeeded", None
+    status = result.get("status", "unknown")
+    if status == "infeasible":
+        reasons = "; ".join(str(r) for r in result.get("explanation") or [])
+        return "failed", "infeasible: no answer exists" + (f" ({reasons})" if reasons else "")
+    return "failed", f"no answer found (solver status {status!r}), e.g. the time limit was too short"
+
+
+__all__ = ["SOLVE_FUNC_ENV", "incumbent_to_json", "outcome", "run_request", "to_jsonable"]

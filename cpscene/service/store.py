@@ -40,6 +40,7 @@ CREATE TABLE IF NOT EXISTS jobs (
     worker TEXT,
     error TEXT,
     result_json TEXT,
+    problem_json TEXT,
     incumbents INTEGER NOT NULL DEFAULT 0,
     best_seq INTEGER,
     best_g REAL,
@@ -285,9 +286,14 @@ class JobStore:
                 return False
             if attempt is not None and int(row["attempts"]) != attempt:
                 return False
-            sets = "status=?, finished_at=?, error=?, result_json=?"
+            prepared = None
+            if result is not None and "problem" in result:
+                result = dict(result)
+                prepared = result.pop("problem")
+            sets = "status=?, finished_at=?, error=?, result_json=?, problem_json=?"
             args: list[Any] = [status, time.time(), error,
-                               canonical_json(result) if result is not None else None]
+                               canonical_json(result) if result is not None else None,
+                               canonical_json(prepared) if prepared is not None else None]
             if result is not None:
                 g = result.get("g_exact")
                 lb = result.get("certified_lower_bound")

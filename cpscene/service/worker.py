@@ -19,7 +19,7 @@ from pathlib import Path
 
 from cpscene.errors import CpsceneError
 from cpscene.log import logger
-from cpscene.service.runner import run_request
+from cpscene.service.runner import outcome, run_request
 from cpscene.service.store import JobStore
 
 EXIT_PARENT_GONE = 70
@@ -93,7 +93,8 @@ def run(job_id: str, db: Path, attempt: int, style_root: Path | None, parent: in
         store.finish(job_id, attempt, "failed", result=result,
                      error="stopped by the server after exceeding time limit + grace")
     else:
-        store.finish(job_id, attempt, "succeeded", result=result)
+        status, error = outcome(result)
+        store.finish(job_id, attempt, status, result=result, error=error)
     stop.set()
     return 0
 
