@@ -1,0 +1,152 @@
+"""Baselines (greedy, anneal, MILP, exhaustive) against the exact verifier."""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+
+import pytest
+
+from cpscene.baselines import BASELINES, BaselineResult
+from cpscene.baselines._fast import FastProblem
+from cpscene.baselines.anneal import solve_anneal
+from cpscene.baselines.exhaustive import solve_exhaustive
+from cpscene.baselines.greedy import solve_greedy, usable_instances
+from cpscene.baselines.milp import solve_milp
+from cpscene.formulation import Formulation
+from cpscene.problem import Problem
+from cpscene.synthetic import random_problem
+from cpscene.verify import evaluate
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "instances" / "examples"
+TINY = {"n_rooms": 2, "n_categories": 2, "n_instances": 2, "n_finishes": 2}
+
+
+def tiny(seed: int, form: Formulation | None = None) -> Problem:
+    return random_problem(seed, formulation=form, **TINY)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("name", sorted(BASELINES))
+def test_every_baseline_returns_a_feasible_scene(name: str) -> None:
+    p = tiny(3)
+    seen: list[float] = []
+    kw = {"max_iterations": 2000} if name == "anneal" else {}
+    r = BASELINES[name](p, time_limit_s=10.0, seed=1, on_incumbent=lambda t, g, s: seen.append(g), **kw)
+    assert isinstance(r, BaselineResult) and r.method == name
+    assert r.scene is not None and r.feasible and r.status in ("optimal", "feasible")
+    ev = evaluate(p, r.scene)
+    assert ev.feasible and r.g_exact == pytest.approx(ev.g, abs=1e-12)
+    assert seen and seen[-1] == pytest.approx(r.g_exact, abs=1e-9)
+    assert r.trace and r.trace[-1][1] == pytest.approx(r.g_exact, abs=1e-9)
+
+
+@pytest.mark.parametrize("variant", ["corrected", "paper"])
+def test_fast_evaluator_matches_verify(variant: str) -> None:
+    p = random_problem(7, n_rooms=3, formulation=Formulation().replace(**{"g3.variant": variant}))
+    fp = FastProblem(p)
+    r = solve_anneal(p, max_iterations=300, seed=4)
+    assert r.scene is not None
+    states = fp.states_from_scene(r.scene)
+    assert states is not None
+    parts = [fr.parts(st) for fr, st in zip(fp.rooms, states, strict=True)]
+    assert fp.total(parts) == pytest.approx(r.g_exact, abs=1e-12)
+
+
+def test_greedy_is_deterministic_and_unpacks() -> None:
+    p = random_problem(11, n_rooms=3, n_categories=4)
+    a, b = solve_greedy(p), solve_greedy(p)
+    assert a.scene == b.scene and a.g_exact == b.g_exact
+    scene, ev = solve_greedy(p)  # older (scene, evaluation) shape
+    assert scene == a.scene and ev is not None and ev.g == a.g_exact
+
+
+def test_greedy_meets_minima_when_space_is_tight() -> None:
+    # a ceiling that only the smallest instances of the minimum counts satisfy
+    for seed in range(100):
+        p = random_problem(seed, n_rooms=1, n_categories=5)
+        room = p.rooms[0]
+        floor_min = [s for s in room.categories if s.instances[0].floor and s.theta_min >= 1]
+        need = sum(s.theta_min * min(i.area for i in usable_instances(room, s)) for s in floor_min)
+        if len(floor_min) >= 2:
+            break
+    assert need > 0
+    tight = type(room)(**{**room.__dict__, "ceiling": need / room.area + 1e-9})
+    q = Problem(p.name, (tight,), p.formulation)
+    r = solve_greedy(q)
+    assert r.feasible, r.evaluation.violations if r.evaluation else None
+
+
+@pytest.mark.parametrize("seed", [0, 2, 4])
+def test_anneal_reproducible_and_not_worse_than_greedy(seed: int) -> None:
+    p = random_problem(seed, n_rooms=2, n_categories=4)
+    a = solve_anneal(p, seed=9, max_iterations=3000, time_limit_s=60)
+    b = solve_anneal(p, seed=9, max_iterations=3000, time_limit_s=60)
+    assert a.scene == b.scene and a.g_exact == b.g_exact and a.iterations == b.iterations == 3000
+    assert a.g_exact <= solve_greedy(p).g_exact + 1e-12
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 3])
+def test_anneal_and_milp_reach_the_exhaustive_optimum(seed: int) -> None:
+    p = tiny(seed)
+    _, opt = solve_exhaustive(p)
+    an = solve_anneal(p, seed=0, max_iterations=20000, time_limit_s=60)
+    assert an.g_exact == pytest.approx(opt.g, abs=1e-9)
+    from cpscene.models.milp import build_milp
+
+    err = build_milp(p).total_error
+    mi = solve_milp(p, time_limit_s=20)
+    assert mi.lower_bound is not None and mi.lower_bound <= opt.g + 1e-9
+    assert mi.feasible and mi.g_exact <= opt.g + err + 1e-4 * opt.g + 1e-6
+    assert mi.status == "optimal"
+
+
+def test_milp_bound_valid_for_paper_g3() -> None:
+    p = tiny(1, Formulation().replace(**{"g3.variant": "paper"}))
+    _, opt = solve_exhaustive(p)
+    mi = solve_milp(p, time_limit_s=20)
+    assert mi.lower_bound is not None and mi.lower_bound <= opt.g + 1e-9
+    assert mi.feasible and mi.g_exact >= opt.g - 1e-12
+
+
+def test_chord_and_tangent_errors() -> None:
+    from cpscene.models.milp import chord_error, exp_tangent_error, phi_breakpoints
+
+    bps = phi_breakpoints(5.0, 1.0, 16)
+    assert bps[0] == 0.0 and bps[-1] == 5.0 and all(a < b for a, b in zip(bps, bps[1:], strict=False))
+    # brute-force check of the closed forms on a fine grid
+    for a, b in zip(bps, bps[1:], strict=False):
+        xs = [a + (b - a) * k / 400 for k in range(401)]
+        phi = [1 - math.exp(-x) for x in xs]
+        chord = [phi[0] + (phi[-1] - phi[0]) * k / 400 for k in range(401)]
+        brute = max(p - c for p, c in zip(phi, chord, strict=True))
+        assert brute <= chord_error(a, b, 1.0) + 1e-12 and chord_error(a, b, 1.0) <= brute + 1e-6
+    pts = [0.0, 1.0, 2.5]
+    grid = [k * 2.5 / 1000 for k in range(1001)]
+    brute = max(math.exp(-s) - max(math.exp(-q) * (1 - (s - q)) for q in pts) for s in grid)
+    assert brute <= exp_tangent_error(pts) + 1e-12 and exp_tangent_error(pts) <= brute + 1e-3
+
+
+def test_exhaustive_wrapper_reports_too_large() -> None:
+    p = random_problem(1, n_rooms=3, n_categories=5, n_instances=3, n_finishes=4)
+    r = BASELINES["exhaustive"](p, max_states=10)
+    assert r.status == "unknown" and r.scene is None and math.isinf(r.g_exact)
+
+
+@pytest.fixture(scope="module")
+def real_problem() -> Problem:
+    from cpscene.house import load_house
+    from cpscene.prepare import build_list_problem, build_problem
+
+    house = load_house(EXAMPLES / "studio.json")
+    lp = build_list_problem(house)
+    choice = {r.room_id: r.options[0].id for r in lp.rooms}
+    return build_problem(house, choice, style="sample:coffee", list_problem=lp)
+
+
+def test_real_house_greedy_and_anneal(real_problem: Problem) -> None:
+    t = time.perf_counter()
+    g = solve_greedy(real_problem)
+    assert g.feasible and time.perf_counter() - t < 5.0
+    a = solve_anneal(real_problem, time_limit_s=1.0, seed=0)
+    assert a.feasible and a.g_exact <= g.g_exact + 1e-12 and a.iterations > 1000
