@@ -1,0 +1,141 @@
+"""The adapter between cpscene and OR-Tools CP-SAT (9.15 snake_case API).
+
+Everything the instance and joint models need from ortools goes through here: the model
+type, solver parameter setup, a solution callback that only copies values into a queue,
+status mapping and version / fingerprint reporting.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import queue
+import threading
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import ortools
+from ortools.sat.python import cp_model
+
+CpModel = cp_model.CpModel
+CpSolver = cp_model.CpSolver
+IntVar = cp_model.IntVar
+LinearExpr = cp_model.LinearExpr
+
+#: CP-SAT status name per status code.
+STATUS_NAMES: dict[int, str] = {
+    int(cp_model.OPTIMAL): "OPTIMAL",
+    int(cp_model.FEASIBLE): "FEASIBLE",
+    int(cp_model.INFEASIBLE): "INFEASIBLE",
+    int(cp_model.MODEL_INVALID): "MODEL_INVALID",
+    int(cp_model.UNKNOWN): "UNKNOWN",
+}
+
+#: every objective coefficient times the magnitude of its variable, summed, stays below this.
+COEFFICIENT_BUDGET = 2**30
+
+
+def ortools_version() -> str:
+    return str(getattr(ortools, "__version__", "unknown"))
+
+
+def model_fingerprint(model: cp_model.CpModel) -> str:
+    """A stable hash of the model proto's text form (sha256, first 16 hex digits); taken before
+    hints are added, so it identifies the model, not the hint."""
+    return hashlib.sha256(str(model.proto).encode("utf-8")).hexdigest()[:16]
+
+
+@dataclass(frozen=True)
+class SolverSetup:
+    time_limit_s: float
+    det_time_limit: float | None
+    rel_gap: float
+    abs_gap: float
+    workers: int
+    seed: int
+    deterministic: bool
+    presolve: bool
+    log: bool
+
+
+def make_solver(setup: SolverSetup) -> cp_model.CpSolver:
+    """A CpSolver with cpscene's parameter conventions.
+
+    deterministic: one worker, the given seed, a deterministic time limit (``det_time_limit``
+    or ``time_limit_s``) and no wall-clock limit, so two runs are identical.
+    """
+    solver = cp_model.CpSolver()
+    p = solver.parameters
+    p.random_seed = int(setup.seed)
+    p.relative_gap_limit = float(setup.rel_gap)
+    p.absolute_gap_limit = float(setup.abs_gap)
+    if setup.deterministic:
+        p.num_workers = 1
+        p.max_deterministic_time = float(setup.det_time_limit if setup.det_time_limit is not None else setup.time_limit_s)
+    else:
+        p.num_workers = max(1, int(setup.workers))
+        p.max_time_in_seconds = float(setup.time_limit_s)
+        if setup.det_time_limit is not None:
+            p.max_deterministic_time = float(setup.det_time_limit)
+    if not setup.presolve:
+        p.cp_model_presolve = False
+    # google/or-tools#5293 (9.15): presolve inclusion can overflow on large coefficient sums; our
+    # sums stay far below 2^31, and this switch removes the code path entirely.
+    p.presolve_inclusion_work_limit = 0
+    p.log_search_progress = bool(setup.log)
+    return solver
+
+
+class QueueCallback(cp_model.CpSolverSolutionCallback):
+    """Copies (objective, bound, wall time, values of ``variables``) into a queue; nothing else."""
+
+    def __init__(self, variables: Sequence[Any], out: queue.Queue[Any]) -> None:
+        super().__init__()
+        self._vars = list(variables)
+        self._out = out
+        self.count = 0
+
+    def on_solution_callback(self) -> None:
+        self.count += 1
+        self._out.put(
+            (float(self.objective_value), float(self.best_objective_bound), float(self.wall_time),
+             [int(self.value(v)) for v in self._vars])
+        )
+
+
+def stop_when_set(solver: cp_model.CpSolver, event: threading.Event, done: threading.Event) -> threading.Thread:
+    """A daemon thread that calls ``solver.stop_search()`` (repeatedly) once ``event`` is set."""
+
+    def run() -> None:
+        while not done.is_set():
+            if event.wait(0.05):
+                while not done.is_set():
+                    solver.stop_search()
+                    time.sleep(0.05)
+                return
+
+    t = threading.Thread(target=run, name="cpscene-stop", daemon=True)
+    t.start()
+    return t
+
+
+def status_name(code: Any) -> str:
+    return STATUS_NAMES.get(int(code), "UNKNOWN")
+
+
+__all__ = [
+    "COEFFICIENT_BUDGET",
+    "CpModel",
+    "CpSolver",
+    "IntVar",
+    "LinearExpr",
+    "QueueCallback",
+    "STATUS_NAMES",
+    "SolverSetup",
+    "make_solver",
+    "model_fingerprint",
+    "ortools_version",
+    "status_name",
+    "stop_when_set",
+]

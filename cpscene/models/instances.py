@@ -1,0 +1,652 @@
+"""The instance-selection CP-SAT model (docs/formulation.md, docs/solver.md).
+
+``build_instance_model(problem)`` encodes the exact objective ``G = mu1 G1 + mu2 G2 + mu3 G3``
+as one integer objective in units of ``1 / scale`` of G. Every term's integer surrogate is
+tabulated over its whole integer domain when the model is built, and its worst-case absolute
+difference from the exact term (over every answer, including the rounding of the inputs) is
+recorded in ``InstanceModel.errors``; so for every feasible answer ``x``
+
+    |objective(x) / scale - G(x)| <= sum(errors.values())
+
+and ``CP-SAT bound / scale - total error`` is a lower bound on the exact optimum.
+
+The room block builder (:class:`RoomBlock`) takes an optional activation literal, so the
+joint model (``cpscene.models.joint``) reuses it once per (room, list option).
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from cpscene.baselines.greedy import usable_instances
+from cpscene.formulation import Formulation
+from cpscene.models.cpsat import COEFFICIENT_BUDGET, CpModel, CpSolver, model_fingerprint
+from cpscene.problem import CategorySlot, Colour, InstanceOption, Problem, RoomProblem
+from cpscene.scene import Placement, RoomScene, Scene
+from cpscene.verify import colour_distance, max_colour_distance
+
+#: fine sub-grid of the occupation sum (units per G1 resolution unit).
+OCC_FINE = 100
+#: resolution of the (relaxed or strict) occupation ceiling constraint.
+CEILING_RES = 1_000_000
+#: palette distances are rounded to units of 1 / (g3.resolution * G3_FINE).
+G3_FINE = 10
+#: default global scale: integer objective units per 1.0 of G.
+DEFAULT_SCALE = 10_000_000
+
+
+def segment_line(fv: Any, b0: int, b1: int) -> tuple[int, int, int]:
+    """(F0, numerator, q) of the segment's integer line ``q * y >= q * F0 + num * (D - b0)``
+    for the concave increasing values ``fv[D]`` (objective units): through floor(fv[b0]) with
+    slope num / q, rounded down from the chord of the floored values; q (<= 1000) keeps
+    num * max(D) and q * y well below 2^31."""
+    dmax = len(fv) - 1
+    F0 = math.floor(float(fv[b0]))
+    F1 = math.floor(float(fv[b1]))
+    chord = (F1 - F0) / (b1 - b0)
+    top = max(1.0, float(fv[dmax]))
+    q = int(max(1, min(1000, (2**26) // int(max(1.0, (math.ceil(chord) + 1) * dmax + top)))))
+    num = math.floor(q * (F1 - F0) / (b1 - b0))
+    return F0, num, q
+
+
+def segment_values(F0: int, num: int, q: int, b0: int, grid: Any) -> Any:
+    """The smallest integer y the segment's line allows at each D of ``grid``."""
+    return np.maximum(0.0, F0 + np.ceil(num * (grid - b0) / q))
+
+
+def _segment_error(fv: Any, b0: int, b1: int) -> float:
+    F0, num, q = segment_line(fv, b0, b1)
+    grid = np.arange(b0, b1 + 1, dtype=np.float64)
+    return float(np.max(np.abs(fv[b0 : b1 + 1] - segment_values(F0, num, q, b0, grid))))
+
+
+def segment_breakpoints(fv: Any, max_segments: int) -> list[int]:
+    """Breakpoints 0 = b_0 < ... < b_K = dmax of the concave increasing values ``fv[D]``
+    (objective units), each segment the widest whose line stays within a tolerance of f; the
+    tolerance starts at the equal-error estimate f(dmax) / (2 K^2) and grows by 1.5 until
+    K <= ``max_segments``."""
+    dmax = len(fv) - 1
+    if dmax <= 0:
+        return [0]
+    tol = max(1.0, float(fv[dmax]) / (2.0 * max_segments * max_segments))
+    while True:
+        pts = [0]
+        ok = True
+        while pts[-1] < dmax:
+            b0 = pts[-1]
+            w = 1
+            while b0 + w < dmax and _segment_error(fv, b0, min(dmax, b0 + 2 * w)) <= tol:
+                w *= 2
+            lo, hi = w, min(2 * w, dmax - b0)
+            if lo > hi or _segment_error(fv, b0, b0 + hi) <= tol:
+                lo = hi
+            while hi - lo > 1:
+                mid = (lo + hi) // 2
+                if _segment_error(fv, b0, b0 + mid) <= tol:
+                    lo = mid
+                else:
+                    hi = mid
+            pts.append(b0 + lo)
+            if len(pts) - 1 > max_segments:
+                ok = False
+                break
+        if ok:
+            return pts
+        tol *= 1.5
+
+
+@functools.lru_cache(maxsize=64)
+def _g3_breakpoints(scale: float, r3sig: float, dmax: int, max_segments: int) -> list[int]:
+    fv = scale * (1.0 - np.exp(-np.arange(0, dmax + 1, dtype=np.float64) / r3sig))
+    return segment_breakpoints(fv, max_segments)
+
+
+@dataclass
+class SlotVars:
+    slot: CategorySlot
+    cands: list[InstanceOption]
+    present: Any
+    theta: Any
+    x: list[Any]
+    n: list[Any]
+    #: class -> finish name -> Boolean.
+    y: dict[str, dict[str, Any]]
+
+
+@dataclass
+class RoomBlock:
+    room: RoomProblem
+    active: Any
+    slots: list[SlotVars]
+    #: (integer coefficient, variable) objective terms.
+    objective: list[tuple[int, Any]] = field(default_factory=list)
+    #: worst-case absolute error (G units) per term of this block.
+    errors: dict[str, float] = field(default_factory=dict)
+    #: worst-case amount by which the surrogate can exceed the exact term (the lower-bound slack).
+    over: dict[str, float] = field(default_factory=dict)
+    #: integer palette distance D_i (expression) and its upper bound / rounding error (D units).
+    distance: Any = 0
+    distance_max: int = 0
+    distance_error: float = 0.0
+
+
+def upper_bounds(room: RoomProblem, form: Formulation, n_rooms: int) -> float:
+    """A cheap upper bound on the room's weighted G1 + G2 share and its G3 weight."""
+    sig2 = room.sigma**2 if form.g1.variant == "sigma" and room.sigma > 0 else 1.0
+    dev = max(room.delta, room.ceiling - room.delta) + 0.05
+    g1 = form.weights.mu1 * dev * dev / (2 * n_rooms * sig2)
+    g2 = 0.0
+    for gp in room.group_pairs:
+        g2 += form.weights.mu2 * gp.weight * sum(max(t.values(), default=0.0) for t in gp.cost.values())
+    return g1 + g2
+
+
+def choose_scale(rooms: Sequence[RoomProblem], form: Formulation, n_rooms: int) -> int:
+    total = sum(upper_bounds(r, form, n_rooms) for r in rooms) + form.weights.mu3 + 1e-9
+    return int(max(1000, min(DEFAULT_SCALE, COEFFICIENT_BUDGET // (8 * total))))
+
+
+class Builder:
+    """Builds room blocks into one CpModel with a shared scale and decode registry."""
+
+    def __init__(self, model: CpModel, form: Formulation, n_rooms: int, scale: int, strict_ceiling: bool = False) -> None:
+        self.m = model
+        self.form = form
+        self.n_rooms = max(1, n_rooms)
+        self.S = scale
+        self.strict = strict_ceiling
+        self.tracked: list[Any] = []
+        self._index: dict[int, int] = {}
+
+    def track(self, v: Any) -> int:
+        key = id(v)
+        if key not in self._index:
+            self._index[key] = len(self.tracked)
+            self.tracked.append(v)
+        return self._index[key]
+
+    # ------------------------------------------------------------ structure
+    def room_block(self, room: RoomProblem, active: Any = None) -> RoomBlock:
+        m = self.m
+        act: Any = 1 if active is None else active
+        rid = room.room_id
+        slots: list[SlotVars] = []
+        for s in room.categories:
+            cands = usable_instances(room, s)
+            c = s.category
+            tmax = s.theta_max if cands else 0
+            theta = m.new_int_var(0, max(0, tmax), f"theta[{rid},{c}]")
+            present = m.new_bool_var(f"present[{rid},{c}]")
+            x = [m.new_bool_var(f"x[{rid},{c},{i.id}]") for i in cands]
+            m.add(sum(x) == present)
+            m.add(theta <= tmax * present)
+            m.add(theta >= present)
+            if s.theta_min > 0:
+                m.add(theta >= s.theta_min * act)
+            if active is not None:
+                m.add_implication(present, active)
+            elif s.theta_min > 0:
+                m.add(present == 1)
+            n: list[Any] = []
+            if any(i.floor for i in cands):
+                if len(cands) == 1:
+                    n = [theta]
+                else:
+                    n = [m.new_int_var(0, tmax, f"n[{rid},{c},{i.id}]") for i in cands]
+                    for xi, ni in zip(x, n, strict=True):
+                        m.add(ni <= tmax * xi)
+                        m.add(ni >= xi)
+                    m.add(sum(n) == theta)
+            y: dict[str, dict[str, Any]] = {}
+            for k in sorted({k for i in cands for k in i.classes}):
+                has = [xi for xi, i in zip(x, cands, strict=True) if k in i.classes]
+                y[k] = {f.name: m.new_bool_var(f"y[{rid},{c},{k},{f.name}]") for f in room.finishes.get(k, ())}
+                m.add(sum(y[k].values()) == sum(has))
+            for v in (theta, present, *x, *[yy for d in y.values() for yy in d.values()]):
+                self.track(v)
+            slots.append(SlotVars(s, cands, present, theta, x, n, y))
+        block = RoomBlock(room, active, slots)
+        self._ceiling(block)
+        self._g1(block)
+        self._g2(block)
+        self._palette(block)
+        return block
+
+    def _floor_terms(self, block: RoomBlock, res: int, rounder: Any) -> tuple[list[tuple[int, Any]], float]:
+        """(coefficient, count) pairs of the occupation sum at ``res`` units per 1.0, and the
+        worst-case rounding error of the sum (in those units)."""
+        room = block.room
+        terms: list[tuple[int, Any]] = []
+        err = 0.0
+        for sv in block.slots:
+            worst = 0.0
+            for i, ni in zip(sv.cands, sv.n, strict=False):
+                if not i.floor or room.area <= 0:
+                    continue
+                exact = res * i.area / room.area
+                a = int(rounder(exact))
+                worst = max(worst, abs(a - exact))
+                if a:
+                    terms.append((a, ni))
+            err += sv.slot.theta_max * worst
+        return terms, err
+
+    def _ceiling(self, block: RoomBlock) -> None:
+        room = block.room
+        rounder = math.ceil if self.strict else math.floor
+        terms, _ = self._floor_terms(block, CEILING_RES, rounder)
+        if terms:
+            self.m.add(sum(a * v for a, v in terms) <= math.floor(CEILING_RES * room.ceiling + 1e-9))
+
+    # ----------------------------------------------------------------- G1
+    def _g1(self, block: RoomBlock) -> None:
+        m, form, room = self.m, self.form, block.room
+        if form.weights.mu1 == 0:
+            block.errors["G1"] = block.over["G1"] = 0.0
+            return
+        R = form.g1.resolution
+        K = OCC_FINE
+        Rf = R * K
+        terms, err_f = self._floor_terms(block, Rf, round)
+        t_f = round(Rf * room.delta)
+        err_f += abs(t_f - Rf * room.delta)
+        omax = sum(a * sv.slot.theta_max for sv in block.slots for a, i in
+                   [(round(Rf * i.area / room.area), i) for i in sv.cands if i.floor and room.area > 0])
+        omax_ceil = math.ceil(Rf * room.ceiling + 0.5 * sum(sv.slot.theta_max for sv in block.slots)) + 1
+        omax = min(omax, omax_ceil) if omax else 0
+        rid = room.room_id
+        occ = sum(a * v for a, v in terms) if terms else 0
+        sig2 = room.sigma**2 if form.g1.variant == "sigma" else 1.0
+        w = form.weights.mu1 / (2 * self.n_rooms) / (R * R * sig2)  # G units per (R units)^2
+        alpha = self.S * w
+        enforce = [block.active] if block.active is not None else []
+        if form.g1.encoding == "tangents":
+            self._g1_tangents(block, occ, t_f, omax, err_f, w, enforce)
+            return
+        lo = math.floor((0 - t_f) / K - 0.5) - 1
+        hi = math.ceil((omax - t_f) / K + 0.5) + 1
+        dev = m.new_int_var(lo, hi, f"dev[{rid}]")
+        m.add(K * dev >= occ - t_f - K // 2)
+        m.add(K * dev <= occ - t_f + K // 2)
+        E = 0.5 + err_f / K
+        u = np.arange(lo, hi + 1, dtype=np.float64)
+        enc = form.g1.encoding
+        if enc == "product":
+            sqmax = max(lo * lo, hi * hi)
+            sq = m.new_int_var(0, sqmax, f"sq[{rid}]")
+            m.add_multiplication_equality(sq, [dev, dev])
+            q = int(max(1, min(10**6, (2**28) // max(1, int(alpha * sqmax) + 1))))
+            N = round(alpha * q)
+            Y = np.maximum(0, np.ceil((N * u * u - (q - 1)) / q))
+            y = m.new_int_var(0, int(Y.max()) + 1, f"g1[{rid}]")
+            ct = m.add(q * y >= N * sq - (q - 1))
+            if enforce:
+                ct.only_enforce_if(*enforce)
+        else:
+            if True:  # coarse: true tangents at 0, +-1, +-2, +-4, ... and the ends
+                pts = {0, lo, hi}
+                p = 1
+                while p <= max(-lo, hi):
+                    pts.update({p, -p})
+                    p *= 2
+                lines = [(round(2 * alpha * k), math.floor(-alpha * k * k)) for k in sorted(pts) if lo <= k <= hi]
+            Y = np.zeros_like(u)
+            for sl, ic in lines:
+                Y = np.maximum(Y, sl * u + ic)
+            y = m.new_int_var(0, int(Y.max()) + 1, f"g1[{rid}]")
+            for sl, ic in lines:
+                ct = m.add(y >= int(sl) * dev + int(ic))
+                if enforce:
+                    ct.only_enforce_if(*enforce)
+        block.objective.append((1, y))
+        lo_x, hi_x = u - E, u + E
+        minsq = np.where((lo_x <= 0) & (hi_x >= 0), 0.0, np.minimum(lo_x * lo_x, hi_x * hi_x))
+        maxsq = np.maximum(lo_x * lo_x, hi_x * hi_x)
+        over = Y / self.S - w * minsq
+        under = w * maxsq - Y / self.S
+        block.errors["G1"] = float(np.maximum(np.abs(over), np.abs(under)).max()) * (1 + 1e-9) + 1e-12
+        block.over["G1"] = max(0.0, float(over.max())) * (1 + 1e-9) + 1e-12
+
+    def _g1_tangents(self, block: RoomBlock, occ: Any, t_f: int, omax: int, err_f: float, w: float,
+                     enforce: list[Any]) -> None:
+        """Exact-at-grid-points encoding on the fine occupation: for every pair of consecutive
+        coarse points k, k+1 (units 1 / g1.resolution) the secant of F(k) = round(alpha k^2),
+        written in fine units (OCC_FINE per coarse unit): ``K y >= K F(k) + (F(k+1) - F(k)) (dev_f - K k)``.
+        Between grid points the secant exceeds the parabola by at most alpha / 4."""
+        m, K = self.m, OCC_FINE
+        rid = block.room.room_id
+        alpha = self.S * w
+        lof, hif = -t_f, omax - t_f
+        klo, khi = math.floor(lof / K), math.ceil(hif / K)
+        if khi <= klo:
+            khi = klo + 1
+        ks = np.arange(klo, khi + 1, dtype=np.float64)
+        F = np.round(alpha * ks * ks)
+        grid = np.arange(lof, hif + 1, dtype=np.float64)
+        Y = np.zeros_like(grid)
+        lines = []
+        for j in range(len(ks) - 1):
+            d = int(F[j + 1] - F[j])
+            c = int(K * F[j] - d * K * ks[j])
+            lines.append((d, c))
+            Y = np.maximum(Y, np.ceil((d * grid + c) / K))
+        y = m.new_int_var(0, int(Y.max()) + 1, f"g1[{rid}]")
+        devf = occ - t_f
+        for d, c in lines:
+            ct = m.add(K * y >= d * devf + c)
+            if enforce:
+                ct.only_enforce_if(*enforce)
+        block.objective.append((1, y))
+        E = err_f  # fine units
+        lo_x, hi_x = (grid - E) / K, (grid + E) / K  # coarse units
+        minsq = np.where((lo_x <= 0) & (hi_x >= 0), 0.0, np.minimum(lo_x * lo_x, hi_x * hi_x))
+        maxsq = np.maximum(lo_x * lo_x, hi_x * hi_x)
+        over = Y / self.S - w * minsq
+        under = w * maxsq - Y / self.S
+        block.errors["G1"] = float(np.maximum(np.abs(over), np.abs(under)).max()) * (1 + 1e-9) + 1e-12
+        block.over["G1"] = max(0.0, float(over.max())) * (1 + 1e-9) + 1e-12
+
+    # ----------------------------------------------------------------- G2
+    def _g2(self, block: RoomBlock) -> None:
+        m, form, room = self.m, self.form, block.room
+        mu2 = form.weights.mu2
+        total_err = 0.0
+        if mu2 == 0:
+            block.errors["G2"] = block.over["G2"] = 0.0
+            return
+        by_cat = {sv.slot.category: sv for sv in block.slots}
+        for gp in room.group_pairs:
+            sa, sb = by_cat.get(gp.cat_a), by_cat.get(gp.cat_b)
+            if sa is None or sb is None or gp.cat_a == gp.cat_b:
+                continue
+            for (ka, kb), tab in sorted(gp.cost.items()):
+                ya, yb = sa.y.get(ka), sb.y.get(kb)
+                if not ya or not yb:
+                    continue
+                worst = 0.0
+                for (fa, fb), cost in sorted(tab.items()):
+                    if fa not in ya or fb not in yb:
+                        continue
+                    exact = self.S * mu2 * gp.weight * cost
+                    c = int(math.floor(exact + 1e-9))  # rounded down: never above the exact cost
+                    worst = max(worst, abs(c - exact))
+                    if c > 0:
+                        p = m.new_bool_var(f"p[{room.room_id},{gp.cat_a},{gp.cat_b},{ka},{kb},{fa},{fb}]")
+                        m.add_bool_or([ya[fa].Not(), yb[fb].Not(), p])
+                        block.objective.append((c, p))
+                    elif c < 0:  # pragma: no cover - costs are non-negative by contract
+                        raise ValueError("negative G2 cost")
+                total_err += worst / self.S
+        block.errors["G2"] = total_err * (1 + 1e-9)
+        block.over["G2"] = 1e-9 * len(room.group_pairs) / self.S
+
+    # ------------------------------------------------------------- palette
+    def _palette(self, block: RoomBlock) -> None:
+        """Assignment structure for D_i = sum_t min_u M(t, u) (M_max if nothing is used)."""
+        m, form, room = self.m, self.form, block.room
+        rid = room.room_id
+        R3 = form.g3.resolution * G3_FINE
+        act: Any = 1 if block.active is None else block.active
+        #: G3 decreasing in D (paper): D must be exactly the nearest-colour sum, not an upper bound.
+        exact_min = form.g3.variant == "paper" and form.weights.mu3 > 0
+
+        # distances are rounded towards the side where G3 is smaller (down for the increasing
+        # corrected transform, up for the decreasing paper one): the surrogate never exceeds G3
+        def rnd(v: float) -> int:
+            return int(math.ceil(v - 1e-9)) if form.g3.variant == "paper" else int(math.floor(v + 1e-9))
+
+        nodes: dict[str, tuple[Colour, list[Any]]] = {}
+        for sv in block.slots:
+            for k, d in sv.y.items():
+                for f in room.finishes.get(k, ()):
+                    if f.name in d:
+                        nodes.setdefault(f.name, (f.colour, []))[1].append(d[f.name])
+        names = sorted(nodes)
+        used = {}
+        for nm in names:
+            u = m.new_bool_var(f"used[{rid},{nm}]")
+            m.add(u <= sum(nodes[nm][1]))
+            if exact_min:
+                for yv in nodes[nm][1]:
+                    m.add_implication(yv, u)
+            used[nm] = u
+        empty = m.new_bool_var(f"empty[{rid}]")
+        targets = room.target_palette
+        nt = len(targets)
+        mmax = max_colour_distance(form)
+        terms: list[Any] = []
+        dmax = 0
+        derr = 0.0
+        for ti, t in enumerate(targets):
+            mult = nt * t.weight if form.g3.matching == "weighted" else 1.0
+            z = []
+            codes: list[int] = []
+            worst_err = 0.0
+            worst_val = 0
+            for nm in names:
+                exact = R3 * mult * colour_distance(t, nodes[nm][0], form)
+                c = rnd(exact)
+                worst_err = max(worst_err, abs(c - exact))
+                worst_val = max(worst_val, c)
+                codes.append(c)
+                zv = m.new_bool_var(f"z[{rid},{ti},{nm}]")
+                m.add(zv <= used[nm])
+                z.append(zv)
+                if c:
+                    terms.append(c * zv)
+            exact = R3 * mult * mmax
+            c = rnd(exact)
+            worst_err = max(worst_err, abs(c - exact))
+            worst_val = max(worst_val, c)
+            if c:
+                terms.append(c * empty)
+            m.add(sum(z) + empty == act)
+            if exact_min:
+                # the paper variant rewards a large D: force the assignment to the nearest used colour
+                for a, nm in enumerate(names):
+                    for b, other in enumerate(names):
+                        if codes[b] < codes[a]:
+                            m.add_bool_or([z[a].Not(), used[other].Not()])
+                    m.add_bool_or([empty.Not(), used[nm].Not()])
+            dmax += worst_val
+            derr += worst_err
+        dvar = m.new_int_var(0, max(dmax, 0), f"D[{rid}]")
+        m.add(dvar == sum(terms)) if terms else m.add(dvar == 0)
+        block.distance = dvar
+        block.distance_max = dmax
+        block.distance_error = derr
+        if form.g3.variant == "corrected":
+            self._g3_corrected(block)
+
+    def _g3_corrected(self, block: RoomBlock) -> None:
+        m, form = self.m, self.form
+        rid = block.room.room_id
+        mu3 = form.weights.mu3
+        if mu3 == 0:
+            block.errors["G3"] = block.over["G3"] = 0.0
+            return
+        R3, sig = form.g3.resolution * G3_FINE, form.g3.sigma
+        dmax = block.distance_max
+        scale = self.S * mu3 / self.n_rooms
+
+        def f(d: Any) -> Any:
+            return scale * (1.0 - np.exp(-np.asarray(d, dtype=np.float64) / (R3 * sig)))
+
+        dgrid = np.arange(0, dmax + 1, dtype=np.float64)
+        fv = f(dgrid)
+        fine = _g3_breakpoints(scale, R3 * sig, dmax, max(1, form.g3.pwl_breakpoints - 1))
+        Y = np.full_like(dgrid, np.inf)
+        y = m.new_int_var(0, int(math.ceil(scale)) + 1, f"g3[{rid}]")
+        dvar = block.distance
+        if len(fine) == 1:
+            Y[:] = 0.0
+        else:
+            sel = []
+            for j in range(len(fine) - 1):
+                b0, b1 = fine[j], fine[j + 1]
+                F0, num, q = segment_line(fv, b0, b1)
+                s = m.new_bool_var(f"seg[{rid},{j}]")
+                sel.append(s)
+                m.add(dvar >= b0).only_enforce_if(s)
+                m.add(dvar <= b1).only_enforce_if(s)
+                m.add(q * y >= q * F0 + num * (dvar - b0)).only_enforce_if(s)
+                seg = dgrid[b0 : b1 + 1]
+                Y[b0 : b1 + 1] = np.minimum(Y[b0 : b1 + 1], segment_values(F0, num, q, b0, seg))
+            m.add_exactly_one(sel)
+        block.objective.append((1, y))
+        E = block.distance_error
+        flo = fv  # the exact distance lies in [D, D + E] (rounded down)
+        fhi = f(dgrid + E)
+        err = np.maximum(np.abs(Y - flo), np.abs(Y - fhi)) / self.S
+        block.errors["G3"] = float(err.max()) * (1 + 1e-9) + 1e-12
+        block.over["G3"] = max(0.0, float((Y - flo).max()) / self.S) * (1 + 1e-9) + 1e-12
+
+    def g3_paper(self, blocks: Sequence[RoomBlock]) -> tuple[list[tuple[int, Any]], float, float]:
+        """exp(-sum_i D_i): convex decreasing in the total distance; tangent under-estimator."""
+        m, form = self.m, self.form
+        mu3 = form.weights.mu3
+        if mu3 == 0:
+            return [], 0.0, 0.0
+        R3 = form.g3.resolution * G3_FINE
+        pmax = sum(b.distance_max for b in blocks)
+        E = sum(b.distance_error for b in blocks)
+        scale = self.S * mu3
+        ptot = m.new_int_var(0, pmax, "P")
+        m.add(ptot == sum(b.distance for b in blocks))
+        step = max(1, R3 // 20)
+        reach = int(R3 * math.log(max(2.0, scale))) + step  # beyond it the term is below one unit
+        pts = sorted({*range(0, min(pmax, reach) + 1, step), pmax})
+        lines = []
+        for p0 in pts:
+            v = scale * math.exp(-p0 / R3)
+            sl = round(-v / R3)
+            lines.append((sl, math.floor(v - sl * p0)))
+        grid = np.arange(0, pmax + 1, dtype=np.float64)
+        Y = np.zeros_like(grid)
+        for sl, ic in lines:
+            Y = np.maximum(Y, sl * grid + ic)
+        y = m.new_int_var(0, int(Y.max()) + 1, "g3")
+        for sl, ic in lines:
+            m.add(y >= sl * ptot + ic)
+        # the exact total distance lies in [P - E, P] (rounded up)
+        fhi = scale * np.exp(-np.maximum(0.0, grid - E) / R3)
+        flo = scale * np.exp(-grid / R3)
+        err = np.maximum(np.abs(Y - flo), np.abs(Y - fhi)) / self.S
+        over = max(0.0, float((Y - flo).max()) / self.S)
+        return [(1, y)], float(err.max()) * (1 + 1e-9) + 1e-12, over * (1 + 1e-9) + 1e-12
+
+    # -------------------------------------------------------------- decode
+    def decode_block(self, block: RoomBlock, values: Sequence[int]) -> RoomScene:
+        def val(v: Any) -> int:
+            return int(values[self._index[id(v)]])
+
+        placements = []
+        for sv in block.slots:
+            c = sv.slot.category
+            theta = val(sv.theta)
+            if theta <= 0:
+                placements.append(Placement(c, 0, None, {}))
+                continue
+            inst = next(i for i, xv in zip(sv.cands, sv.x, strict=True) if val(xv))
+            fin = {}
+            for k in inst.classes:
+                fin[k] = next(nm for nm, yv in sv.y[k].items() if val(yv))
+            placements.append(Placement(c, theta, inst.id, fin))
+        return RoomScene(block.room.room_id, block.room.list_id, tuple(placements))
+
+    def hint_block(self, block: RoomBlock, rs: RoomScene | None) -> None:
+        m = self.m
+        for sv in block.slots:
+            p = rs.placement(sv.slot.category) if rs is not None else None
+            theta = p.theta if p is not None and p.instance_id is not None else 0
+            ids = [i.id for i in sv.cands]
+            if theta > 0 and p is not None and p.instance_id not in ids:
+                theta = 0
+            m.add_hint(sv.theta, theta)
+            m.add_hint(sv.present, 1 if theta > 0 else 0)
+            for i, xv in zip(sv.cands, sv.x, strict=True):
+                m.add_hint(xv, 1 if theta > 0 and p is not None and p.instance_id == i.id else 0)
+            if len(sv.n) > 1:
+                for i, nv in zip(sv.cands, sv.n, strict=True):
+                    m.add_hint(nv, theta if theta > 0 and p is not None and p.instance_id == i.id else 0)
+            for k, d in sv.y.items():
+                for nm, yv in d.items():
+                    on = theta > 0 and p is not None and p.finishes.get(k) == nm
+                    m.add_hint(yv, 1 if on else 0)
+
+
+@dataclass
+class InstanceModel:
+    problem: Problem
+    model: CpModel
+    builder: Builder
+    blocks: list[RoomBlock]
+    #: integer objective units per 1.0 of G.
+    scale: int
+    #: worst-case absolute discretisation error per term, in G units (weighted).
+    errors: dict[str, float]
+    #: worst-case excess of the surrogate over the exact term (what the lower bound subtracts).
+    over: dict[str, float]
+    strict_ceiling: bool = False
+
+    @property
+    def total_error(self) -> float:
+        return float(sum(self.errors.values()))
+
+    @property
+    def lower_bound_slack(self) -> float:
+        return float(sum(self.over.values()))
+
+    @property
+    def variables(self) -> list[Any]:
+        """The variables a solution callback copies (decode reads only these)."""
+        return self.builder.tracked
+
+    def decode_values(self, values: Sequence[int]) -> Scene:
+        return Scene(tuple(self.builder.decode_block(b, values) for b in self.blocks))
+
+    def decode(self, solver: CpSolver) -> Scene:
+        return self.decode_values([int(solver.value(v)) for v in self.variables])
+
+    def add_hint(self, scene: Scene) -> None:
+        for b in self.blocks:
+            self.builder.hint_block(b, scene.room(b.room.room_id))
+
+    def fingerprint(self) -> str:
+        return model_fingerprint(self.model)
+
+
+def build_instance_model(problem: Problem, *, strict_ceiling: bool = False, scale: int | None = None) -> InstanceModel:
+    """The CP-SAT model of ``problem`` (see the module docstring).
+
+    ``strict_ceiling``: the occupation ceiling uses rounded-up coefficients (every model answer
+    satisfies the exact ceiling) instead of the default rounded-down ones (a relaxation: no
+    exactly feasible answer is cut off, so the bound is valid).
+    """
+    form = problem.formulation
+    n = max(1, len(problem.rooms))
+    S = scale if scale is not None else choose_scale(problem.rooms, form, n)
+    model = CpModel()
+    b = Builder(model, form, n, S, strict_ceiling)
+    blocks = [b.room_block(r) for r in problem.rooms]
+    objective: list[tuple[int, Any]] = [t for blk in blocks for t in blk.objective]
+    errors = {t: sum(blk.errors.get(t, 0.0) for blk in blocks) for t in ("G1", "G2")}
+    over = {t: sum(blk.over.get(t, 0.0) for blk in blocks) for t in ("G1", "G2")}
+    if form.g3.variant == "corrected":
+        errors["G3"] = sum(blk.errors.get("G3", 0.0) for blk in blocks)
+        over["G3"] = sum(blk.over.get("G3", 0.0) for blk in blocks)
+    else:
+        terms, errors["G3"], over["G3"] = b.g3_paper(blocks)
+        objective.extend(terms)
+    model.minimize(sum(c * v for c, v in objective))
+    return InstanceModel(problem, model, b, blocks, S, errors, over, strict_ceiling)
+
+
+__all__ = ["Builder", "InstanceModel", "RoomBlock", "SlotVars", "build_instance_model", "usable_instances"]

@@ -1,0 +1,139 @@
+"""The instance model against exhaustive enumeration of the exact G (tiny synthetic problems)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from cpscene.baselines.exhaustive import solve_exhaustive
+from cpscene.formulation import Formulation
+from cpscene.models.cpsat import SolverSetup, make_solver
+from cpscene.models.instances import build_instance_model, segment_breakpoints
+from cpscene.problem import Problem
+from cpscene.solve import SolveParams, solve_problem
+from cpscene.synthetic import random_problem
+from cpscene.verify import evaluate
+
+EXACT = SolveParams(mode="instances", workers=1, deterministic=True, time_limit_s=30, rel_gap=0.0, abs_gap=0.0)
+
+
+def tiny(seed: int, form: Formulation | None = None, rooms: int | None = None) -> Problem:
+    return random_problem(
+        seed, n_rooms=rooms or 1 + seed % 3, n_categories=2, n_instances=2, n_finishes=2, formulation=form
+    )
+
+
+def solve_model(problem: Problem, presolve: bool = True) -> tuple[float, float, float, float, float]:
+    """(objective / scale, verifier G of the decoded answer, bound / scale, abs error, slack)."""
+    im = build_instance_model(problem)
+    solver = make_solver(SolverSetup(30.0, None, 0.0, 0.0, 1, 0, True, presolve, False))
+    status = solver.solve(im.model)
+    assert solver.status_name(status) == "OPTIMAL"
+    ev = evaluate(problem, im.decode(solver))
+    assert ev.feasible, ev.violations
+    return (solver.objective_value / im.scale, ev.g, solver.best_objective_bound / im.scale, im.total_error,
+            im.lower_bound_slack)
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_certificate_brackets_exhaustive_optimum(seed: int) -> None:
+    p = tiny(seed)
+    _, best = solve_exhaustive(p)
+    res = solve_problem(p, EXACT)
+    assert res.g_exact is not None and res.certified_lower_bound is not None
+    err = res.discretisation_error
+    assert res.certified_lower_bound <= best.g + 1e-12
+    assert best.g <= res.g_exact + 1e-12
+    assert res.g_exact <= best.g + err["total"] + err["lower_bound_slack"] + 1e-12
+    assert res.evaluation is not None and res.evaluation.feasible
+    assert res.status in ("proven_optimal", "feasible")
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_paper_g3_variant_brackets_optimum(seed: int) -> None:
+    p = tiny(seed, Formulation().replace(**{"g3.variant": "paper"}), rooms=2)
+    _, best = solve_exhaustive(p)
+    res = solve_problem(p, EXACT)
+    assert res.g_exact is not None and res.certified_lower_bound is not None
+    err = res.discretisation_error
+    assert res.certified_lower_bound <= best.g + 1e-12 <= res.g_exact + 2e-12
+    assert res.g_exact <= best.g + err["total"] + err["lower_bound_slack"] + 1e-12
+
+
+@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(seed=st.integers(0, 10_000), variant=st.sampled_from(["squared", "sigma"]),
+       matching=st.sampled_from(["nearest", "weighted"]))
+def test_model_objective_matches_verifier(seed: int, variant: str, matching: str) -> None:
+    form = Formulation().replace(**{"g1.variant": variant, "g3.matching": matching})
+    p = tiny(seed, form)
+    obj, g, bound, err, slack = solve_model(p)
+    assert abs(obj - g) <= err + 1e-12
+    assert bound - slack <= g + 1e-12
+
+
+@pytest.mark.parametrize("seed", [1, 5, 8])
+def test_presolve_off_gives_the_same_optimum(seed: int) -> None:
+    p = tiny(seed)
+    _, best = solve_exhaustive(p)
+    on = solve_model(p, presolve=True)
+    off = solve_model(p, presolve=False)
+    assert on[0] == pytest.approx(off[0], abs=1e-9)  # the same surrogate optimum
+    for _obj, g, bound, err, slack in (on, off):
+        assert bound - slack <= best.g + 1e-12 <= g + 2e-12 <= best.g + err + slack + 1e-12
+
+
+@pytest.mark.parametrize("seed", [0, 4, 7])
+def test_every_g1_encoding_gives_the_optimum(seed: int) -> None:
+    base = tiny(seed, rooms=2)
+    _, best = solve_exhaustive(base)
+    slack_by_enc = {}
+    for enc in ("tangents", "product", "coarse"):
+        p = dataclasses.replace(base, formulation=base.formulation.replace(**{"g1.encoding": enc}))
+        res = solve_problem(p, EXACT)
+        assert res.g_exact is not None and res.certified_lower_bound is not None
+        err = res.discretisation_error
+        assert res.certified_lower_bound <= best.g + 1e-12 <= res.g_exact + 2e-12
+        assert res.g_exact <= best.g + err["total"] + err["lower_bound_slack"] + 1e-12
+        slack_by_enc[enc] = err["G1"]
+    # the exact tangent set is the tightest of the three on G1
+    assert slack_by_enc["tangents"] <= slack_by_enc["coarse"]
+
+
+def test_coefficients_stay_far_below_int32() -> None:
+    p = random_problem(3, n_rooms=3, n_categories=3, n_instances=3, n_finishes=3)
+    im = build_instance_model(p)
+    proto = im.model.proto
+    obj_sum = sum(abs(c) * max(abs(d) for d in proto.variables[v].domain) for v, c in
+                  zip(proto.objective.vars, proto.objective.coeffs, strict=True))
+    assert obj_sum < 2**31
+    for ct in proto.constraints:
+        if ct.linear.coeffs:
+            s = sum(abs(c) * max(abs(d) for d in proto.variables[v].domain) for v, c in
+                    zip(ct.linear.vars, ct.linear.coeffs, strict=True))
+            assert s < 2**31
+
+
+def test_segment_breakpoints_respect_the_segment_cap() -> None:
+    import numpy as np
+
+    fv = 1e6 * (1 - np.exp(-np.arange(0, 20001) / 1000.0))
+    for k in (4, 16, 63):
+        pts = segment_breakpoints(fv, k)
+        assert pts[0] == 0 and pts[-1] == 20000
+        assert len(pts) - 1 <= k
+        assert all(a < b for a, b in zip(pts, pts[1:], strict=False))
+
+
+def test_decode_gives_a_scene_of_every_slot() -> None:
+    p = tiny(2, rooms=2)
+    im = build_instance_model(p)
+    solver = make_solver(SolverSetup(10.0, None, 0.0, 0.0, 1, 0, True, True, False))
+    solver.solve(im.model)
+    scene = im.decode(solver)
+    for room in p.rooms:
+        rs = scene.room(room.room_id)
+        assert rs is not None
+        assert [pl.category for pl in rs.placements] == [s.category for s in room.categories]

@@ -1,0 +1,215 @@
+"""solve(): parameters, results, certificates, determinism, incumbents, stop, infeasibility, joint."""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import threading
+
+import pytest
+
+from cpscene.baselines.exhaustive import solve_exhaustive
+from cpscene.baselines.greedy import solve_greedy
+from cpscene.errors import InfeasibleError, InputError
+from cpscene.lists import evaluate_lists
+from cpscene.models.joint import JointProblem, JointRoom
+from cpscene.problem import CategorySlot, InstanceOption, ListOption, ListProblem, ListRoom, Problem
+from cpscene.solve import (
+    Incumbent,
+    Result,
+    SolveParams,
+    _explain_by_rooms,
+    explain_problem,
+    solve,
+    solve_joint,
+    solve_problem,
+)
+from cpscene.synthetic import random_problem
+
+FAST = SolveParams(mode="instances", workers=1, deterministic=True, time_limit_s=20)
+
+
+def tiny(seed: int, rooms: int = 2) -> Problem:
+    return random_problem(seed, n_rooms=rooms, n_categories=2, n_instances=2, n_finishes=2)
+
+
+# ------------------------------------------------------------------ params
+def test_params_from_dict_and_toml(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    p = SolveParams.from_dict({"mode": "joint", "time_limit_s": 5, "workers": 1, "deterministic": True})
+    assert p.mode == "joint" and p.time_limit_s == 5.0 and p.deterministic
+    f = tmp_path / "p.toml"
+    f.write_text('[solve]\nseed = 3\nrel_gap = 0.01\nhint = false\n', encoding="utf-8")
+    q = SolveParams.from_toml(f)
+    assert (q.seed, q.rel_gap, q.hint) == (3, 0.01, False)
+
+
+@pytest.mark.parametrize(
+    "data",
+    [{"time_limit_s": 0}, {"time_limit_s": -1.0}, {"mode": "fast"}, {"workers": 0}, {"bogus": 1}, {"hint": "yes"}],
+)
+def test_bad_params_are_input_errors(data: dict) -> None:  # type: ignore[type-arg]
+    with pytest.raises(InputError):
+        SolveParams.from_dict(data)
+
+
+def test_time_limit_override_must_be_positive() -> None:
+    with pytest.raises(InputError):
+        solve_problem(tiny(0), FAST, time_limit=0.0)
+
+
+# ------------------------------------------------------------------ results
+def test_result_json_has_the_contract_keys() -> None:
+    res = solve_problem(tiny(1), FAST)
+    d = res.to_json_dict()
+    for key in ("status", "g_exact", "terms", "certified_lower_bound", "gap_abs", "gap_rel", "gap_formula",
+                "time_s", "deterministic_time", "scene", "evaluation", "cpsat_objective", "cpsat_bound",
+                "discretisation_error", "seed", "workers", "versions", "model_fingerprint", "incumbents",
+                "lists", "explanation"):
+        assert key in d
+    assert set(d["versions"]) >= {"python", "ortools", "numpy", "cpscene"}
+    assert d["gap_abs"] == pytest.approx(d["g_exact"] - d["certified_lower_bound"])
+    assert d["gap_rel"] == pytest.approx(d["gap_abs"] / max(1.0, abs(d["g_exact"])))
+    assert d["incumbents"] >= 1
+
+
+def test_status_proven_optimal_with_a_loose_tolerance() -> None:
+    p = tiny(2)
+    _, best = solve_exhaustive(p)
+    res = solve_problem(p, dataclasses.replace(FAST, rel_gap=1e-3))
+    assert res.status == "proven_optimal"
+    assert res.g_exact == pytest.approx(best.g, abs=res.discretisation_error["total"] * 2)
+
+
+def test_status_is_not_proven_when_the_certificate_is_wider_than_the_tolerance() -> None:
+    res = solve_problem(tiny(2), dataclasses.replace(FAST, rel_gap=0.0, abs_gap=0.0))
+    # the certificate subtracts a positive discretisation slack, so a zero tolerance cannot be met
+    assert res.gap_abs is not None and res.gap_abs > 0
+    assert res.status == "feasible"
+
+
+def test_deterministic_mode_is_reproducible() -> None:
+    p = tiny(4, rooms=3)
+
+    def strip(r: Result) -> dict:  # type: ignore[type-arg]
+        d = r.to_json_dict()
+        d.pop("time_s")
+        return d
+
+    a = solve_problem(p, FAST)
+    b = solve_problem(p, FAST)
+    assert strip(a) == strip(b)
+
+
+def test_incumbents_are_verified_and_bounded() -> None:
+    p = random_problem(11, n_rooms=3, n_categories=3, n_instances=3, n_finishes=3)
+    got: list[Incumbent] = []
+    res = solve_problem(p, SolveParams(mode="instances", workers=2, time_limit_s=20, hint=False), on_incumbent=got.append)
+    assert got, "at least one incumbent"
+    gs = [i.g_exact for i in got]
+    assert gs == sorted(gs, reverse=True)  # only improving incumbents are reported
+    assert res.g_exact == pytest.approx(gs[-1])
+    for inc in got:
+        assert inc.certified_lower_bound <= inc.g_exact
+        assert inc.gap_abs == pytest.approx(inc.g_exact - inc.certified_lower_bound)
+
+
+def test_stop_event_stops_the_search_and_keeps_the_incumbent() -> None:
+    p = random_problem(5, n_rooms=3, n_categories=4, n_instances=3, n_finishes=3)
+    stop = threading.Event()
+    res = solve_problem(p, SolveParams(mode="instances", workers=2, time_limit_s=60), stop_event=stop,
+                        on_incumbent=lambda inc: stop.set())
+    assert res.scene is not None and res.evaluation is not None and res.evaluation.feasible
+    assert res.time_s < 30
+
+
+def test_greedy_is_feasible_and_not_better_than_the_solver() -> None:
+    p = tiny(6)
+    _, ev = solve_greedy(p)
+    res = solve_problem(p, FAST)
+    assert ev.feasible
+    assert res.g_exact is not None and res.g_exact <= ev.g + 1e-12
+
+
+def test_solve_dispatches_a_problem_and_rejects_list_modes() -> None:
+    p = tiny(3)
+    assert solve(p, params=FAST).g_exact == pytest.approx(solve_problem(p, FAST).g_exact)
+    with pytest.raises(InputError):
+        solve(p, params=dataclasses.replace(FAST, mode="joint"))
+
+
+# ------------------------------------------------------------------ infeasibility
+def test_precheck_names_the_room_over_its_ceiling() -> None:
+    p = tiny(0)
+    room = p.rooms[1]
+    big = InstanceOption("huge", 1.5, 1.5, 1.0, True, (next(iter(room.finishes)),))
+    slot = CategorySlot("sofa", 1, 1, (big,))
+    bad = dataclasses.replace(room, categories=(*room.categories, slot), ceiling=0.05, required=("sofa",))
+    q = dataclasses.replace(p, rooms=(p.rooms[0], bad))
+    res = solve_problem(q, FAST)
+    assert res.status == "infeasible"
+    assert any(room.room_id in line and "ceiling" in line for line in res.explanation)
+    with pytest.raises(InfeasibleError, match=room.room_id):
+        res.raise_if_infeasible()
+
+
+def test_precheck_names_a_required_category_without_a_fitting_instance() -> None:
+    p = tiny(1)
+    room = p.rooms[0]
+    wide = InstanceOption("wide", 50.0, 0.5, 1.0, True, (next(iter(room.finishes)),))
+    bad = dataclasses.replace(room, categories=(*room.categories, CategorySlot("bed", 1, 1, (wide,))))
+    q = dataclasses.replace(p, rooms=(bad, p.rooms[1]))
+    lines = explain_problem(q)
+    assert len(lines) == 1 and room.room_id in lines[0] and "'bed'" in lines[0]
+    assert solve_problem(q, FAST).status == "infeasible"
+
+
+def test_cpsat_infeasibility_is_named_by_room() -> None:
+    # the fallback behind the pre-check: every room solved on its own, the infeasible one named
+    p = tiny(2)
+    room = p.rooms[1]
+    cls = next(iter(room.finishes))
+    side = (room.area * room.ceiling) ** 0.5 * 0.8
+    a = CategorySlot("sofa", 1, 1, (InstanceOption("a", side, side, 1.0, True, (cls,)),))
+    c = CategorySlot("desk", 1, 1, (InstanceOption("c", side, side, 1.0, True, (cls,)),))
+    bad = dataclasses.replace(room, categories=(a, c), group_pairs=(), required=("sofa", "desk"))
+    q = dataclasses.replace(p, rooms=(p.rooms[0], bad))
+    assert any(room.room_id in line for line in explain_problem(q))
+    lines = _explain_by_rooms(q, FAST)
+    assert len(lines) == 1 and lines[0].startswith(f"room {room.room_id}:")
+
+
+# ------------------------------------------------------------------ joint
+def joint_problem(seed: int, n_rooms: int = 2, n_opts: int = 2) -> JointProblem:
+    probs = [random_problem(seed * 10 + k, n_rooms=n_rooms, n_categories=2, n_instances=2, n_finishes=2)
+             for k in range(n_opts)]
+    rooms, lrooms = [], []
+    for r in range(n_rooms):
+        opts = []
+        for k, p in enumerate(probs):
+            rp = dataclasses.replace(p.rooms[r], room_id=f"room{r}", list_id=f"opt{k}", labels=("bedroom",))
+            opts.append((ListOption(f"opt{k}", tuple(s.category for s in rp.categories), 0.3 + 0.1 * k + 0.05 * r), rp))
+        rooms.append(JointRoom(f"room{r}", tuple(opts)))
+        lrooms.append(ListRoom(f"room{r}", ("bedroom",), tuple(o for o, _ in opts)))
+    form = probs[0].formulation.replace(**{"joint.h_weight": 0.2})
+    return JointProblem(f"joint{seed}", tuple(rooms), ListProblem(f"joint{seed}", tuple(lrooms), form), form)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_joint_mode_matches_enumeration_of_choices(seed: int) -> None:
+    jp = joint_problem(seed)
+    hw = jp.formulation.joint.h_weight
+    best = None
+    for combo in itertools.product(*[[o.id for o, _ in jr.options] for jr in jp.rooms]):
+        choice = {jr.room_id: c for jr, c in zip(jp.rooms, combo, strict=True)}
+        prob = jp.problem_for(choice)
+        _, ev = solve_exhaustive(prob)
+        j = ev.g - hw * evaluate_lists(jp.list_problem, choice)["H"]
+        best = j if best is None else min(best, j)
+    assert best is not None
+    res = solve_joint(jp, SolveParams(mode="joint", workers=1, deterministic=True, time_limit_s=30))
+    assert res.objective_exact is not None and res.certified_lower_bound is not None and res.lists is not None
+    err = res.discretisation_error
+    assert res.certified_lower_bound <= best + 1e-12 <= res.objective_exact + 2e-12
+    assert res.objective_exact <= best + err["total"] + err["lower_bound_slack"] + 1e-12
+    assert set(res.lists["choice"]) == {"room0", "room1"}
+    assert res.evaluation is not None and res.evaluation.feasible
