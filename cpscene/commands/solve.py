@@ -1,0 +1,261 @@
+"""``cpscene solve HOUSE.json --style IMAGE|sample:NAME [...] [-o OUTDIR] [--json]``.
+
+From a floor plan and a style image to ``scene.json``, ``plan.svg``, ``plan.png`` and
+``scene.glb`` in OUTDIR (docs/cli.md). All four files appear together or not at all.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import threading
+import time
+from pathlib import Path
+from typing import Any, TextIO
+
+from cpscene.errors import CpsceneError, InfeasibleError, InputError
+
+EXIT_OK = 0
+EXIT_BAD_INPUT = 2
+EXIT_INFEASIBLE = 3
+EXIT_NO_ANSWER = 4
+EXIT_DATA = 5
+
+EXIT_CODES_HELP = """exit codes:
+  0  solved: proven optimal, optimal within the gap limit, or a feasible answer at the limit
+  2  bad input (house file, style image, option value, output folder)
+  3  infeasible: no answer exists; the reasons are printed per room
+  4  no answer found within the time limit
+  5  data error (packaged data missing or corrupt)"""
+
+SOLVED_STATUSES = ("proven_optimal", "optimal_within_gap", "feasible")
+
+
+class NoAnswerError(CpsceneError):
+    """The solver stopped (time limit) without any feasible answer."""
+
+    exit_code = EXIT_NO_ANSWER
+
+
+def register(subparsers: Any) -> None:
+    p = subparsers.add_parser(
+        "solve",
+        help="solve a house: scene.json, plan.svg, plan.png, scene.glb",
+        description="Choose category lists, object instances, counts and finishes for every room of "
+        "HOUSE.json so that the exact objective G is minimal, certify the answer with a lower bound, "
+        "and write scene.json, plan.svg, plan.png and scene.glb into OUTDIR (all or nothing).",
+        epilog=EXIT_CODES_HELP,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("house", metavar="HOUSE.json", help="floor plan in the cpscene house schema (docs/house.md) "
+                   "or an AI2-THOR / ProcTHOR house JSON")
+    add_solve_options(p)
+    p.add_argument("-o", "--output", metavar="OUTDIR", default=None,
+                   help="output folder (default: ./<house file name>-scene)")
+    p.set_defaults(func=run)
+
+
+def add_solve_options(p: argparse.ArgumentParser, *, style: bool = True, time_limit: float = 30.0) -> None:
+    if style:
+        p.add_argument("--style", "-s", metavar="IMAGE|sample:NAME", default=None,
+                       help="style image (PNG, JPEG, ...) or a built-in sample such as sample:coffee "
+                       "(default: the house file's own style)")
+        p.add_argument("--formulation", "-f", default=None,
+                       help="formulation name (formulations/*.toml) or .toml path (default: cpscene)")
+    p.add_argument("--time-limit", "-t", type=float, metavar="S", default=time_limit,
+                   help=f"wall-clock limit in seconds for the whole solve (default {time_limit:g})")
+    if style:
+        p.add_argument("--workers", "-w", type=int, default=2, metavar="N", help="CP-SAT workers (default 2)")
+        p.add_argument("--seed", type=int, default=0, metavar="K", help="CP-SAT random seed (default 0)")
+        p.add_argument("--deterministic", action="store_true",
+                       help="reproducible search (one worker per stage where needed; same seed, same answer)")
+        p.add_argument("--mode", choices=("sequential", "joint"), default="sequential",
+                       help="sequential: lists first, then instances (default); joint: both in one model")
+    p.add_argument("--json", action="store_true", help="print the solver result as JSON on stdout")
+
+
+# ------------------------------------------------------------------- progress
+class Progress:
+    """One live status line on a terminal (stderr); silent when stderr is not a TTY."""
+
+    def __init__(self, stream: TextIO | None = None, enabled: bool | None = None) -> None:
+        self.stream = stream or sys.stderr
+        self.enabled = self.stream.isatty() if enabled is None else enabled
+        self.t0 = time.monotonic()
+        self.best: Any = None
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+
+    def line(self) -> str:
+        elapsed = time.monotonic() - self.t0
+        inc = self.best
+        if inc is None:
+            return f"  {elapsed:6.1f} s  preparing and searching (no answer yet)"
+        gap = "n/a" if inc.gap_rel is None else f"{inc.gap_rel:.2%}"
+        return (f"  {elapsed:6.1f} s  incumbent G = {inc.g_exact:.6f}  bound {inc.certified_lower_bound:.6f}  "
+                f"gap {gap}")
+
+    def _write(self, text: str) -> None:
+        with self._lock:
+            self.stream.write("\r\x1b[K" + text)
+            self.stream.flush()
+
+    def start(self, message: str) -> None:
+        if not self.enabled:
+            return
+        self.stream.write(message + "\n")
+        self._thread = threading.Thread(target=self._tick, daemon=True)
+        self._thread.start()
+
+    def _tick(self) -> None:
+        while not self._stop.wait(0.5):
+            self._write(self.line())
+
+    def incumbent(self, inc: Any) -> None:
+        self.best = inc
+        if self.enabled:
+            self._write(self.line())
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=1.0)
+        if self.enabled:
+            self._write(self.line() + "\n")
+
+
+# ------------------------------------------------------------------- pipeline
+def _check_numbers(time_limit: float, workers: int) -> None:
+    import math
+
+    if not math.isfinite(time_limit) or time_limit <= 0:
+        raise InputError(f"the time limit must be a positive number of seconds, got {time_limit:g}", "--time-limit")
+    if workers < 1:
+        raise InputError(f"workers must be at least 1, got {workers}", "--workers")
+
+
+def _check_style(style: str | None, house: Any, house_path: str) -> None:
+    if style is None:
+        if house.style is None and any(r.style is None for r in house.rooms):
+            raise InputError("no style reference: pass --style IMAGE or --style sample:NAME (e.g. sample:coffee), "
+                             "or give the house a \"style\"", "--style")
+        return
+    from cpscene.style import load_image
+
+    if not style.startswith("sample:"):
+        p = Path(style)
+        if not p.exists():
+            raise InputError("no such image file", style)
+        if p.is_dir():
+            raise InputError("expected an image file, got a folder", style)
+        if not os.access(p, os.R_OK):
+            raise InputError("the image file is not readable (permission denied)", style)
+    try:
+        load_image(style)
+    except InputError:
+        raise
+    except (OSError, ValueError) as exc:  # a decoder failure the style module did not wrap
+        raise InputError(f"cannot read the image: {exc}", style) from exc
+
+
+def _summary(result: Any, outputs: dict[str, Path], out: Path) -> str:
+    gap = "n/a" if result.gap_rel is None else f"{result.gap_rel:.3%}"
+    lb = "n/a" if result.certified_lower_bound is None else f"{result.certified_lower_bound:.6f}"
+    lines = [
+        f"status: {result.status}   G = {result.g_exact:.6f}   certified lower bound {lb}   gap {gap}   "
+        f"time {result.time_s:.1f} s",
+    ]
+    if result.scene is not None:
+        for rs in result.scene.rooms:
+            objs = ", ".join(f"{p.category} x{p.theta}" if p.theta > 1 else p.category
+                             for p in rs.placements if p.theta > 0)
+            lines.append(f"  {rs.room_id}: {objs or '(nothing)'}")
+    lines.append(f"wrote {out}{os.sep}: {', '.join(outputs)}")
+    return "\n".join(lines)
+
+
+def run_pipeline(
+    house_path: str,
+    *,
+    style: str | None,
+    formulation: str | None,
+    time_limit: float,
+    workers: int = 2,
+    seed: int = 0,
+    deterministic: bool = False,
+    mode: str = "sequential",
+    outdir: str,
+    json_out: bool = False,
+    progress: Progress | None = None,
+) -> int:
+    """Validate everything, solve, export atomically; returns the exit code (raises CpsceneError)."""
+    from cpscene.export import check_output_dir, write_outputs
+    from cpscene.formulation import load_formulation
+    from cpscene.house import load_house
+
+    _check_numbers(time_limit, workers)
+    out = check_output_dir(outdir)
+    house = load_house(house_path)
+    _check_style(style, house, house_path)
+    form = load_formulation(formulation)
+
+    from cpscene.solve import SolveParams, solve
+
+    params = SolveParams(mode=mode, time_limit_s=float(time_limit), workers=workers, seed=seed,  # type: ignore[arg-type]
+                         deterministic=deterministic)
+    prog = progress or Progress()
+    n = len(house.rooms)
+    prog.start(f"cpscene: solving {house.name} ({n} room{'s' if n != 1 else ''}, {mode}, limit {time_limit:g} s)")
+    try:
+        result = solve(house, style=style, formulation=form, params=params, on_incumbent=prog.incumbent)
+    finally:
+        prog.stop()
+    from cpscene.export.result_view import _plain
+
+    data = _plain(result.to_json_dict())
+    if result.status == "infeasible":
+        if json_out:
+            print(json.dumps(data, indent=2, sort_keys=True))
+        raise InfeasibleError(f"no answer exists for {house.name!r}", list(result.explanation))
+    if result.scene is None or result.status not in SOLVED_STATUSES:
+        if json_out:
+            print(json.dumps(data, indent=2, sort_keys=True))
+        raise NoAnswerError(
+            f"no answer found within the time limit of {time_limit:g} s (status {result.status}, CP-SAT "
+            f"{result.cpsat_status or 'n/a'}); try a longer --time-limit or more --workers; nothing was written"
+        )
+    problem = result.problem
+    if problem is None:
+        from cpscene.prepare import build_problem_for_scene
+
+        problem = build_problem_for_scene(house, result.scene, form, style=style)
+    outputs = write_outputs(problem, result, out, params=params.to_dict())
+    if json_out:
+        data["outputs"] = {k: str(v) for k, v in outputs.items()}
+        print(json.dumps(data, indent=2, sort_keys=True))
+    else:
+        print(_summary(result, outputs, out))
+    return EXIT_OK
+
+
+def default_outdir(house_path: str) -> str:
+    stem = Path(house_path).stem or "house"
+    return f"{stem}-scene"
+
+
+def run(args: argparse.Namespace) -> int:
+    return run_pipeline(
+        args.house,
+        style=args.style,
+        formulation=args.formulation,
+        time_limit=args.time_limit,
+        workers=args.workers,
+        seed=args.seed,
+        deterministic=args.deterministic,
+        mode=args.mode,
+        outdir=args.output or default_outdir(args.house),
+        json_out=args.json,
+    )
