@@ -212,7 +212,7 @@ def versions() -> dict[str, str]:
 # ------------------------------------------------------------------ infeasibility
 def explain_room(room: RoomProblem) -> list[str]:
     """Reasons the room has no answer that are visible before search (empty when none found)."""
-    from cpscene.baselines.greedy import usable_instances
+    from cpscene.models.instances import usable_instances
 
     out: list[str] = []
     rid = room.room_id
@@ -402,7 +402,6 @@ def solve_problem(
     time_limit: float | None = None,
 ) -> Result:
     """The instance stage: CP-SAT on ``problem``, scored and certified (see the module docstring)."""
-    from cpscene.baselines.greedy import solve_greedy
     from cpscene.models.instances import build_instance_model
 
     params = params or SolveParams(mode="instances")
@@ -418,9 +417,9 @@ def solve_problem(
     im = build_instance_model(problem)
     fp = im.fingerprint()
     if params.hint:
-        scene0, ev0 = solve_greedy(problem)
-        if ev0.feasible:
-            im.add_hint(scene0)
+        hint = _greedy(problem)
+        if hint is not None:
+            im.add_hint(hint)
 
     def score(values: list[int]) -> tuple[float, Scene, Evaluation, Any] | None:
         sc = im.decode_values(values)
@@ -479,6 +478,20 @@ def solve_problem(
     )
 
 
+def _greedy(problem: Problem) -> Scene | None:
+    """The hint: the feasible answer of ``cpscene.baselines.greedy`` (deterministic), if any."""
+    from cpscene.baselines.greedy import solve_greedy
+
+    try:
+        res = solve_greedy(problem)
+    except Exception:  # noqa: BLE001 - a failing hint must never fail the solve
+        logger.exception("greedy hint failed; solving without a hint")
+        return None
+    if res.scene is None or res.evaluation is None or not res.evaluation.feasible:
+        return None
+    return res.scene
+
+
 def _errors(errors: Mapping[str, float], over: Mapping[str, float]) -> dict[str, float]:
     """Per term the two-sided worst-case error (``G1`` ...), their sum (``total``), per term the
     worst-case excess of the surrogate (``G1_over`` ...) and its sum (``lower_bound_slack``, what
@@ -498,7 +511,6 @@ def solve_joint(
     stop_event: threading.Event | None = None,
 ) -> Result:
     """Joint mode: list choice and instances in one model, minimising J = G - h_weight * H."""
-    from cpscene.baselines.greedy import solve_greedy
     from cpscene.models.joint import JointProblem, build_joint_model
 
     assert isinstance(jp, JointProblem)
@@ -521,9 +533,9 @@ def solve_joint(
             ok = [o.id for o, rp in jr.options if not explain_room(rp)]
             best = max((o for o, _ in jr.options if o.id in ok), key=lambda o: o.score)
             choice0[jr.room_id] = best.id
-        scene0, ev0 = solve_greedy(jp.problem_for(choice0), max_moves=50)
-        if ev0.feasible:
-            jm.add_hint(choice0, scene0)
+        hint = _greedy(jp.problem_for(choice0))
+        if hint is not None:
+            jm.add_hint(choice0, hint)
 
     def score(values: list[int]) -> tuple[float, Scene, Evaluation, Any] | None:
         choice, sc = jm.decode_values(values)

@@ -122,11 +122,11 @@ def test_stop_event_stops_the_search_and_keeps_the_incumbent() -> None:
     assert res.time_s < 30
 
 
-def test_greedy_is_feasible_and_not_better_than_the_solver() -> None:
+def test_solver_is_not_worse_than_its_greedy_hint() -> None:
     p = tiny(6)
     _, ev = solve_greedy(p)
     res = solve_problem(p, FAST)
-    assert ev.feasible
+    assert ev is not None and ev.feasible
     assert res.g_exact is not None and res.g_exact <= ev.g + 1e-12
 
 

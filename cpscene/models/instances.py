@@ -24,8 +24,8 @@ from typing import Any
 
 import numpy as np
 
-from cpscene.baselines.greedy import usable_instances
 from cpscene.formulation import Formulation
+from cpscene.geometry import rectangle_fits
 from cpscene.models.cpsat import COEFFICIENT_BUDGET, CpModel, CpSolver, model_fingerprint
 from cpscene.problem import CategorySlot, Colour, InstanceOption, Problem, RoomProblem
 from cpscene.scene import Placement, RoomScene, Scene
@@ -100,6 +100,16 @@ def segment_breakpoints(fv: Any, max_segments: int) -> list[int]:
         if ok:
             return pts
         tol *= 1.5
+
+
+def usable_instances(room: RoomProblem, slot: CategorySlot) -> list[InstanceOption]:
+    """The slot's candidates that fit the room polygon and have a finish for every class
+    (the only ones the model offers; the verifier rejects the others)."""
+    return [
+        i
+        for i in slot.instances
+        if all(room.finishes.get(k) for k in i.classes) and rectangle_fits(room.polygon, i.width, i.depth)
+    ]
 
 
 @functools.lru_cache(maxsize=64)
