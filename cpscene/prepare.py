@@ -171,6 +171,11 @@ def build_room_problem(
         tokens = [t for t in option.categories if t == req or m.coarse.get(t, t) == req]
         if tokens and max(tmins[t] for t in tokens) == 0:
             tmins[tokens[0]] = 1
+    # the verifier checks required categories by slot name: name the token that carries it
+    required = tuple(
+        next((t for t in option.categories if (t == req or m.coarse.get(t, t) == req) and tmins[t] >= 1), req)
+        for req in room.required
+    )
     slots = []
     classes_of: dict[str, list[str]] = {}
     for token in option.categories:
@@ -201,7 +206,7 @@ def build_room_problem(
         target_palette=tuple(palette),
         group_pairs=groups,
         list_id=option.id,
-        required=tuple(room.required),
+        required=required,
         forbidden=tuple(room.forbidden),
     )
 

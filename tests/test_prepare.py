@@ -88,3 +88,11 @@ def test_scene_list_ids_pick_the_options(house, problem) -> None:  # type: ignor
     bad = Scene((RoomScene(problem.rooms[0].room_id, "no-such-list", ()),))
     with pytest.raises(InputError):
         build_problem_for_scene(house, bad, style="sample:coffee")
+
+
+def test_required_categories_name_a_slot_that_must_be_present(house, problem) -> None:  # type: ignore[no-untyped-def]
+    for rp in problem.rooms:
+        room = house.room(rp.room_id)
+        assert len(rp.required) == len(room.required)
+        for token in rp.required:
+            assert rp.slot(token).theta_min >= 1
