@@ -15,6 +15,7 @@ colours that are nobody's nearest follow after a gap. Equal-looking columns mean
 from __future__ import annotations
 
 import io
+import textwrap
 from typing import Any
 
 from cpscene.export.layout import Item, RoomLayout, arrange
@@ -144,7 +145,7 @@ def _draw_palettes(ax: Any, problem: Problem, rv: ResultView, layouts: dict[str,
     ax.set_ylim(0, n * block + 0.9)
     ax.axis("off")
     finishes_by_name = {f.name: f for r in problem.rooms for fs in r.finishes.values() for f in fs}
-    ax.text(0.0, n * block + 0.3, "per room: target palette; under each target colour the used finish colour "
+    ax.text(0.0, n * block + 0.85, "per room: target palette; under each target colour the used finish colour "
             "it is matched to (d = distance);\nafter the gap: used colours nobody's nearest",
             fontsize=5.5, va="top", ha="left", color="#555555")
     for i, room in enumerate(problem.rooms):
@@ -157,11 +158,12 @@ def _draw_palettes(ax: Any, problem: Problem, rv: ResultView, layouts: dict[str,
         for it in layouts[room.room_id].items:
             counts[it.category] = counts.get(it.category, 0) + 1
         objs = ", ".join(f"{short_name(c)} x{k}" if k > 1 else short_name(c) for c, k in sorted(counts.items()))
-        ax.text(0.0, top - 0.75, objs or "(no objects)", fontsize=6.5, va="top", ha="left", color="#222222",
-                wrap=True)
+        lines = textwrap.wrap(objs, width=88, max_lines=2, placeholder=" ...") or ["(no objects)"]
+        ax.text(0.0, top - 0.7, "\n".join(lines), fontsize=6.2, va="top", ha="left", color="#222222",
+                linespacing=1.1)
         used = [finishes_by_name[nm] for nm in (ev.used_finishes if ev else ()) if nm in finishes_by_name]
         x0, width = 1.6, 8.4
-        y_t, y_a, h = top - 2.05, top - 3.35, 0.95
+        y_t, y_a, h = top - 2.45, top - 3.55, 0.9
         ax.text(x0 - 0.1, y_t + h / 2, "target", fontsize=7, ha="right", va="center")
         ax.text(x0 - 0.1, y_a + h / 2, "achieved", fontsize=7, ha="right", va="center")
         pairs = _nearest(room, used, problem)
