@@ -64,7 +64,7 @@ def house_job(real: Server) -> dict[str, Any]:
     pytest.importorskip("cpscene.prepare", reason="cpscene.prepare not built yet")
     house = json.loads((EXAMPLES / "studio.json").read_text(encoding="utf-8"))
     body = {"house": house, "style": {"sample": "coffee"}, "formulation": "cpscene",
-            "limits": {"time_limit_s": 5, "workers": 1, "seed": 0, "deterministic": True}}
+            "limits": {"time_limit_s": 60, "det_time_limit": 0.5, "workers": 1, "seed": 0}}
     r = real.post(body, key="studio-1")
     return {"response": r, "house": house}
 
@@ -278,10 +278,14 @@ def check_exports(srv: Server, jid: str) -> None:
 # --------------------------------------------------------------------------- restart
 def test_server_killed_mid_solve_resumes(tmp_path: Path) -> None:
     db = tmp_path / "jobs.sqlite"
-    srv = Server(db, fake=True).start()
+    srv = Server(db, "--max-queue", "1", fake=True).start()
     try:
         jid = srv.post({"problem": problem(9), "limits": {"time_limit_s": 2.5}}).json()["id"]
+        srv.wait(jid, until=("running",))
         queued = srv.post({"problem": problem(10), "limits": {"time_limit_s": 0.3}}).json()["id"]
+        full = srv.post({"problem": problem(11), "limits": {"time_limit_s": 0.3}})
+        assert full.status_code == 429 and full.json()["error"] == "queue_full"
+        assert "limit 1" in full.json()["detail"] and full.headers["retry-after"]
         t0 = time.monotonic()
         while srv.get(jid)["progress"]["incumbents"] < 2:
             assert time.monotonic() - t0 < 15

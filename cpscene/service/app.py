@@ -372,7 +372,7 @@ def create_app(config: ServiceConfig | None = None, *, start_dispatcher: bool = 
             "version": __version__,
             "engine": disp.engine if disp else None,
             "workers": cfg.workers,
-            "running": len(disp.running) if disp else 0,
+            "in_flight": len(disp.running) if disp else 0,
             "jobs": counts,
             "limits": {k: getattr(cfg.limits, k) for k in cfg.limits.__dataclass_fields__},
         })

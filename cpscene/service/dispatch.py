@@ -16,6 +16,7 @@ A solve still running at ``time_limit_s + kill_grace_s`` gets SIGTERM then SIGKI
 from __future__ import annotations
 
 import contextlib
+import json
 import os
 import signal
 import subprocess
@@ -106,8 +107,7 @@ class Dispatcher:
                 if attempt is None:
                     continue
                 now = time.monotonic()
-                run = _Running(job["id"], attempt, now,
-                               now + float(job["time_limit_s"]) + self.config.kill_grace_s)
+                run = _Running(job["id"], attempt, now, now + self.wall_budget(job))
                 try:
                     self.launch(run)
                 except Exception as exc:  # noqa: BLE001
@@ -115,6 +115,16 @@ class Dispatcher:
                     self.store.finish(job["id"], attempt, "failed", error=f"cannot start the solve: {exc}")
                     continue
                 self.running[run.job_id] = run
+
+    def wall_budget(self, job: dict[str, Any]) -> float:
+        """Seconds before a solve is killed: time_limit_s + kill grace. A deterministic solve is
+        bounded by CP-SAT's deterministic time, not by wall time, so it gets the largest
+        allowed time limit instead (``max_time_limit_s``) + kill grace."""
+        limits = json.loads(job["request_json"]).get("limits") or {}
+        tl = float(job["time_limit_s"])
+        if limits.get("deterministic"):
+            tl = max(tl, self.config.limits.max_time_limit_s)
+        return tl + self.config.kill_grace_s
 
     # engine hooks
     def launch(self, run: _Running) -> None:
