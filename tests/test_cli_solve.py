@@ -234,7 +234,14 @@ def test_e2e_solve_one_room_house(house: Path, tmp_path: Path) -> None:
     from cpscene.export.schema_check import validation_errors
 
     assert validation_errors(doc, load_schema()) == []
+    assert doc["house"]["style"] == "sample:coffee"
     assert proc.stderr == ""  # no progress output without a terminal
+    # scene.json is a scene the verifier reads: same exact G against the house (with its style)
+    styled = tmp_path / "styled.json"
+    styled.write_text(json.dumps({**TINY, "style": "sample:coffee"}))
+    ver = _cli("verify", str(styled), str(out / "scene.json"), "--json", cwd=tmp_path)
+    assert ver.returncode == 0, ver.stderr
+    assert json.loads(ver.stdout)["g"] == pytest.approx(doc["house"]["g"], abs=1e-9)
 
 
 def test_e2e_bad_input_in_a_subprocess_has_no_traceback(tmp_path: Path) -> None:

@@ -232,7 +232,8 @@ def run_pipeline(
         from cpscene.prepare import build_problem_for_scene
 
         problem = build_problem_for_scene(house, result.scene, form, style=style)
-    outputs = write_outputs(problem, result, out, params=params.to_dict())
+    outputs = write_outputs(problem, result, out, params=params.to_dict(),
+                            style=style if style is not None else house.style)
     if json_out:
         data["outputs"] = {k: str(v) for k, v in outputs.items()}
         print(json.dumps(data, indent=2, sort_keys=True))

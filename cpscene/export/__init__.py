@@ -40,26 +40,29 @@ def check_output_dir(outdir: str | os.PathLike[str]) -> Path:
     out = Path(outdir).expanduser()
     absolute = Path(os.path.abspath(out))
     parent = absolute.parent
+    shown = str(out.parent)  # as the user wrote it, for messages
     if absolute.exists() and not absolute.is_dir():
         raise InputError("the output path exists and is not a folder", str(out))
     if parent.exists() and not parent.is_dir():
-        raise InputError(f"{str(parent)!r} is a file, not a folder", str(out))
+        raise InputError(f"{shown!r} is a file, not a folder", str(out))
     if not parent.is_dir():
-        raise InputError(f"the output folder's parent {str(parent)!r} does not exist", str(out))
+        raise InputError(f"the output folder's parent {shown!r} does not exist", str(out))
     try:
         probe = tempfile.mkdtemp(prefix=".cpscene-check-", dir=parent)
         os.rmdir(probe)
     except OSError as exc:
-        raise InputError(f"cannot create files in {str(parent)!r} ({exc.strerror or exc})", str(out)) from exc
+        raise InputError(f"cannot create files in {shown!r} ({exc.strerror or exc})", str(out)) from exc
     if absolute.exists() and not os.access(absolute, os.W_OK | os.X_OK):
         raise InputError("the output folder is not writable", str(out))
     return absolute
 
 
-def render_outputs(problem: Problem, result: Any, *, params: dict[str, Any] | None = None) -> dict[str, bytes]:
+def render_outputs(
+    problem: Problem, result: Any, *, params: dict[str, Any] | None = None, style: str | None = None
+) -> dict[str, bytes]:
     """File name -> bytes of every output (nothing is written)."""
     makers: dict[str, Callable[[], bytes]] = {
-        "scene.json": lambda: scene_json(problem, result, params=params),
+        "scene.json": lambda: scene_json(problem, result, params=params, style=style),
         "plan.svg": lambda: plan_svg(problem, result),
         "plan.png": lambda: plan_png(problem, result),
         "scene.glb": lambda: scene_glb(problem, result),
@@ -73,6 +76,7 @@ def write_outputs(
     outdir: str | os.PathLike[str],
     *,
     params: dict[str, Any] | None = None,
+    style: str | None = None,
 ) -> dict[str, Path]:
     """Write ``scene.json``, ``plan.svg``, ``plan.png`` and ``scene.glb`` into ``outdir``.
 
@@ -82,7 +86,7 @@ def write_outputs(
     is removed and ``outdir`` is left as it was. Returns name -> final path.
     """
     out = check_output_dir(outdir)
-    blobs = render_outputs(problem, result, params=params)
+    blobs = render_outputs(problem, result, params=params, style=style)
     try:
         stage = Path(tempfile.mkdtemp(prefix=f".{out.name}-", dir=out.parent))
     except OSError as exc:

@@ -130,13 +130,20 @@ def _room_json(room: RoomProblem, rv: ResultView, layout: RoomLayout) -> dict[st
     return out
 
 
-def scene_document(problem: Problem, result: Any, *, params: dict[str, Any] | None = None) -> dict[str, Any]:
-    """The ``scene.json`` document of ``result`` (a Result, its JSON, or a Scene) on ``problem``."""
+def scene_document(
+    problem: Problem, result: Any, *, params: dict[str, Any] | None = None, style: str | None = None
+) -> dict[str, Any]:
+    """The ``scene.json`` document of ``result`` (a Result, its JSON, or a Scene) on ``problem``.
+
+    ``style`` is the style reference the target palettes came from (an image path or
+    ``sample:NAME``), recorded for reproduction; the palettes themselves are in every room.
+    """
     rv = view(problem, result)
     layouts = arrange(problem, rv.scene)
     ev = rv.evaluation
     house: dict[str, Any] = {
         "name": problem.name,
+        "style": style,
         "status": rv.status,
         "g": ev.g,
         "terms": dict(ev.terms),
@@ -161,9 +168,11 @@ def scene_document(problem: Problem, result: Any, *, params: dict[str, Any] | No
     }
 
 
-def scene_json(problem: Problem, result: Any, *, params: dict[str, Any] | None = None) -> bytes:
+def scene_json(
+    problem: Problem, result: Any, *, params: dict[str, Any] | None = None, style: str | None = None
+) -> bytes:
     """``scene.json`` as UTF-8 bytes (indented, keys in a stable order)."""
-    doc = scene_document(problem, result, params=params)
+    doc = scene_document(problem, result, params=params, style=style)
     return (json.dumps(doc, indent=2, allow_nan=False) + "\n").encode("utf-8")
 
 
