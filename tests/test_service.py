@@ -199,6 +199,7 @@ def _png(w: int, h: int) -> str:
         ({"problem": "P", "limits": {"time_limit_s": "soon"}}, 422, "invalid_limits", "finite number"),
         ({"problem": "P", "limits": {"workers": 0}}, 422, "invalid_limits", "limits.workers"),
         ({"problem": "P", "limits": {"speed": 11}}, 422, "invalid_limits", "unknown key(s) ['speed']"),
+        ({"problem": "P", "limits": {"mode": "joint"}}, 422, "invalid_limits", "needs a house"),
         ({"problem": "P", "style": {"sample": "nosuch"}}, 422, "invalid_style", "unknown sample"),
         ({"problem": "P", "style": {"palette": [[1, 2, 300]]}}, 422, "invalid_style", "style.palette[0]"),
         ({"problem": "P", "style": {"image_base64": "%%%"}}, 422, "invalid_style", "not valid base64"),

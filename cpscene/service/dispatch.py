@@ -242,9 +242,9 @@ def run_job(request: dict[str, Any], job_id: str | None = None, stream: bool = F
 
     Returns ``{"status": "succeeded"|"failed"|"cancelled", "result": Result JSON or None,
     "error": str or None, "incumbents": [...], "elapsed_s": float}``. With ``stream`` (inside a
-    Dask task, with ``job_id``), incumbents are also put on the distributed Queue
-    ``cpscene-incumbents-<job_id>`` and the distributed Event ``cpscene-cancel-<job_id>`` stops
-    the search, keeping the incumbent.
+    Dask task, with ``job_id``; the server passes ``<id>-<attempt>``), incumbents are also put
+    on the distributed Queue ``cpscene-incumbents-<job_id>`` and the distributed Event
+    ``cpscene-cancel-<job_id>`` stops the search, keeping the incumbent.
     """
     t0 = time.monotonic()
     incumbents: list[dict[str, Any]] = []
@@ -311,11 +311,13 @@ class DaskDispatcher(Dispatcher):
         from distributed import Event, Queue
 
         request = self.store.request(run.job_id)
-        run.extra["queue"] = Queue(_queue_name(run.job_id), client=self.client)
-        run.extra["event"] = Event(_event_name(run.job_id), client=self.client)
+        # one queue and event per attempt: a task of an earlier attempt cannot feed this one
+        stream = f"{run.job_id}-{run.attempt}"
+        run.extra["queue"] = Queue(_queue_name(stream), client=self.client)
+        run.extra["event"] = Event(_event_name(stream), client=self.client)
         run.extra["event"].clear()
-        run.future = self.client.submit(run_job, request, run.job_id, True, pure=False,
-                                        key=f"cpscene-{run.job_id}-{run.attempt}")
+        run.future = self.client.submit(run_job, request, stream, True, pure=False,
+                                        key=f"cpscene-{stream}")
         self.store.set_worker(run.job_id, run.attempt, f"dask:{run.future.key}")
 
     def _drain(self, run: _Running) -> int:

@@ -284,6 +284,9 @@ def validate_request(
     _check_style(body.get("style"), limits, style_root)
     _check_formulation(body.get("formulation"))
     norm = normalise_limits(body.get("limits"), limits, default_time_limit_s)
+    if "problem" in body and norm.get("mode") in ("joint", "lists"):
+        raise _bad(f"limits.mode: {norm['mode']!r} needs a house, not a prepared problem",
+                   "invalid_limits")
     try:
         make_params(norm)
     except ImportError:
