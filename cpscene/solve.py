@@ -338,7 +338,11 @@ def _run(
             if item is None:
                 return
             obj, bound, _wall, values = item
-            scored = score(values)
+            try:
+                scored = score(values)
+            except Exception:  # noqa: BLE001 - keep consuming; the failure is logged
+                logger.exception("decoding or verifying an incumbent failed")
+                continue
             if scored is None:
                 continue
             exact, scene, ev, extra = scored
@@ -509,6 +513,7 @@ def solve_joint(
     *,
     on_incumbent: Callable[[Incumbent], None] | None = None,
     stop_event: threading.Event | None = None,
+    time_limit: float | None = None,
 ) -> Result:
     """Joint mode: list choice and instances in one model, minimising J = G - h_weight * H."""
     from cpscene.models.joint import JointProblem, build_joint_model
@@ -546,8 +551,10 @@ def solve_joint(
         j, h = jm.exact_objective(ev.g, choice)
         return j, sc, ev, (choice, h, prob)
 
-    out = _run(jm.model, jm.variables, jm.scale, jm.lower_bound_slack, score, params, params.time_limit_s,
-               on_incumbent, stop_event)
+    tl = float(time_limit if time_limit is not None else params.time_limit_s)
+    if not tl > 0:
+        raise InputError(f"time limit must be positive, got {tl}", "time_limit_s")
+    out = _run(jm.model, jm.variables, jm.scale, jm.lower_bound_slack, score, params, tl, on_incumbent, stop_event)
     if out.status == "INFEASIBLE":
         return Result(status="infeasible", cpsat_status=out.status, model_fingerprint=fp,
                       explanation=("the joint model is infeasible although every room has an option that passes "
@@ -626,7 +633,10 @@ def solve(
 
             lp2, options = prepare.build_room_options(house, form, style=style, list_problem=lp)
             jp = joint_problem_from_options(lp2, options, form, name=getattr(house, "name", None))
-        return solve_joint(jp, params, on_incumbent=on_incumbent, stop_event=stop_event)
+        remaining = max(0.1, params.time_limit_s - (time.perf_counter() - t0))
+        res = solve_joint(jp, params, on_incumbent=on_incumbent, stop_event=stop_event,
+                          time_limit=remaining if not params.deterministic else params.time_limit_s)
+        return dataclasses.replace(res, time_s=time.perf_counter() - t0)
     list_time = params.time_limit_s if params.mode == "lists" else max(0.1, min(10.0, params.time_limit_s / 4))
     try:
         ls = solve_lists(lp, time_limit=list_time, workers=1 if params.deterministic else params.workers,

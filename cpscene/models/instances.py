@@ -340,15 +340,23 @@ class Builder:
         ks = np.arange(klo, khi + 1, dtype=np.float64)
         F = np.round(alpha * ks * ks)
         grid = np.arange(lof, hif + 1, dtype=np.float64)
+        ds = (F[1:] - F[:-1]).astype(np.int64)
+        cs = (K * F[:-1] - ds * K * ks[:-1]).astype(np.int64)
+        lines = list(zip(ds.tolist(), cs.tolist(), strict=True))
         Y = np.zeros_like(grid)
-        lines = []
-        for j in range(len(ks) - 1):
-            d = int(F[j + 1] - F[j])
-            c = int(K * F[j] - d * K * ks[j])
-            lines.append((d, c))
-            Y = np.maximum(Y, np.ceil((d * grid + c) / K))
+        if alpha >= 0.5 and len(lines) > 1:
+            # F is discrete-convex (second differences >= 2 alpha - 1 >= 0), so at a fine point the
+            # largest secant is the one of its own coarse interval or a neighbour's
+            own = np.clip(np.floor(grid / K).astype(np.int64) - klo, 0, len(lines) - 1)
+            for shift in (-1, 0, 1):
+                j = np.clip(own + shift, 0, len(lines) - 1)
+                Y = np.maximum(Y, np.ceil((ds[j] * grid + cs[j]) / K))
+        else:
+            for d, c in lines:
+                Y = np.maximum(Y, np.ceil((d * grid + c) / K))
         y = m.new_int_var(0, int(Y.max()) + 1, f"g1[{rid}]")
-        devf = occ - t_f
+        devf = m.new_int_var(lof, hif, f"devf[{rid}]")
+        m.add(devf == occ - t_f)
         for d, c in lines:
             ct = m.add(K * y >= d * devf + c)
             if enforce:
