@@ -105,11 +105,13 @@ def segment_breakpoints(fv: Any, max_segments: int) -> list[int]:
 def usable_instances(room: RoomProblem, slot: CategorySlot) -> list[InstanceOption]:
     """The slot's candidates that fit the room polygon and have a finish for every class
     (the only ones the model offers; the verifier rejects the others)."""
-    return [
-        i
-        for i in slot.instances
-        if all(room.finishes.get(k) for k in i.classes) and rectangle_fits(room.polygon, i.width, i.depth)
-    ]
+    poly = tuple(tuple(float(c) for c in pt) for pt in room.polygon)
+    return [i for i in slot.instances if all(room.finishes.get(k) for k in i.classes) and _fits(poly, i.width, i.depth)]
+
+
+@functools.lru_cache(maxsize=65536)
+def _fits(polygon: tuple[tuple[float, ...], ...], width: float, depth: float) -> bool:
+    return rectangle_fits(polygon, width, depth)
 
 
 @functools.lru_cache(maxsize=64)
