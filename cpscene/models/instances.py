@@ -520,6 +520,14 @@ class Builder:
                 seg = dgrid[b0 : b1 + 1]
                 Y[b0 : b1 + 1] = np.minimum(Y[b0 : b1 + 1], segment_values(F0, num, q, b0, seg))
             m.add_exactly_one(sel)
+            # the chord of the whole range lies under the concave f: a valid cut that gives the LP
+            # relaxation a bound in terms of D (the segment selection alone relaxes to almost 0)
+            f_end = math.floor(float(fv[dmax]))
+            qc = int(max(1, min(1000, (2**26) // max(1, f_end + 1))))
+            num_c = (qc * f_end) // dmax
+            if num_c > 0:
+                m.add(qc * y >= num_c * dvar)
+                Y = np.maximum(Y, np.ceil(num_c * dgrid / qc))
         block.objective.append((1, y))
         E = block.distance_error
         flo = fv  # the exact distance lies in [D, D + E] (rounded down)
