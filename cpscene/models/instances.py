@@ -438,6 +438,12 @@ class Builder:
                     m.add_implication(yv, u)
             used[nm] = u
         empty = m.new_bool_var(f"empty[{rid}]")
+        # a required slot whose every usable instance has a part class always brings a colour
+        never_empty = bool(names) and any(
+            sv.slot.theta_min >= 1 and sv.cands and all(i.classes for i in sv.cands) for sv in block.slots
+        )
+        if never_empty:
+            m.add(empty == 0)
         targets = room.target_palette
         nt = len(targets)
         mmax = max_colour_distance(form)
@@ -461,12 +467,13 @@ class Builder:
                 z.append(zv)
                 if c:
                     terms.append(c * zv)
-            exact = R3 * mult * mmax
-            c = rnd(exact)
-            worst_err = max(worst_err, abs(c - exact))
-            worst_val = max(worst_val, c)
-            if c:
-                terms.append(c * empty)
+            if not never_empty:
+                exact = R3 * mult * mmax
+                c = rnd(exact)
+                worst_err = max(worst_err, abs(c - exact))
+                worst_val = max(worst_val, c)
+                if c:
+                    terms.append(c * empty)
             m.add(sum(z) + empty == act)
             if exact_min:
                 # the paper variant rewards a large D: force the assignment to the nearest used colour
