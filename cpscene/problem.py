@@ -24,6 +24,7 @@ from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
+from cpscene.errors import InputError
 from cpscene.formulation import Formulation
 
 
@@ -150,57 +151,13 @@ class Problem:
 
     @classmethod
     def from_json_dict(cls, data: Mapping[str, Any]) -> Problem:
-        def colour(d: Mapping[str, Any]) -> Colour:
-            return Colour(tuple(d["rgb"]), tuple(d["hsv"]), tuple(d["lab"]), float(d.get("weight", 1.0)))  # type: ignore[arg-type]
-
         rooms = []
-        for r in data["rooms"]:
-            rooms.append(
-                RoomProblem(
-                    room_id=r["room_id"],
-                    labels=tuple(r["labels"]),
-                    polygon=tuple(tuple(p) for p in r["polygon"]),  # type: ignore[misc]
-                    area=float(r["area"]),
-                    delta=float(r["delta"]),
-                    sigma=float(r["sigma"]),
-                    ceiling=float(r["ceiling"]),
-                    categories=tuple(
-                        CategorySlot(
-                            s["category"],
-                            int(s["theta_min"]),
-                            int(s["theta_max"]),
-                            tuple(
-                                InstanceOption(
-                                    i["id"], float(i["width"]), float(i["depth"]), float(i["height"]),
-                                    bool(i["floor"]), tuple(i["classes"]),
-                                )
-                                for i in s["instances"]
-                            ),
-                        )
-                        for s in r["categories"]
-                    ),
-                    finishes={
-                        k: tuple(FinishOption(f["name"], f["cls"], f["tone"], colour(f["colour"])) for f in v)
-                        for k, v in r["finishes"].items()
-                    },
-                    target_palette=tuple(colour(c) for c in r["target_palette"]),
-                    group_pairs=tuple(
-                        GroupPair(
-                            g["cat_a"],
-                            g["cat_b"],
-                            float(g["weight"]),
-                            {
-                                (c["cls"][0], c["cls"][1]): {(fa, fb): float(v) for fa, fb, v in c["table"]}
-                                for c in g["cost"]
-                            },
-                        )
-                        for g in r.get("group_pairs", [])
-                    ),
-                    list_id=r.get("list_id", ""),
-                    required=tuple(r.get("required", ())),
-                    forbidden=tuple(r.get("forbidden", ())),
-                )
-            )
+        for index, r in enumerate(data["rooms"]):
+            try:
+                rooms.append(_room_from_json(r))
+            except (KeyError, TypeError, ValueError, AttributeError, IndexError) as exc:
+                what = f"missing key {exc}" if isinstance(exc, KeyError) else f"{type(exc).__name__}: {exc}"
+                raise InputError(f"malformed problem room ({what})", f"$.rooms[{index}]") from exc
         return cls(
             name=data["name"],
             rooms=tuple(rooms),
@@ -209,6 +166,59 @@ class Problem:
 
     def dumps(self) -> str:
         return json.dumps(self.to_json_dict(), sort_keys=True)
+
+
+def _colour_from_json(d: Mapping[str, Any]) -> Colour:
+    return Colour(tuple(d["rgb"]), tuple(d["hsv"]), tuple(d["lab"]), float(d.get("weight", 1.0)))  # type: ignore[arg-type]
+
+
+def _room_from_json(r: Mapping[str, Any]) -> RoomProblem:
+    """One room of :meth:`Problem.from_json_dict` (a malformed value raises KeyError, TypeError...)."""
+    colour = _colour_from_json
+    return RoomProblem(
+        room_id=r["room_id"],
+        labels=tuple(r["labels"]),
+        polygon=tuple(tuple(p) for p in r["polygon"]),  # type: ignore[misc]
+        area=float(r["area"]),
+        delta=float(r["delta"]),
+        sigma=float(r["sigma"]),
+        ceiling=float(r["ceiling"]),
+        categories=tuple(
+            CategorySlot(
+                s["category"],
+                int(s["theta_min"]),
+                int(s["theta_max"]),
+                tuple(
+                    InstanceOption(
+                        i["id"], float(i["width"]), float(i["depth"]), float(i["height"]),
+                        bool(i["floor"]), tuple(i["classes"]),
+                    )
+                    for i in s["instances"]
+                ),
+            )
+            for s in r["categories"]
+        ),
+        finishes={
+            k: tuple(FinishOption(f["name"], f["cls"], f["tone"], colour(f["colour"])) for f in v)
+            for k, v in r["finishes"].items()
+        },
+        target_palette=tuple(colour(c) for c in r["target_palette"]),
+        group_pairs=tuple(
+            GroupPair(
+                g["cat_a"],
+                g["cat_b"],
+                float(g["weight"]),
+                {
+                    (c["cls"][0], c["cls"][1]): {(fa, fb): float(v) for fa, fb, v in c["table"]}
+                    for c in g["cost"]
+                },
+            )
+            for g in r.get("group_pairs", [])
+        ),
+        list_id=r.get("list_id", ""),
+        required=tuple(r.get("required", ())),
+        forbidden=tuple(r.get("forbidden", ())),
+    )
 
 
 def _drop_none(d: Any) -> Any:

@@ -8,6 +8,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+from cpscene.errors import InputError
+
 SCENE_SCHEMA_VERSION = "1.0"
 
 
@@ -67,24 +69,63 @@ class Scene:
 
     @classmethod
     def from_json_dict(cls, data: Mapping[str, Any]) -> Scene:
-        return cls(
-            rooms=tuple(
-                RoomScene(
-                    room_id=str(r["room_id"]),
-                    list_id=str(r.get("list_id", "")),
-                    placements=tuple(
-                        Placement(
-                            category=str(p["category"]),
-                            theta=int(p["theta"]),
-                            instance_id=p.get("instance_id"),
-                            finishes={str(k): str(v) for k, v in (p.get("finishes") or {}).items()},
-                        )
-                        for p in r["placements"]
-                    ),
+        """Decode :meth:`to_json_dict` output; a malformed value raises
+        :class:`~cpscene.errors.InputError` naming its JSON path (``$.rooms[0].placements[2].theta``)."""
+        if not isinstance(data, Mapping):
+            raise InputError(f"a scene must be a JSON object, got {_kind(data)}", "$")
+        rooms = []
+        for i, r in enumerate(_list(data, "rooms", "$")):
+            at = f"$.rooms[{i}]"
+            if not isinstance(r, Mapping):
+                raise InputError(f"a room must be a JSON object, got {_kind(r)}", at)
+            placements = []
+            for j, p in enumerate(_list(r, "placements", at)):
+                pat = f"{at}.placements[{j}]"
+                if not isinstance(p, Mapping):
+                    raise InputError(f"a placement must be a JSON object, got {_kind(p)}", pat)
+                theta = p.get("theta")
+                if isinstance(theta, bool) or not isinstance(theta, int):
+                    raise InputError(f"theta must be an integer, got {_kind(theta)}", f"{pat}.theta")
+                inst = p.get("instance_id")
+                if inst is not None and not isinstance(inst, str):
+                    raise InputError(f"instance_id must be a string or null, got {_kind(inst)}", f"{pat}.instance_id")
+                fin = p.get("finishes") or {}
+                if not isinstance(fin, Mapping) or not all(isinstance(v, str) for v in fin.values()):
+                    raise InputError("finishes must be an object of class -> finish name (strings)", f"{pat}.finishes")
+                placements.append(
+                    Placement(
+                        category=_str(p, "category", pat),
+                        theta=theta,
+                        instance_id=inst,
+                        finishes={str(k): v for k, v in fin.items()},
+                    )
                 )
-                for r in data["rooms"]
-            )
-        )
+            list_id = r.get("list_id", "")
+            if not isinstance(list_id, str):
+                raise InputError(f"list_id must be a string, got {_kind(list_id)}", f"{at}.list_id")
+            rooms.append(RoomScene(room_id=_str(r, "room_id", at), list_id=list_id, placements=tuple(placements)))
+        return cls(rooms=tuple(rooms))
 
+
+def _kind(value: Any) -> str:
+    return "null" if value is None else type(value).__name__
+
+
+def _list(d: Mapping[str, Any], key: str, at: str) -> list[Any]:
+    if key not in d:
+        raise InputError(f"missing key {key!r}", at)
+    value = d[key]
+    if not isinstance(value, list):
+        raise InputError(f"{key} must be a list, got {_kind(value)}", f"{at}.{key}")
+    return value
+
+
+def _str(d: Mapping[str, Any], key: str, at: str) -> str:
+    if key not in d:
+        raise InputError(f"missing key {key!r}", at)
+    value = d[key]
+    if not isinstance(value, str) or not value:
+        raise InputError(f"{key} must be a non-empty string, got {value!r}", f"{at}.{key}")
+    return value
 
 __all__ = ["SCENE_SCHEMA_VERSION", "Placement", "RoomScene", "Scene"]

@@ -415,3 +415,46 @@ def test_cli_house_file_goes_through_prepare(tmp_path, monkeypatch) -> None:  # 
     monkeypatch.setitem(sys.modules, "cpscene.prepare", fake)
     assert main(["verify", str(house), str(sf), "-f", "sigma-g1"]) == 0
     assert calls == [("h", "sigma-g1", None)]
+
+
+@pytest.mark.parametrize(
+    ("content", "where"),
+    [
+        (b"[]", "$: a scene must be a JSON object"),
+        (b'{"rooms": 5}', "$.rooms: rooms must be a list"),
+        (b'{"rooms": [{"room_id": "a"}]}', "$.rooms[0]: missing key 'placements'"),
+        (b'{"rooms": [{"room_id": "a", "placements": [{"category": "sofa", "theta": 2.5}]}]}',
+         "$.rooms[0].placements[0].theta: theta must be an integer"),
+        (b'{"rooms": [{"room_id": "a", "placements": [{"category": "sofa", "theta": 1, "instance_id": 7}]}]}',
+         "$.rooms[0].placements[0].instance_id"),
+        (b'{"rooms": [{"room_id": "a", "placements": [{"theta": 0}]}]}', "$.rooms[0].placements[0]: missing key 'category'"),
+        (b"\xff\xfe", "not UTF-8 text"),
+    ],
+)
+def test_cli_bad_scene_names_the_place(tmp_path, capsys, content: bytes, where: str) -> None:  # type: ignore[no-untyped-def]
+    import json
+
+    from cpscene.cli import main
+
+    pf, sf = tmp_path / "p.json", tmp_path / "s.json"
+    pf.write_text(json.dumps(fixture_problem().to_json_dict()))
+    sf.write_bytes(content)
+    assert main(["verify", str(pf), str(sf)]) == 2
+    err = capsys.readouterr().err
+    assert str(sf) in err and where in err, err
+    assert "Traceback" not in err
+
+
+def test_cli_bad_problem_room_names_the_room(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    import json
+
+    from cpscene.cli import main
+
+    data = fixture_problem().to_json_dict()
+    del data["rooms"][1]["area"]
+    pf, sf = tmp_path / "p.json", tmp_path / "s.json"
+    pf.write_text(json.dumps(data))
+    sf.write_text(json.dumps(fixture_scene().to_json_dict()))
+    assert main(["verify", str(pf), str(sf)]) == 2
+    err = capsys.readouterr().err
+    assert "$.rooms[1]" in err and "'area'" in err, err

@@ -40,6 +40,8 @@ def _read_json(path: str) -> Any:
         text = Path(path).read_text(encoding="utf-8")
     except OSError as exc:
         raise InputError(f"cannot read file: {exc.strerror}", path) from exc
+    except UnicodeDecodeError as exc:
+        raise InputError(f"not UTF-8 text: {exc.reason}", path) from exc
     try:
         return json.loads(text)
     except json.JSONDecodeError as exc:
@@ -61,12 +63,14 @@ def load_problem_and_scene(problem_path: str, scene_path: str, formulation: str 
     scene_data = _read_json(scene_path)
     try:
         scene = Scene.from_json_dict(scene_data)
-    except (KeyError, TypeError, ValueError, AttributeError) as exc:
-        raise InputError(f"not a scene JSON ({type(exc).__name__}: {exc})", scene_path) from exc
+    except InputError as exc:
+        raise InputError(f"not a scene JSON: {exc}", scene_path) from exc
     data = _read_json(problem_path)
     if is_problem_json(data):
         try:
             problem = Problem.from_json_dict(data)
+        except InputError as exc:
+            raise InputError(f"not a problem JSON: {exc}", problem_path) from exc
         except (KeyError, TypeError, ValueError, AttributeError) as exc:
             raise InputError(f"not a problem JSON ({type(exc).__name__}: {exc})", problem_path) from exc
         if formulation is not None:
