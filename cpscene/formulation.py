@@ -144,6 +144,8 @@ class Formulation:
             text = p.read_text(encoding="utf-8")
         except OSError as exc:
             raise InputError(f"cannot read formulation file: {exc.strerror}", str(p)) from exc
+        except UnicodeDecodeError as exc:
+            raise InputError(f"formulation file is not UTF-8 text: {exc.reason}", str(p)) from exc
         try:
             data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:

@@ -115,6 +115,14 @@ def test_malformed_toml_is_input_error(tmp_path: Path) -> None:
         load_formulation(p)
 
 
+
+def test_non_utf8_toml_is_input_error(tmp_path: Path) -> None:
+    p = tmp_path / "latin1.toml"
+    p.write_bytes("name = \"caf\u00e9\"\n".encode("latin-1"))
+    with pytest.raises(InputError, match="not UTF-8") as exc:
+        load_formulation(p)
+    assert str(p) in str(exc.value)
+
 def test_unknown_name_lists_known_ones() -> None:
     with pytest.raises(InputError) as exc:
         load_formulation("no-such-formulation")
