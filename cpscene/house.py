@@ -17,14 +17,13 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import re
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from cpscene.errors import InputError
+from cpscene.io import atomic_write_text
 from cpscene.log import logger
 from cpscene.vocab import CATEGORIES, FIXTURES, ROOM_TYPE_ALIASES, ROOM_TYPES, normalise_room_type
 
@@ -477,14 +476,7 @@ def save_house(house: House, path: str | Path) -> None:
     """Write ``house`` as cpscene-schema JSON, atomically (temp file, then rename)."""
     p = Path(path)
     text = json.dumps(house_to_json_dict(house), indent=2) + "\n"
-    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", dir=str(p.parent or Path(".")))
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-        os.replace(tmp, p)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    atomic_write_text(p, text)
 
 
 __all__ = [

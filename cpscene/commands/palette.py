@@ -4,12 +4,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
 from cpscene.errors import InputError
+from cpscene.io import atomic_path
 
 
 def register(subparsers: Any) -> None:
@@ -70,12 +69,8 @@ def draw_swatches(palette: Any, output: str) -> None:
     ax.set_xlim(0, 1)
     ax.set_ylim(0, 1)
     ax.axis("off")
-    fd, tmp = tempfile.mkstemp(prefix=".palette-", suffix=out.suffix, dir=out.parent)
-    os.close(fd)
     try:
-        fig.savefig(tmp, format=fmt, bbox_inches="tight", pad_inches=0, dpi=100)
-        os.replace(tmp, out)
+        with atomic_path(out) as tmp:
+            fig.savefig(tmp, format=fmt, bbox_inches="tight", pad_inches=0, dpi=100)
     finally:
         plt.close(fig)
-        if os.path.exists(tmp):
-            os.unlink(tmp)

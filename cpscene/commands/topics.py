@@ -11,12 +11,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
 from cpscene.errors import InputError
+from cpscene.io import atomic_path
 
 
 def register(subparsers: Any) -> None:
@@ -138,12 +137,8 @@ def plot(p: dict[str, dict[str, float]], output: str, top: int) -> None:
     for ax in list(axes.flat)[len(types):]:
         ax.axis("off")
     fig.tight_layout()
-    fd, tmp = tempfile.mkstemp(suffix="." + fmt, dir=str(out.parent))
-    os.close(fd)
     try:
-        fig.savefig(tmp, format=fmt)
-        os.replace(tmp, out)
+        with atomic_path(out) as tmp:
+            fig.savefig(tmp, format=fmt)
     finally:
         plt.close(fig)
-        if os.path.exists(tmp):
-            os.unlink(tmp)

@@ -1,0 +1,46 @@
+"""Atomic file writes for everything a user gets as output.
+
+A file is written to a temporary file in the target's own folder and moved into place with
+``os.replace``, so a reader sees the old file or the complete new one, never a partial one, and
+a failure (or Ctrl-C) leaves no stray temporary file behind.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+
+@contextmanager
+def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
+    """Yield a temporary path next to ``path``; on a clean exit it replaces ``path``.
+
+    For writers that want a file name (``matplotlib.Figure.savefig``). The temporary file
+    keeps ``path``'s suffix, so format detection by extension still works.
+    """
+    target = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=target.suffix, dir=str(target.parent))
+    os.close(fd)
+    try:
+        yield Path(tmp)
+        os.replace(tmp, target)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
+    """Write ``data`` to ``path`` atomically (temp file in the same folder, then rename)."""
+    with atomic_path(path) as tmp:
+        tmp.write_bytes(data)
+
+
+def atomic_write_text(path: str | os.PathLike[str], text: str, encoding: str = "utf-8") -> None:
+    """Write ``text`` to ``path`` atomically (temp file in the same folder, then rename)."""
+    atomic_write_bytes(path, text.encode(encoding))
+
+
+__all__ = ["atomic_path", "atomic_write_bytes", "atomic_write_text"]

@@ -1,0 +1,33 @@
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from cpscene.io import atomic_path, atomic_write_bytes, atomic_write_text
+
+
+def test_write_replaces_and_leaves_only_the_target(tmp_path: Path) -> None:
+    out = tmp_path / "a.json"
+    out.write_text("old", encoding="utf-8")
+    atomic_write_text(out, "new \u00e9\n")
+    assert out.read_text(encoding="utf-8") == "new \u00e9\n"
+    atomic_write_bytes(out, b"\x00\x01")
+    assert out.read_bytes() == b"\x00\x01"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.json"]
+
+
+def test_failure_keeps_the_old_file_and_no_temp(tmp_path: Path) -> None:
+    out = tmp_path / "plot.svg"
+    out.write_text("old", encoding="utf-8")
+    with pytest.raises(RuntimeError), atomic_path(out) as tmp:
+        assert tmp.parent == tmp_path and tmp.suffix == ".svg"
+        tmp.write_text("half", encoding="utf-8")
+        raise RuntimeError("writer failed")
+    assert out.read_text(encoding="utf-8") == "old"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["plot.svg"]
+
+
+def test_missing_folder_is_an_os_error(tmp_path: Path) -> None:
+    with pytest.raises(OSError):
+        atomic_write_text(tmp_path / "nope" / "a.txt", "x")
