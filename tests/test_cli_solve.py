@@ -264,3 +264,23 @@ def test_fake_result_is_a_real_result() -> None:
 
     r = _fake_result("proven_optimal")
     assert isinstance(r, Result) and dataclasses.is_dataclass(r) and r.feasible  # type: ignore[attr-defined]
+
+
+def test_ctrl_c_before_an_answer_writes_nothing(house: Path, tmp_path: Path, monkeypatch,  # type: ignore[no-untyped-def]
+                                               capsys) -> None:
+    import _thread
+    import threading
+
+    import cpscene.solve
+
+    def slow(house: object, *a: object, **kw: object) -> object:
+        threading.Timer(0.2, _thread.interrupt_main).start()  # the user presses Ctrl-C
+        threading.Event().wait(20)
+        raise AssertionError("not interrupted")
+
+    monkeypatch.setattr(cpscene.solve, "solve", slow)
+    out = tmp_path / "out"
+    rc = main(["solve", str(house), "-s", "sample:coffee", "-o", str(out)])
+    assert rc == 130
+    assert "interrupted" in capsys.readouterr().err
+    assert not out.exists()

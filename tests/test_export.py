@@ -274,3 +274,15 @@ def test_check_output_dir_refuses_bad_folders(tmp_path: Path) -> None:
         check_output_dir(tmp_path / "missing" / "out")
     assert check_output_dir(tmp_path / "new") == (tmp_path / "new").resolve()
     assert not (tmp_path / "new").exists()
+
+
+def test_joint_results_certify_j_not_g() -> None:
+    p, _, result = solved()
+    joint = {**result, "objective_exact": result["g_exact"] - 0.05, "certified_lower_bound": result["g_exact"] - 0.06}
+    doc = scene_document(p, joint)
+    assert doc["house"]["certified_objective"] == "J"
+    assert doc["house"]["objective_exact"] == pytest.approx(result["g_exact"] - 0.05)
+    assert doc["house"]["g"] == pytest.approx(result["g_exact"])
+    assert validation_errors(doc, load_schema()) == []
+    assert "certified lower bound on J" in plan_svg(p, joint).decode("utf-8")
+    assert scene_document(p, result)["house"]["certified_objective"] == "G"

@@ -164,10 +164,11 @@ def _check_style(style: str | None, house: Any, house_path: str) -> None:
 def _summary(result: Any, outputs: dict[str, Path], out: Path) -> str:
     gap = "n/a" if result.gap_rel is None else f"{result.gap_rel:.3%}"
     lb = "n/a" if result.certified_lower_bound is None else f"{result.certified_lower_bound:.6f}"
-    lines = [
-        f"status: {result.status}   G = {result.g_exact:.6f}   certified lower bound {lb}   gap {gap}   "
-        f"time {result.time_s:.1f} s",
-    ]
+    if result.objective_exact is not None:  # joint mode: the certificate is on J = G - h_weight * H
+        head = f"G = {result.g_exact:.6f}   J = G - h*H = {result.objective_exact:.6f}   certified lower bound on J"
+    else:
+        head = f"G = {result.g_exact:.6f}   certified lower bound"
+    lines = [f"status: {result.status}   {head} {lb}   gap {gap}   time {result.time_s:.1f} s"]
     if result.scene is not None:
         for rs in result.scene.rooms:
             objs = ", ".join(f"{p.category} x{p.theta}" if p.theta > 1 else p.category
@@ -209,6 +210,9 @@ def run_pipeline(
     prog = progress or Progress()
     n = len(house.rooms)
     prog.start(f"cpscene: solving {house.name} ({n} room{'s' if n != 1 else ''}, {mode}, limit {time_limit:g} s)")
+    # In the main thread on purpose: during the search CP-SAT's own SIGINT handler turns Ctrl-C
+    # into "stop and return the best answer so far" (the outputs are then written as usual);
+    # during preparation Ctrl-C raises KeyboardInterrupt (exit 130, nothing written).
     try:
         result = solve(house, style=style, formulation=form, params=params, on_incumbent=prog.incumbent)
     finally:

@@ -60,9 +60,10 @@ def _fmt(x: float | None, spec: str = ".4f") -> str:
 def _title(problem: Problem, rv: ResultView) -> str:
     gap = "n/a" if rv.gap_rel is None else f"{rv.gap_rel:.2%}"
     feas = "" if rv.evaluation.feasible else f" | {len(rv.evaluation.violations)} VIOLATIONS"
+    cert = "" if rv.certified_objective == "G" else f" | J = G - h*H = {_fmt(rv.objective_exact)}"
     return (
-        f"{problem.name}: G = {rv.g_exact:.4f} | certified lower bound {_fmt(rv.certified_lower_bound)} | "
-        f"gap {gap} | {rv.status} | formulation {problem.formulation.name}{feas}"
+        f"{problem.name}: G = {rv.g_exact:.4f}{cert} | certified lower bound on {rv.certified_objective} "
+        f"{_fmt(rv.certified_lower_bound)} | gap {gap} | {rv.status} | formulation {problem.formulation.name}{feas}"
     )
 
 

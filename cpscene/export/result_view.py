@@ -26,7 +26,8 @@ from cpscene.scene import Scene
 from cpscene.verify import Evaluation, evaluate
 
 #: keys of the result JSON that are reported elsewhere in scene.json (not copied to ``solver``).
-_BULKY = ("scene", "evaluation", "incumbents", "problem", "log")
+_BULKY = ("scene", "evaluation", "problem", "log", "status", "g_exact", "terms", "certified_lower_bound",
+          "gap_abs", "gap_rel", "time_s", "objective_exact")
 
 
 @dataclass(frozen=True)
@@ -43,6 +44,10 @@ class ResultView:
     params: dict[str, Any] = field(default_factory=dict)
     #: every other scalar / small field of the result JSON (mode, list-stage H, ...).
     solver: dict[str, Any] = field(default_factory=dict)
+    #: what the certificate bounds: "G", or "J" (= G - h_weight * H) in joint mode.
+    certified_objective: str = "G"
+    #: the exact value of the certified objective (equals g_exact for "G").
+    objective_exact: float | None = None
 
 
 def _finite(x: Any) -> float | None:
@@ -119,6 +124,7 @@ def view(problem: Problem, result: Any) -> ResultView:
                          f"{data.get('status', 'unknown')!r})", "result.scene")
     ev = evaluate(problem, scene)
     params = data.get("params", data.get("parameters", {}))
+    j = _finite(data.get("objective_exact"))
     solver = {k: _plain(v) for k, v in data.items() if k not in _BULKY and k != "params"}
     return ResultView(
         scene=scene,
@@ -131,6 +137,8 @@ def view(problem: Problem, result: Any) -> ResultView:
         time_s=_finite(data.get("time_s")),
         params=_plain(params) if isinstance(params, Mapping) or hasattr(params, "__dataclass_fields__") else {},
         solver=solver,
+        certified_objective="J" if j is not None else "G",
+        objective_exact=j if j is not None else ev.g,
     )
 
 

@@ -147,6 +147,8 @@ def scene_document(
         "status": rv.status,
         "g": ev.g,
         "terms": dict(ev.terms),
+        "certified_objective": rv.certified_objective,
+        "objective_exact": rv.objective_exact,
         "certified_lower_bound": rv.certified_lower_bound,
         "gap_abs": rv.gap_abs,
         "gap_rel": rv.gap_rel,
