@@ -268,6 +268,19 @@ class ListProblem:
     formulation: Formulation = field(default_factory=Formulation)
 
 
+def usable_instances(room: RoomProblem, slot: CategorySlot) -> list[InstanceOption]:
+    """The slot's candidates that fit the room polygon (``cpscene.geometry.rectangle_fits``,
+    memoised) and have a finish for every part class: the only ones an answer can use without
+    a ``footprint`` or ``finish_missing`` violation."""
+    from cpscene.geometry import rectangle_fits
+
+    return [
+        i
+        for i in slot.instances
+        if all(room.finishes.get(k) for k in i.classes) and rectangle_fits(room.polygon, i.width, i.depth)
+    ]
+
+
 __all__ = [
     "CategorySlot",
     "Colour",
@@ -279,4 +292,5 @@ __all__ = [
     "ListRoom",
     "Problem",
     "RoomProblem",
+    "usable_instances",
 ]

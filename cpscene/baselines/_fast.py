@@ -23,22 +23,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cpscene.geometry import rectangle_fits
-from cpscene.problem import CategorySlot, InstanceOption, Problem, RoomProblem
+from cpscene.problem import CategorySlot, InstanceOption, Problem, RoomProblem, usable_instances
 from cpscene.scene import Placement, RoomScene, Scene
 from cpscene.verify import colour_distance, max_colour_distance
 
 #: tolerance of the occupation ceiling (the verifier's).
 CEILING_TOL = 1e-12
-
-
-def usable_instances(room: RoomProblem, slot: CategorySlot) -> list[InstanceOption]:
-    """The slot's candidates that fit the room polygon and have a finish for every class."""
-    return [
-        i
-        for i in slot.instances
-        if all(room.finishes.get(k) for k in i.classes) and rectangle_fits(room.polygon, i.width, i.depth)
-    ]
 
 
 def effective_bounds(room: RoomProblem, slot: CategorySlot, n_usable: int) -> tuple[int, int]:
