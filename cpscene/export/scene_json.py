@@ -180,7 +180,13 @@ def scene_json(
 
 def load_schema() -> dict[str, Any]:
     """The JSON Schema of ``scene.json`` (``cpscene/export/scene.schema.json``)."""
-    text = resources.files("cpscene.export").joinpath("scene.schema.json").read_text(encoding="utf-8")
+    from cpscene.errors import DataError
+
+    try:
+        text = resources.files("cpscene.export").joinpath("scene.schema.json").read_text(encoding="utf-8")
+    except (FileNotFoundError, OSError) as exc:
+        raise DataError("cpscene/export/scene.schema.json is missing from this installation "
+                        "(package data 'export/*.json')") from exc
     data: dict[str, Any] = json.loads(text)
     return data
 
