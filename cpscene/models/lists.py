@@ -1,6 +1,6 @@
 """CP-SAT model of the house-level list recommendation (paper 5.2.2).
 
-Variables: ``x[r, o]`` (room r takes option o), exactly one per room. For the default
+Variables: ``x[r, o]`` (room r takes option o), exactly one per room.
 For ``h2 = "expectation"`` (default) or ``"jaccard"`` every room pair (a, b) that shares a label gets ``y[a, b, i, j]`` with the
 aggregated transportation constraints ``sum_j y[i, j] = x[a, i]`` and ``sum_i y[i, j] =
 x[b, j]``; with Booleans this forces ``y[i, j] = x[a, i] * x[b, j]`` exactly, whatever the
