@@ -281,7 +281,7 @@ class CategoryModel:
     def expectation(self, categories: Sequence[str], labels: Sequence[str]) -> float:
         """E(L, R) = sum_c sum_l p(c | l) s(c, l); divided by |labels| when normalised."""
         labs = [lab for lab in labels if lab in self.p]
-        total = sum(self.prob(c, lab) * self.score(c, lab) for c in set(categories) for lab in labs)
+        total = sum(self.prob(c, lab) * self.score(c, lab) for c in sorted(set(categories)) for lab in labs)
         if self.multilabel == "normalised" and labs:
             total /= len(labs)
         return total

@@ -191,7 +191,8 @@ class LabelPredictor:
     labels: tuple[str, ...]
 
     def posterior(self, words: Sequence[str]) -> dict[str, float]:
-        known = [w for w in words if w in set(self.model.used_vocabs)]
+        vocab = set(self.model.used_vocabs)
+        known = [w for w in words if w in vocab]
         if not known:
             return {lab: 1.0 / len(self.labels) for lab in self.labels}
         doc = self.model.make_doc(words=known)

@@ -162,3 +162,25 @@ def test_packaged_lists_split_beds() -> None:
         anchor = {"kitchen": "fridge", "bathroom": "toilet", "study": "desk"}[label]
         assert all(any(m.coarse[c] == anchor for c in v) for v in m.lists[label])
     assert lists.category_model() is m
+
+
+def test_expectation_does_not_depend_on_the_hash_seed() -> None:
+    """E(L, R) sums floats over the list's categories in a fixed order (a set's order varies
+    with PYTHONHASHSEED and changed the last bits, hence ties, between runs)."""
+    import subprocess
+    import sys
+
+    code = (
+        "from cpscene.lists import CategoryModel\n"
+        "cats = [f'c{i}' for i in range(40)]\n"
+        "p = {'a': {c: 1.0 / (3 + i) for i, c in enumerate(cats)}}\n"
+        "s = {'a': {c: 1.0 + (i % 5) / 7 for i, c in enumerate(cats)}}\n"
+        "m = CategoryModel(False, p, s, {}, {}, {})\n"
+        "print(repr(m.expectation(cats, ['a'])))\n"
+    )
+    outs = {
+        subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                       env={"PYTHONHASHSEED": str(seed)}).stdout
+        for seed in (1, 2, 3, 4, 5)
+    }
+    assert len(outs) == 1, outs
