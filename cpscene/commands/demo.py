@@ -14,7 +14,7 @@ from typing import Any
 DEMO_HOUSE = "two-bedroom.json"
 DEMO_STYLE = "sample:coffee"
 DEMO_OUTDIR = "cpscene-demo"
-DEMO_TIME_LIMIT = 40.0
+DEMO_TIME_LIMIT = 30.0
 
 
 def register(subparsers: Any) -> None:
