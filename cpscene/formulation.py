@@ -21,6 +21,7 @@ Sections and keys (all optional; defaults are the corrected cpscene formulation)
 from __future__ import annotations
 
 import dataclasses
+import math
 import tomllib
 import types
 import typing
@@ -214,6 +215,8 @@ def _coerce(tp: Any, value: Any, where: str) -> Any:
     if tp is float:
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise InputError(f"expected a number, got {value!r}", where)
+        if not math.isfinite(value):
+            raise InputError(f"expected a finite number, got {value!r}", where)
         return float(value)
     if tp is int:
         if isinstance(value, bool) or not isinstance(value, int):

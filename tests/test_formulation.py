@@ -123,6 +123,15 @@ def test_non_utf8_toml_is_input_error(tmp_path: Path) -> None:
         load_formulation(p)
     assert str(p) in str(exc.value)
 
+
+@pytest.mark.parametrize("value", ["nan", "inf", "-inf"])
+def test_non_finite_number_is_input_error(tmp_path: Path, value: str) -> None:
+    p = tmp_path / "nan.toml"
+    p.write_text(f"[weights]\nmu1 = {value}\n", encoding="utf-8")
+    with pytest.raises(InputError, match="finite") as exc:
+        load_formulation(p)
+    assert "weights.mu1" in str(exc.value)
+
 def test_unknown_name_lists_known_ones() -> None:
     with pytest.raises(InputError) as exc:
         load_formulation("no-such-formulation")

@@ -105,3 +105,23 @@ def test_no_option_is_infeasible() -> None:
     lp = ListProblem("empty", (ListRoom("r", ("bedroom",), ()),))
     with pytest.raises(InfeasibleError):
         solve_lists(lp)
+
+
+@pytest.mark.parametrize("limit", [0.0, -1.0, float("nan")])
+def test_bad_time_limit_is_input_error(limit: float) -> None:
+    from cpscene.errors import InputError
+
+    with pytest.raises(InputError, match="time limit"):
+        solve_lists(random_problem(0, 1.0, "expectation"), time_limit=limit)
+
+
+def test_cli_bad_time_limit_and_lambda(capsys: pytest.CaptureFixture[str]) -> None:
+    from pathlib import Path
+
+    from cpscene.cli import main
+
+    house = Path(__file__).resolve().parent.parent / "cpscene" / "resources" / "examples" / "two-bedroom.json"
+    assert main(["lists", "--time-limit", "-1", str(house)]) == 2
+    assert "--time-limit" in capsys.readouterr().err
+    assert main(["lists", "--lambda", "nan", str(house)]) == 2
+    assert "weights.lambda" in capsys.readouterr().err

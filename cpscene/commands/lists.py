@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 from typing import Any
+
+from cpscene.errors import InputError
 
 
 def register(subparsers: Any) -> None:
@@ -29,6 +32,8 @@ def run(args: argparse.Namespace) -> int:
     from cpscene.lists import build_list_problem
     from cpscene.models.lists import solve_lists
 
+    if not (math.isfinite(args.time_limit) and args.time_limit > 0):
+        raise InputError(f"must be a positive number of seconds, got {args.time_limit!r}", "--time-limit")
     f = load_formulation(args.formulation)
     if args.lam is not None:
         f = f.replace(**{"weights.lambda": args.lam})
