@@ -20,6 +20,7 @@ Definitions (see ``docs/formulation.md``):
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field
 from typing import Any
@@ -168,8 +169,15 @@ class Problem:
         return json.dumps(self.to_json_dict(), sort_keys=True)
 
 
+def _finite(value: Any) -> float:
+    x = float(value)
+    if not math.isfinite(x):
+        raise ValueError(f"expected a finite number, got {value!r}")
+    return x
+
+
 def _colour_from_json(d: Mapping[str, Any]) -> Colour:
-    return Colour(tuple(d["rgb"]), tuple(d["hsv"]), tuple(d["lab"]), float(d.get("weight", 1.0)))  # type: ignore[arg-type]
+    return Colour(tuple(d["rgb"]), tuple(d["hsv"]), tuple(d["lab"]), _finite(d.get("weight", 1.0)))  # type: ignore[arg-type]
 
 
 def _room_from_json(r: Mapping[str, Any]) -> RoomProblem:
@@ -179,10 +187,10 @@ def _room_from_json(r: Mapping[str, Any]) -> RoomProblem:
         room_id=r["room_id"],
         labels=tuple(r["labels"]),
         polygon=tuple(tuple(p) for p in r["polygon"]),  # type: ignore[misc]
-        area=float(r["area"]),
-        delta=float(r["delta"]),
-        sigma=float(r["sigma"]),
-        ceiling=float(r["ceiling"]),
+        area=_finite(r["area"]),
+        delta=_finite(r["delta"]),
+        sigma=_finite(r["sigma"]),
+        ceiling=_finite(r["ceiling"]),
         categories=tuple(
             CategorySlot(
                 s["category"],
@@ -190,7 +198,7 @@ def _room_from_json(r: Mapping[str, Any]) -> RoomProblem:
                 int(s["theta_max"]),
                 tuple(
                     InstanceOption(
-                        i["id"], float(i["width"]), float(i["depth"]), float(i["height"]),
+                        i["id"], _finite(i["width"]), _finite(i["depth"]), _finite(i["height"]),
                         bool(i["floor"]), tuple(i["classes"]),
                     )
                     for i in s["instances"]
@@ -207,9 +215,9 @@ def _room_from_json(r: Mapping[str, Any]) -> RoomProblem:
             GroupPair(
                 g["cat_a"],
                 g["cat_b"],
-                float(g["weight"]),
+                _finite(g["weight"]),
                 {
-                    (c["cls"][0], c["cls"][1]): {(fa, fb): float(v) for fa, fb, v in c["table"]}
+                    (c["cls"][0], c["cls"][1]): {(fa, fb): _finite(v) for fa, fb, v in c["table"]}
                     for c in g["cost"]
                 },
             )

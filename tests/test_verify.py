@@ -458,3 +458,12 @@ def test_cli_bad_problem_room_names_the_room(tmp_path, capsys) -> None:  # type:
     assert main(["verify", str(pf), str(sf)]) == 2
     err = capsys.readouterr().err
     assert "$.rooms[1]" in err and "'area'" in err, err
+
+
+def test_problem_json_rejects_non_finite_numbers() -> None:
+    from cpscene.errors import InputError
+
+    data = fixture_problem().to_json_dict()
+    data["rooms"][0]["area"] = float("nan")
+    with pytest.raises(InputError, match=r"\$\.rooms\[0\].*finite"):
+        Problem.from_json_dict(data)
