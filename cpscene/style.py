@@ -222,7 +222,8 @@ def _load(spec: str | os.PathLike[str], target_pixels: int | None) -> NDArray[An
                 warnings.simplefilter("ignore")
                 arr = np.asarray(skio.imread(str(path)))
         except Exception as exc:
-            raise InputError(f"not a readable image ({type(exc).__name__}: {exc})", text) from exc
+            first = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
+            raise InputError(f"not a readable image ({type(exc).__name__}: {first})", text) from exc
         if arr.dtype == object:
             raise InputError("not a readable image", text)
     return _check_array(arr, text)
