@@ -356,3 +356,24 @@ def test_house_job_done(real: Server, house_job: dict[str, Any]) -> None:
     assert job["result"]["g_exact"] == pytest.approx(job["progress"]["best_g_exact"])
     assert "problem" not in job["result"]  # the prepared problem is stored apart
     check_exports(real, jid)
+
+
+@pytest.mark.parametrize(
+    ("argv", "where"),
+    [
+        (["--port", "99999"], "--port"),
+        (["--max-time-limit", "nan"], "--max-time-limit"),
+        (["--max-request-mb", "-1"], "--max-request-mb"),
+        (["--kill-grace", "-1"], "--kill-grace"),
+        (["--max-rooms", "0"], "--max-rooms"),
+        (["--db", "{tmp}/missing/jobs.sqlite"], "missing"),
+        (["--db", "{tmp}"], "is a folder"),
+        (["--style-root", "{tmp}/nope"], "--style-root"),
+    ],
+)
+def test_serve_refuses_bad_options_before_starting(tmp_path, capsys, argv, where) -> None:  # type: ignore[no-untyped-def]
+    from cpscene.cli import main
+
+    argv = [a.replace("{tmp}", str(tmp_path)) for a in argv]
+    assert main(["serve", *argv]) == 2
+    assert where in capsys.readouterr().err

@@ -38,6 +38,34 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     p.set_defaults(func=run)
 
 
+def _check_options(args: argparse.Namespace) -> None:
+    """Refuse option values the service cannot run with, naming the option."""
+    import math
+
+    from cpscene.errors import InputError
+
+    if not 0 <= args.port <= 65535:
+        raise InputError(f"must be in 0..65535, got {args.port}", "--port")
+    for name in ("max_request_mb", "max_time_limit"):
+        v = getattr(args, name)
+        if not (math.isfinite(v) and v > 0):
+            raise InputError(f"must be a positive number, got {v!r}", "--" + name.replace("_", "-"))
+    for name in ("kill_grace", "cancel_grace", "term_grace"):
+        v = getattr(args, name)
+        if not (math.isfinite(v) and v >= 0):
+            raise InputError(f"must be a non-negative number of seconds, got {v!r}", "--" + name.replace("_", "-"))
+    for name in ("max_image_pixels", "max_rooms", "max_queue", "max_attempts"):
+        v = getattr(args, name)
+        if v < 1:
+            raise InputError(f"must be at least 1, got {v}", "--" + name.replace("_", "-"))
+    if args.db.is_dir():
+        raise InputError("is a folder; give the SQLite file", str(args.db))
+    if not args.db.parent.is_dir():
+        raise InputError("the job store's folder does not exist", str(args.db.parent))
+    if args.style_root is not None and not args.style_root.is_dir():
+        raise InputError("--style-root must be an existing folder", str(args.style_root))
+
+
 def run(args: argparse.Namespace) -> int:
     import uvicorn
 
@@ -47,6 +75,7 @@ def run(args: argparse.Namespace) -> int:
 
     if args.workers < 1:
         raise InputError("--workers must be at least 1")
+    _check_options(args)
     if args.scheduler is not None and not args.scheduler.startswith(("tcp://", "tls://", "inproc://")):
         raise InputError(f"--scheduler must look like tcp://HOST:PORT, got {args.scheduler!r}")
     limits = Limits(
