@@ -432,7 +432,7 @@ def expectation_distance(a: ListOption, b: ListOption) -> float:
 
     def value(o: ListOption, cats: set[str]) -> float:
         if o.contributions:
-            return sum(o.contribution(c) for c in cats)
+            return sum(o.contribution(c) for c in sorted(cats))
         return o.score * len(cats) / len(o.categories) if o.categories else 0.0
 
     sa, sb = set(a.categories), set(b.categories)

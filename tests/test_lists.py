@@ -165,7 +165,7 @@ def test_packaged_lists_split_beds() -> None:
 
 
 def test_expectation_does_not_depend_on_the_hash_seed() -> None:
-    """E(L, R) sums floats over the list's categories in a fixed order (a set's order varies
+    """E(L, R) and the H2 distance sum floats over categories in a fixed order (a set's order varies
     with PYTHONHASHSEED and changed the last bits, hence ties, between runs)."""
     import subprocess
     import sys
@@ -177,6 +177,11 @@ def test_expectation_does_not_depend_on_the_hash_seed() -> None:
         "s = {'a': {c: 1.0 + (i % 5) / 7 for i, c in enumerate(cats)}}\n"
         "m = CategoryModel(False, p, s, {}, {}, {})\n"
         "print(repr(m.expectation(cats, ['a'])))\n"
+        "from cpscene.lists import expectation_distance\n"
+        "from cpscene.problem import ListOption\n"
+        "a = ListOption('a', tuple(cats[:30]), 1.0, tuple((c, 1.0 / (7 + i)) for i, c in enumerate(cats[:30])))\n"
+        "b = ListOption('b', tuple(cats[20:]), 1.0, tuple((c, 1.0 / (5 + i)) for i, c in enumerate(cats[20:])))\n"
+        "print(repr(expectation_distance(a, b)))\n"
     )
     outs = {
         subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
