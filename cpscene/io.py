@@ -13,20 +13,30 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
+from cpscene.errors import InputError
+
 
 @contextmanager
 def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
     """Yield a temporary path next to ``path``; on a clean exit it replaces ``path``.
 
+    A folder that does not exist or cannot be written is an :class:`InputError` naming ``path``.
+
     For writers that want a file name (``matplotlib.Figure.savefig``). The temporary file
     keeps ``path``'s suffix, so format detection by extension still works.
     """
     target = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=target.suffix, dir=str(target.parent))
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=target.suffix, dir=str(target.parent))
+    except OSError as exc:
+        raise InputError(f"cannot write here: {exc.strerror or exc}", str(target)) from exc
     os.close(fd)
     try:
         yield Path(tmp)
-        os.replace(tmp, target)
+        try:
+            os.replace(tmp, target)
+        except OSError as exc:
+            raise InputError(f"cannot write here: {exc.strerror or exc}", str(target)) from exc
     finally:
         if os.path.exists(tmp):
             os.unlink(tmp)

@@ -4,6 +4,7 @@ from pathlib import Path
 
 import pytest
 
+from cpscene.errors import InputError
 from cpscene.io import atomic_path, atomic_write_bytes, atomic_write_text
 
 
@@ -28,6 +29,15 @@ def test_failure_keeps_the_old_file_and_no_temp(tmp_path: Path) -> None:
     assert sorted(p.name for p in tmp_path.iterdir()) == ["plot.svg"]
 
 
-def test_missing_folder_is_an_os_error(tmp_path: Path) -> None:
-    with pytest.raises(OSError):
-        atomic_write_text(tmp_path / "nope" / "a.txt", "x")
+def test_missing_folder_is_an_input_error(tmp_path: Path) -> None:
+    target = tmp_path / "nope" / "a.txt"
+    with pytest.raises(InputError, match="cannot write") as exc:
+        atomic_write_text(target, "x")
+    assert exc.value.path == str(target)
+
+
+def test_replacing_a_folder_is_an_input_error_and_leaves_no_temp(tmp_path: Path) -> None:
+    (tmp_path / "d").mkdir()
+    with pytest.raises(InputError):
+        atomic_write_text(tmp_path / "d", "x")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["d"]
