@@ -57,6 +57,9 @@ class SolveParams:
     hint: bool = True
     presolve: bool = True
     log: bool = False
+    #: solve the rooms one at a time when the objective separates over rooms (every variant but
+    #: the paper's exp(-sum D)); the house's certified bound is the sum of the rooms' bounds.
+    decompose: bool = True
 
     def __post_init__(self) -> None:
         if self.mode not in ("sequential", "joint", "instances", "lists"):
@@ -397,6 +400,22 @@ def _status(cpsat: str, objective: float | None, bound: float | None, scale: int
     return "feasible"
 
 
+def separable(problem: Problem) -> bool:
+    """Whether G is a sum of independent per-room terms (true unless G3 is the paper's
+    ``exp(-sum_i D_i)``, which couples the rooms)."""
+    return problem.formulation.g3.variant != "paper" or problem.formulation.weights.mu3 == 0
+
+
+def room_subproblem(problem: Problem, index: int) -> Problem:
+    """Room ``index`` alone, weighted so that its G is exactly the room's share of the house's G:
+    G1 and the corrected G3 average over rooms (mu1, mu3 divided by n_r), G2 sums over them."""
+    n = len(problem.rooms)
+    f = problem.formulation
+    scaled = f.replace(**{"weights.mu1": f.weights.mu1 / n, "weights.mu3": f.weights.mu3 / n})
+    room = problem.rooms[index]
+    return Problem(name=f"{problem.name}/{room.room_id}", rooms=(room,), formulation=scaled)
+
+
 def solve_problem(
     problem: Problem,
     params: SolveParams | None = None,
@@ -405,13 +424,198 @@ def solve_problem(
     stop_event: threading.Event | None = None,
     time_limit: float | None = None,
 ) -> Result:
-    """The instance stage: CP-SAT on ``problem``, scored and certified (see the module docstring)."""
-    from cpscene.models.instances import build_instance_model
+    """The instance stage: CP-SAT on ``problem``, scored and certified (see the module docstring).
 
+    When the objective separates over rooms and ``params.decompose`` is set, every room is
+    solved as its own model (:func:`room_subproblem`) and the certificates add up: the house's
+    certified lower bound is the sum of the rooms' certified bounds, its G the verifier's G of
+    the assembled scene (equal to the sum of the rooms' G)."""
     params = params or SolveParams(mode="instances")
     tl = float(time_limit if time_limit is not None else params.time_limit_s)
     if not tl > 0:
         raise InputError(f"time limit must be positive, got {tl}", "time_limit_s")
+    if params.decompose and len(problem.rooms) > 1 and separable(problem):
+        return _solve_by_rooms(problem, params, tl, on_incumbent, stop_event)
+    return _solve_whole(problem, params, tl, on_incumbent, stop_event)
+
+
+def _solve_by_rooms(
+    problem: Problem,
+    params: SolveParams,
+    tl: float,
+    on_incumbent: Callable[[Incumbent], None] | None,
+    stop_event: threading.Event | None,
+) -> Result:
+    t0 = time.perf_counter()
+    n = len(problem.rooms)
+    common: dict[str, Any] = {"seed": params.seed, "workers": 1 if params.deterministic else params.workers,
+                              "deterministic": params.deterministic, "mode": "instances", "problem": problem}
+    reasons = explain_problem(problem)
+    if reasons:
+        return Result(status="infeasible", explanation=tuple(reasons), time_s=time.perf_counter() - t0, **common)
+    subs = [room_subproblem(problem, i) for i in range(n)]
+    # the current answer of every room (greedy until CP-SAT has one) and its certified bound;
+    # every term is >= 0, so 0 is a valid bound for a room not solved yet
+    current: list[Any] = [None] * n
+    current_g = [math.inf] * n
+    bounds = [0.0] * n
+    if params.hint or on_incumbent is not None:
+        for i, sub in enumerate(subs):
+            g = _greedy(sub)
+            if g is not None:
+                current[i], current_g[i] = g.rooms[0], evaluate(sub, g).g
+    lock = threading.Lock()
+    emitted = [math.inf]
+
+    def offer(i: int, scene: Scene | None, g: float | None) -> None:
+        """Keep room i's answer if it beats the current one (its G is the room's share)."""
+        if scene is not None and g is not None and g < current_g[i] - 1e-15:
+            current[i], current_g[i] = scene.rooms[0], g
+
+    def emit() -> None:
+        if on_incumbent is None or any(c is None for c in current):
+            return
+        scene = Scene(tuple(current))
+        ev = evaluate(problem, scene)
+        if not ev.feasible or ev.g >= emitted[0] - 1e-15:
+            return
+        emitted[0] = ev.g
+        lb = min(sum(bounds), ev.g)
+        gap = ev.g - lb
+        try:
+            on_incumbent(Incumbent(ev.g, lb, gap, gap / max(1.0, abs(ev.g)), time.perf_counter() - t0, scene))
+        except Exception:  # noqa: BLE001 - a user callback must not kill the solve
+            logger.exception("on_incumbent callback failed")
+
+    emit()
+    # time is shared in proportion to a room's model size (its candidate instances), and what a
+    # room leaves unused goes to the rooms after it
+    weight = [1.0 + sum(len(s.instances) for s in r.categories) for r in problem.rooms]
+    order = sorted(range(n), key=lambda k: (weight[k], k))  # small rooms first: leftovers go to big ones
+    results: list[Result] = [Result(status="unknown")] * n
+    for pos, i in enumerate(order):
+        sub = subs[i]
+        share = weight[i] / sum(weight[k] for k in order[pos:])
+        budget = max((tl - (time.perf_counter() - t0)) * share, 0.05)
+        sub_params = params
+        if params.deterministic:
+            det = params.det_time_limit if params.det_time_limit is not None else params.time_limit_s
+            sub_params = dataclasses.replace(params, det_time_limit=det * weight[i] / sum(weight))
+
+        def room_incumbent(inc: Incumbent, i: int = i) -> None:
+            with lock:
+                offer(i, inc.scene, inc.g_exact)
+                emit()
+
+        if stop_event is not None and stop_event.is_set():
+            res = Result(status="unknown", explanation=("stopped before this room was solved",))
+        else:
+            res = _solve_whole(sub, sub_params, budget, room_incumbent if on_incumbent else None, stop_event)
+        results[i] = res
+        with lock:
+            offer(i, res.scene, res.g_exact)
+            if res.certified_lower_bound is not None:
+                bounds[i] = max(0.0, res.certified_lower_bound)
+            emit()
+    # second pass: the time the first pass left goes to the rooms still open, largest gap first,
+    # warm-started from their best answer; a room's bound only ever improves
+    open_rooms = sorted(
+        (i for i in range(n) if results[i].status not in ("proven_optimal", "optimal_within_gap", "infeasible")
+         and current[i] is not None),
+        key=lambda k: -(current_g[k] - bounds[k]),
+    )
+    for pos, i in enumerate(open_rooms):
+        left = tl - (time.perf_counter() - t0)
+        if left < 0.5 or params.deterministic or (stop_event is not None and stop_event.is_set()):
+            break
+        budget = left / (len(open_rooms) - pos)
+
+        def room_incumbent2(inc: Incumbent, i: int = i) -> None:
+            with lock:
+                offer(i, inc.scene, inc.g_exact)
+                emit()
+
+        res = _solve_whole(subs[i], params, budget, room_incumbent2 if on_incumbent else None, stop_event,
+                           hint_scene=Scene((current[i],)))
+        prev = results[i]
+        with lock:
+            offer(i, res.scene, res.g_exact)
+            if res.certified_lower_bound is not None:
+                bounds[i] = max(bounds[i], res.certified_lower_bound)
+            emit()
+        merged_status = res.status if res.status in ("proven_optimal", "optimal_within_gap") else prev.status
+        results[i] = dataclasses.replace(
+            res, status=merged_status, incumbents=prev.incumbents + res.incumbents,
+            deterministic_time=prev.deterministic_time + res.deterministic_time,
+        )
+    total_time = time.perf_counter() - t0
+    det_time = sum(r.deterministic_time for r in results)
+    fp = "|".join(r.model_fingerprint for r in results)
+    import hashlib
+
+    fingerprint = hashlib.sha256(fp.encode()).hexdigest()[:16]
+    errors: dict[str, float] = {}
+    for r in results:
+        for k, v in r.discretisation_error.items():
+            errors[k] = errors.get(k, 0.0) + v
+    n_inc = sum(r.incumbents for r in results)
+    if any(r.status == "infeasible" for r in results):
+        expl = tuple(line for r in results if r.status == "infeasible" for line in r.explanation)
+        return Result(status="infeasible", explanation=expl, time_s=total_time, deterministic_time=det_time,
+                      model_fingerprint=fingerprint, discretisation_error=errors, incumbents=n_inc, **common)
+    if any(c is None for c in current):
+        missing = [problem.rooms[i].room_id for i, c in enumerate(current) if c is None]
+        return Result(status="unknown", time_s=total_time, deterministic_time=det_time, incumbents=n_inc,
+                      model_fingerprint=fingerprint, discretisation_error=errors,
+                      explanation=tuple(f"room {rid}: no answer found within the time limit" for rid in missing),
+                      **common)
+    scene = Scene(tuple(current))
+    ev = evaluate(problem, scene)
+    lb = min(sum(bounds), ev.g)
+    gap = ev.g - lb
+    tol = params.abs_gap + params.rel_gap * max(1.0, abs(ev.g))
+    if all(r.status == "proven_optimal" for r in results) and gap <= tol:
+        status = "proven_optimal"
+    elif all(r.status in ("proven_optimal", "optimal_within_gap") for r in results) and gap <= tol:
+        status = "optimal_within_gap"
+    else:
+        status = "feasible"
+    objs = [r.cpsat_objective for r in results]
+    bnds = [r.cpsat_bound for r in results]
+    return Result(
+        status=status,
+        g_exact=ev.g,
+        terms=dict(ev.terms),
+        certified_lower_bound=lb,
+        gap_abs=gap,
+        gap_rel=gap / max(1.0, abs(ev.g)),
+        time_s=total_time,
+        deterministic_time=det_time,
+        scene=scene,
+        evaluation=ev,
+        cpsat_status="+".join(r.cpsat_status or r.status for r in results),
+        cpsat_objective=sum(o for o in objs if o is not None) if all(o is not None for o in objs) else None,
+        cpsat_bound=sum(b for b in bnds if b is not None) if all(b is not None for b in bnds) else None,
+        discretisation_error=errors,
+        scale=max((r.scale for r in results), default=0),
+        model_fingerprint=fingerprint,
+        incumbents=n_inc,
+        explanation=tuple(f"room {problem.rooms[i].room_id}: {r.status}" for i, r in enumerate(results)
+                          if r.status not in ("proven_optimal", "optimal_within_gap")),
+        **common,
+    )
+
+
+def _solve_whole(
+    problem: Problem,
+    params: SolveParams,
+    tl: float,
+    on_incumbent: Callable[[Incumbent], None] | None,
+    stop_event: threading.Event | None,
+    hint_scene: Scene | None = None,
+) -> Result:
+    from cpscene.models.instances import build_instance_model
+
     t0 = time.perf_counter()
     common: dict[str, Any] = {"seed": params.seed, "workers": 1 if params.deterministic else params.workers,
               "deterministic": params.deterministic, "mode": "instances", "problem": problem}
@@ -421,7 +625,7 @@ def solve_problem(
     im = build_instance_model(problem)
     fp = im.fingerprint()
     if params.hint:
-        hint = _greedy(problem)
+        hint = hint_scene if hint_scene is not None else _greedy(problem)
         if hint is not None:
             im.add_hint(hint)
 

@@ -14,6 +14,7 @@ from cpscene.errors import InfeasibleError, InputError
 from cpscene.lists import evaluate_lists
 from cpscene.models.joint import JointProblem, JointRoom
 from cpscene.problem import CategorySlot, InstanceOption, ListOption, ListProblem, ListRoom, Problem
+from cpscene.scene import Scene
 from cpscene.solve import (
     Incumbent,
     Result,
@@ -25,6 +26,7 @@ from cpscene.solve import (
     solve_problem,
 )
 from cpscene.synthetic import random_problem
+from cpscene.verify import evaluate
 
 FAST = SolveParams(mode="instances", workers=1, deterministic=True, time_limit_s=20)
 
@@ -213,3 +215,34 @@ def test_joint_mode_matches_enumeration_of_choices(seed: int) -> None:
     assert res.objective_exact <= best + err["total"] + err["lower_bound_slack"] + 1e-12
     assert set(res.lists["choice"]) == {"room0", "room1"}
     assert res.evaluation is not None and res.evaluation.feasible
+
+
+# ----------------------------------------------------------- per-room decomposition
+def test_decomposition_matches_whole_model_and_exhaustive() -> None:
+    """Solving room by room gives the exhaustive optimum, and the summed certified bound is
+    a valid bound; the whole-house model agrees."""
+    from cpscene.solve import room_subproblem, separable
+
+    for seed in (3, 4, 5):
+        problem = random_problem(seed, n_rooms=3, n_categories=2, n_instances=2, n_finishes=2)
+        assert separable(problem)
+        _, best = solve_exhaustive(problem)
+        by_rooms = solve_problem(problem, SolveParams(mode="instances", time_limit_s=20, workers=1))
+        whole = solve_problem(problem, SolveParams(mode="instances", time_limit_s=20, workers=1, decompose=False))
+        err = by_rooms.discretisation_error["total"] + by_rooms.discretisation_error["lower_bound_slack"]
+        assert by_rooms.certified_lower_bound is not None and by_rooms.g_exact is not None
+        assert by_rooms.certified_lower_bound <= best.g + 1e-12
+        assert best.g - 1e-12 <= by_rooms.g_exact <= best.g + err
+        assert whole.g_exact is not None and abs(whole.g_exact - by_rooms.g_exact) <= err
+        # each room's share: the sub-problems' G add up to the house's G
+        parts = sum(evaluate(room_subproblem(problem, i), Scene((by_rooms.scene.rooms[i],))).g  # type: ignore[union-attr]
+                    for i in range(len(problem.rooms)))
+        assert parts == pytest.approx(by_rooms.g_exact, abs=1e-12)
+
+
+def test_paper_g3_is_not_decomposed() -> None:
+    from cpscene.solve import separable
+
+    problem = random_problem(1, n_rooms=2)
+    paper = dataclasses.replace(problem, formulation=problem.formulation.replace(**{"g3.variant": "paper"}))
+    assert not separable(paper)
