@@ -571,7 +571,11 @@ def match_palettes(
     """
     if not p.colours or not q.colours:
         raise InputError("cannot match an empty palette", "palette")
-    cost = _cost_matrix(p, q, w, hue, metric)
+    return _match(_cost_matrix(p, q, w, hue, metric), matching)
+
+
+def _match(cost: NDArray[np.float64], matching: Matching) -> list[tuple[int, int]]:
+    """:func:`match_palettes` on a cost matrix (rows: p's colours, columns: q's)."""
     n, m = cost.shape
     if matching == "assignment":
         from scipy.optimize import linear_sum_assignment
@@ -607,8 +611,10 @@ def palette_distance(
     Symmetric, zero for identical palettes, and (with ``assignment``) invariant to the
     order of the colours.
     """
+    if not p.colours or not q.colours:
+        raise InputError("cannot match an empty palette", "palette")
     cost = _cost_matrix(p, q, w, hue, metric)
-    return float(sum(cost[i, j] for i, j in match_palettes(p, q, w, hue, matching, metric)))
+    return float(sum(cost[i, j] for i, j in _match(cost, matching)))
 
 
 def _mix_hues(hues: Sequence[float], sats: Sequence[float]) -> float:
