@@ -160,7 +160,9 @@ def test_cli_check_exit_code(real_wheel: Path, tmp_path: Path, capsys: pytest.Ca
     from cpscene.cli import main
 
     out = tmp_path / "o"
-    B.build(out, wheel=real_wheel)
+    out.mkdir()
+    for name in B.OUTPUT_FILES:  # the packaged files are a build's output (the test above)
+        (out / name).write_bytes((B.package_data_dir() / name).read_bytes())
     assert main(["data", "build", "--wheel", str(real_wheel), "--out", str(out), "--check"]) == 0
     (out / "annotations.json").write_bytes(b"{}\n")
     assert main(["data", "build", "--wheel", str(real_wheel), "--out", str(out), "--check"]) == 1
