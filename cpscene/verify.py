@@ -131,14 +131,20 @@ def colour_distance(a: Colour, b: Colour, form: Formulation) -> float:
     return style.colour_distance(a.hsv, b.hsv, g3.w, g3.hue)
 
 
+#: an upper bound on CIEDE2000 between sRGB colours (the largest found is about 119).
+CIEDE2000_MAX = 120.0
+
+
 def max_colour_distance(form: Formulation) -> float:
     """M_max: the distance of every target colour of a room without any used colour.
 
     hsv: ``w_h * (0.25 circular | 1 linear) + w_s + w_v`` (the largest value M can take);
-    ciede2000: 1.0 (Delta E00 = 100, black against white).
+    ciede2000: ``(CIEDE2000_MAX / 100)^2`` with CIEDE2000_MAX = 120, above the largest Delta E00
+    between two sRGB colours (about 119, see docs/formulation.md), so an empty room is never
+    better than a furnished one in any colours.
     """
     if form.g3.distance == "ciede2000":
-        return 1.0
+        return (CIEDE2000_MAX / 100.0) ** 2
     wh, ws, wv = form.g3.w
     return wh * (0.25 if form.g3.hue == "circular" else 1.0) + ws + wv
 
