@@ -731,6 +731,7 @@ def write_plots(records: Sequence[RunRecord], plot_dir: Path) -> list[Path]:
                 colour = f"C{k}"
                 if tx:
                     ax.step(tx, gs, where="post", color=colour, label=m)
+                    ax.plot(tx[-1:], gs[-1:], "o", color=colour, markersize=3)
                 bs = [(t, b) for t, _, b in r.trace if b is not None]
                 if bs:
                     ax.step([t for t, _ in bs], [b for _, b in bs], where="post", color=colour, linestyle="--")

@@ -37,6 +37,8 @@ def test_bench_two_small_instances(tmp_path: Path) -> None:
     assert code == 0
     rows = list(csv.DictReader((out / "summary.csv").open()))
     assert {(r["instance"], r["method"]) for r in rows} == {(i, m) for i in ("s04", "s06") for m in ("cpsat", "greedy")}
+    for r in rows:
+        assert r["g_exact"], f"{r['instance']} {r['method']}: no answer ({r['status']}: {r['explanation']})"
     g = {(r["instance"], r["method"]): float(r["g_exact"]) for r in rows}
     for inst in ("s04", "s06"):
         assert g[(inst, "cpsat")] <= g[(inst, "greedy")] + 1e-9
