@@ -10,7 +10,8 @@ Sections and keys (all optional; defaults are the corrected cpscene formulation)
 ``[weights]`` mu1, mu2, mu3 (instance level G), lambda (list level H2)
 ``[g1]`` variant (squared|sigma), encoding (tangents|product|coarse), resolution,
     ceiling, ceiling_sigmas, delta (mean|median), multilabel (mean|max)
-``[g2]`` variant (csr|magic_decorator), xi, level (tone|finish), smoothing, resolution
+``[g2]`` variant (csr|magic_decorator), xi, level (tone|finish), smoothing, resolution,
+    encoding (classes|transport|pairs)
 ``[g3]`` variant (corrected|paper), hue (circular|linear), distance (hsv|ciede2000),
     w (3 floats), sigma, matching (nearest|weighted), resolution, pwl_breakpoints
 ``[h]`` h2 (expectation|jaccard|paper), multilabel (sum|normalised), score_threshold, resolution
@@ -69,6 +70,10 @@ class G2Params:
     smoothing: float = 0.5
     #: integer units per 1.0 of cost.
     resolution: int = 1000
+    #: CP-SAT encoding of the pair costs (all exact, docs/solver.md): one literal per finish pair
+    #: with a cost (pairs), per pair of finish classes with identical cost rows / columns
+    #: (classes), or classes with transportation constraints (transport).
+    encoding: Literal["classes", "transport", "pairs"] = "classes"
 
 
 @dataclass(frozen=True)

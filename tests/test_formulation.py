@@ -27,6 +27,8 @@ CHANGES: dict[str, dict[str, Any]] = {
     "sigma-g1": {"g1.variant": "sigma"},
     "g1-product": {"g1.encoding": "product"},
     "g1-coarse": {"g1.encoding": "coarse"},
+    "g2-pairs": {"g2.encoding": "pairs"},
+    "g2-transport": {"g2.encoding": "transport"},
     "paper": {"g3.variant": "paper", "g3.hue": "linear", "h.h2": "paper"},
 }
 

@@ -137,3 +137,72 @@ def test_decode_gives_a_scene_of_every_slot() -> None:
         rs = scene.room(room.room_id)
         assert rs is not None
         assert [pl.category for pl in rs.placements] == [s.category for s in room.categories]
+
+
+def tied_tables(p: Problem) -> Problem:
+    """``p`` with every G2 table's second finish row and column copied from the first (as finish
+    tones do on real data), so the class encodings merge rows and columns."""
+    rooms = []
+    for room in p.rooms:
+        gps = []
+        for gp in room.group_pairs:
+            cost = {}
+            for kk, tab in gp.cost.items():
+                fa = sorted({a for a, _ in tab})
+                fb = sorted({b for _, b in tab})
+                ca = {a: fa[0] if i == 1 else a for i, a in enumerate(fa)}
+                cb = {b: fb[0] if i == 1 else b for i, b in enumerate(fb)}
+                cost[kk] = {(a, b): tab.get((ca[a], cb[b]), 0.0) for a, b in tab}
+            gps.append(dataclasses.replace(gp, cost=cost))
+        rooms.append(dataclasses.replace(room, group_pairs=tuple(gps)))
+    return dataclasses.replace(p, rooms=tuple(rooms))
+
+
+@pytest.mark.parametrize("seed", [0, 3, 6, 9])
+def test_every_g2_encoding_gives_the_same_optimum(seed: int) -> None:
+    base = tied_tables(random_problem(seed, n_rooms=1 + seed % 2, n_categories=3, n_instances=2, n_finishes=3))
+    _, best = solve_exhaustive(base)
+    objs, sizes = {}, {}
+    for enc in ("transport", "classes", "pairs"):
+        p = dataclasses.replace(base, formulation=base.formulation.replace(**{"g2.encoding": enc}))
+        res = solve_problem(p, EXACT)
+        assert res.g_exact is not None and res.certified_lower_bound is not None
+        err = res.discretisation_error
+        assert res.certified_lower_bound <= best.g + 1e-12 <= res.g_exact + 2e-12
+        assert res.g_exact <= best.g + err["total"] + err["lower_bound_slack"] + 1e-12
+        objs[enc] = solve_model(p)[0]
+        sizes[enc] = len(build_instance_model(p).model.proto.variables)
+    assert objs["transport"] == pytest.approx(objs["pairs"], abs=1e-9)
+    assert objs["classes"] == pytest.approx(objs["pairs"], abs=1e-9)
+    assert sizes["classes"] < sizes["pairs"]  # the tied rows were merged
+
+
+def with_twins(p: Problem) -> Problem:
+    """``p`` with a copy (new id, same size, classes and floor flag) of every slot's first instance."""
+    rooms = []
+    for room in p.rooms:
+        cats = []
+        for s in room.categories:
+            twin = dataclasses.replace(s.instances[0], id=s.instances[0].id + "-twin")
+            cats.append(dataclasses.replace(s, instances=(*s.instances, twin)))
+        rooms.append(dataclasses.replace(room, categories=tuple(cats)))
+    return dataclasses.replace(p, rooms=tuple(rooms))
+
+
+@pytest.mark.parametrize("seed", [1, 2, 5])
+def test_interchangeable_instances_keep_the_optimum_and_the_certificate(seed: int, monkeypatch: pytest.MonkeyPatch) -> None:
+    from cpscene.models import instances
+
+    p = with_twins(random_problem(seed, n_rooms=2, n_categories=2, n_instances=2, n_finishes=2))
+    _, best = solve_exhaustive(p)
+    sizes = {}
+    for merge in (True, False):
+        monkeypatch.setattr(instances, "MERGE_INTERCHANGEABLE", merge)
+        res = solve_problem(p, EXACT)
+        assert res.g_exact is not None and res.certified_lower_bound is not None
+        err = res.discretisation_error
+        assert res.certified_lower_bound <= best.g + 1e-12 <= res.g_exact + 2e-12
+        assert res.g_exact <= best.g + err["total"] + err["lower_bound_slack"] + 1e-12
+        im = build_instance_model(p)
+        sizes[merge] = sum(len(sv.x) for b in im.blocks for sv in b.slots)
+    assert sizes[True] < sizes[False]  # the twins were merged

@@ -39,6 +39,9 @@ CEILING_RES = 1_000_000
 G3_FINE = 10
 #: default global scale: integer objective units per 1.0 of G.
 DEFAULT_SCALE = 10_000_000
+#: offer one instance per group of interchangeable candidates (docs/solver.md, "Interchangeable
+#: instances"); the benchmark switches it off for comparison.
+MERGE_INTERCHANGEABLE = True
 
 
 def segment_line(fv: Any, b0: int, b1: int) -> tuple[int, int, int]:
@@ -120,9 +123,29 @@ def _g3_breakpoints(scale: float, r3sig: float, dmax: int, max_segments: int) ->
     return segment_breakpoints(fv, max_segments)
 
 
+def interchangeable_groups(room: RoomProblem, cands: Sequence[InstanceOption], form: Formulation,
+                           merge: bool = True) -> list[list[InstanceOption]]:
+    """The usable candidates grouped by everything the model reads of an instance: its set of
+    part classes, its floor flag and (floor-standing only) its integer area coefficients in the
+    relaxed and strict ceiling and in the G1 occupation sum. The first member of a group (smallest
+    area, then id) is its representative; groups are in the order of their first candidate."""
+    rf = form.g1.resolution * OCC_FINE
+    groups: dict[tuple[Any, ...], list[InstanceOption]] = {}
+    for i in cands:
+        key: tuple[Any, ...] = (frozenset(i.classes), bool(i.floor))
+        if i.floor and room.area > 0:
+            key += (int(math.floor(CEILING_RES * i.area / room.area)), int(math.ceil(CEILING_RES * i.area / room.area)),
+                    int(round(rf * i.area / room.area)))
+        if not merge:
+            key += (i.id,)
+        groups.setdefault(key, []).append(i)
+    return [sorted(g, key=lambda i: (i.area, i.id)) for g in groups.values()]
+
+
 @dataclass
 class SlotVars:
     slot: CategorySlot
+    #: the offered instances (one representative per interchangeable group).
     cands: list[InstanceOption]
     present: Any
     theta: Any
@@ -130,6 +153,15 @@ class SlotVars:
     n: list[Any]
     #: class -> finish name -> Boolean.
     y: dict[str, dict[str, Any]]
+    #: the interchangeable group of every offered instance (all usable candidates).
+    groups: list[list[InstanceOption]] = field(default_factory=list)
+
+    def group_of(self, instance_id: str) -> int | None:
+        """Index of the offered instance whose group holds ``instance_id`` (None: not usable)."""
+        for j, g in enumerate(self.groups or [[i] for i in self.cands]):
+            if any(i.id == instance_id for i in g):
+                return j
+        return None
 
 
 @dataclass
@@ -174,6 +206,7 @@ class Builder:
         self.n_rooms = max(1, n_rooms)
         self.S = scale
         self.strict = strict_ceiling
+        self.merge = MERGE_INTERCHANGEABLE
         self.tracked: list[Any] = []
         self._index: dict[int, int] = {}
 
@@ -191,7 +224,8 @@ class Builder:
         rid = room.room_id
         slots: list[SlotVars] = []
         for s in room.categories:
-            cands = usable_instances(room, s)
+            groups = interchangeable_groups(room, usable_instances(room, s), self.form, self.merge)
+            cands = [g[0] for g in groups]
             c = s.category
             tmax = s.theta_max if cands else 0
             theta = m.new_int_var(0, max(0, tmax), f"theta[{rid},{c}]")
@@ -223,7 +257,7 @@ class Builder:
                 m.add(sum(y[k].values()) == sum(has))
             for v in (theta, present, *x, *[yy for d in y.values() for yy in d.values()]):
                 self.track(v)
-            slots.append(SlotVars(s, cands, present, theta, x, n, y))
+            slots.append(SlotVars(s, cands, present, theta, x, n, y, groups))
         block = RoomBlock(room, active, slots)
         self._ceiling(block)
         self._g1(block)
@@ -239,12 +273,13 @@ class Builder:
         err = 0.0
         for sv in block.slots:
             worst = 0.0
-            for i, ni in zip(sv.cands, sv.n, strict=False):
+            for g, ni in zip(sv.groups, sv.n, strict=False):
+                i = g[0]
                 if not i.floor or room.area <= 0:
                     continue
-                exact = res * i.area / room.area
-                a = int(rounder(exact))
-                worst = max(worst, abs(a - exact))
+                a = int(rounder(res * i.area / room.area))
+                # the group's members share the coefficient; the error covers all of them
+                worst = max(worst, max(abs(a - res * j.area / room.area) for j in g))
                 if a:
                     terms.append((a, ni))
             err += sv.slot.theta_max * worst
@@ -381,6 +416,7 @@ class Builder:
         if mu2 == 0:
             block.errors["G2"] = block.over["G2"] = 0.0
             return
+        enc = form.g2.encoding
         by_cat = {sv.slot.category: sv for sv in block.slots}
         for gp in room.group_pairs:
             sa, sb = by_cat.get(gp.cat_a), by_cat.get(gp.cat_b)
@@ -391,21 +427,73 @@ class Builder:
                 if not ya or not yb:
                     continue
                 worst = 0.0
-                for (fa, fb), cost in sorted(tab.items()):
+                cost: dict[tuple[str, str], int] = {}
+                for (fa, fb), value in sorted(tab.items()):
                     if fa not in ya or fb not in yb:
                         continue
-                    exact = self.S * mu2 * gp.weight * cost
+                    exact = self.S * mu2 * gp.weight * value
                     c = int(math.floor(exact + 1e-9))  # rounded down: never above the exact cost
                     worst = max(worst, abs(c - exact))
+                    if c < 0:  # pragma: no cover - costs are non-negative by contract
+                        raise ValueError("negative G2 cost")
                     if c > 0:
-                        p = m.new_bool_var(f"p[{room.room_id},{gp.cat_a},{gp.cat_b},{ka},{kb},{fa},{fb}]")
+                        cost[fa, fb] = c
+                total_err += worst / self.S
+                if not cost:
+                    continue
+                name = f"{room.room_id},{gp.cat_a},{gp.cat_b},{ka},{kb}"
+                if enc == "pairs":
+                    for (fa, fb), c in cost.items():
+                        p = m.new_bool_var(f"p[{name},{fa},{fb}]")
                         m.add_bool_or([ya[fa].Not(), yb[fb].Not(), p])
                         block.objective.append((c, p))
-                    elif c < 0:  # pragma: no cover - costs are non-negative by contract
-                        raise ValueError("negative G2 cost")
-                total_err += worst / self.S
+                else:
+                    self._g2_classes(block, name, ya, yb, cost, transport=enc == "transport")
         block.errors["G2"] = total_err * (1 + 1e-9)
         block.over["G2"] = 1e-9 * len(room.group_pairs) / self.S
+
+    def _g2_classes(self, block: RoomBlock, name: str, ya: dict[str, Any], yb: dict[str, Any],
+                    cost: dict[tuple[str, str], int], transport: bool) -> None:
+        """One (group pair, class pair) table on finish *classes*: finishes of a whose rows of
+        the integer cost table are identical form one class (likewise the columns of b), so the
+        table is ``C[A, B]`` on the classes and the indicator of class A is ``Y_A = sum_{f in A}
+        y[a,k_a,f]`` (at most one y is 1). ``classes``: ``p_AB >= Y_A + Y_B - 1`` for C > 0.
+        ``transport``: a literal for every class pair with ``sum_B p_AB <= Y_A``,
+        ``sum_A p_AB <= Y_B`` and ``sum p >= sum_A Y_A + sum_B Y_B - 1``: when both parts are
+        present exactly the chosen class pair is 1 (the LP relaxation is a transportation
+        problem between the two marginals instead of a McCormick bound per pair)."""
+        m = self.m
+        fas, fbs = sorted(ya), sorted(yb)
+        row_of: dict[tuple[int, ...], list[str]] = {}
+        for fa in fas:
+            row_of.setdefault(tuple(cost.get((fa, fb), 0) for fb in fbs), []).append(fa)
+        col_of: dict[tuple[int, ...], list[str]] = {}
+        for fb in fbs:
+            col_of.setdefault(tuple(cost.get((fa, fb), 0) for fa in fas), []).append(fb)
+        rows = sorted(row_of.values())
+        cols = sorted(col_of.values())
+        ysum_a = [sum(ya[f] for f in A) for A in rows]
+        ysum_b = [sum(yb[f] for f in B) for B in cols]
+        if not transport:
+            for i, A in enumerate(rows):
+                for j, B in enumerate(cols):
+                    c = cost.get((A[0], B[0]), 0)
+                    if c > 0:
+                        p = m.new_bool_var(f"p[{name},{i},{j}]")
+                        m.add(p >= ysum_a[i] + ysum_b[j] - 1)
+                        block.objective.append((c, p))
+            return
+        p_ij = [[m.new_bool_var(f"p[{name},{i},{j}]") for j in range(len(cols))] for i in range(len(rows))]
+        for i in range(len(rows)):
+            m.add(sum(p_ij[i]) <= ysum_a[i])
+        for j in range(len(cols)):
+            m.add(sum(p_ij[i][j] for i in range(len(rows))) <= ysum_b[j])
+        m.add(sum(v for r in p_ij for v in r) >= sum(ysum_a) + sum(ysum_b) - 1)
+        for i, A in enumerate(rows):
+            for j, B in enumerate(cols):
+                c = cost.get((A[0], B[0]), 0)
+                if c > 0:
+                    block.objective.append((c, p_ij[i][j]))
 
     # ------------------------------------------------------------- palette
     def _palette(self, block: RoomBlock) -> None:
@@ -601,16 +689,16 @@ class Builder:
         for sv in block.slots:
             p = rs.placement(sv.slot.category) if rs is not None else None
             theta = p.theta if p is not None and p.instance_id is not None else 0
-            ids = [i.id for i in sv.cands]
-            if theta > 0 and p is not None and p.instance_id not in ids:
+            j = sv.group_of(p.instance_id) if theta > 0 and p is not None and p.instance_id is not None else None
+            if j is None:
                 theta = 0
             m.add_hint(sv.theta, theta)
             m.add_hint(sv.present, 1 if theta > 0 else 0)
-            for i, xv in zip(sv.cands, sv.x, strict=True):
-                m.add_hint(xv, 1 if theta > 0 and p is not None and p.instance_id == i.id else 0)
+            for a, xv in enumerate(sv.x):
+                m.add_hint(xv, 1 if theta > 0 and a == j else 0)
             if len(sv.n) > 1:
-                for i, nv in zip(sv.cands, sv.n, strict=True):
-                    m.add_hint(nv, theta if theta > 0 and p is not None and p.instance_id == i.id else 0)
+                for a, nv in enumerate(sv.n):
+                    m.add_hint(nv, theta if theta > 0 and a == j else 0)
             for k, d in sv.y.items():
                 for nm, yv in d.items():
                     on = theta > 0 and p is not None and p.finishes.get(k) == nm
@@ -684,4 +772,5 @@ def build_instance_model(problem: Problem, *, strict_ceiling: bool = False, scal
     return InstanceModel(problem, model, b, blocks, S, errors, over, strict_ceiling)
 
 
-__all__ = ["Builder", "InstanceModel", "RoomBlock", "SlotVars", "build_instance_model", "usable_instances"]
+__all__ = ["Builder", "InstanceModel", "RoomBlock", "SlotVars", "build_instance_model", "interchangeable_groups",
+           "usable_instances"]
