@@ -450,6 +450,17 @@ def environment(config: BenchConfig, argv: Sequence[str] | None = None) -> dict[
         ortools = ortools_version()
     except ImportError:
         ortools = "unavailable"
+    commit = "unknown"
+    try:
+        import subprocess
+
+        here = Path(__file__).resolve().parent
+        out = subprocess.run(["git", "describe", "--always", "--dirty"], cwd=here, capture_output=True, text=True,
+                             timeout=10, check=False)
+        if out.returncode == 0:
+            commit = out.stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        pass
     try:
         usable = len(os.sched_getaffinity(0))
     except AttributeError:
@@ -466,6 +477,7 @@ def environment(config: BenchConfig, argv: Sequence[str] | None = None) -> dict[
         "ortools": ortools,
         "numpy": numpy.__version__,
         "cpscene": getattr(cpscene, "__version__", "unknown"),
+        "commit": commit,
         "command": list(argv) if argv is not None else sys.argv,
         "config": {
             "methods": list(config.methods), "time_limit_s": config.time_limit_s, "seed": config.seed,
@@ -564,15 +576,19 @@ def _fmt(x: float | None, spec: str = ".6g") -> str:
     return "" if x is None else format(x, spec)
 
 
+def _full(x: float | None) -> str:
+    return "" if x is None else repr(float(x))
+
+
 def summary_csv(records: Sequence[RunRecord]) -> str:
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow([*SUMMARY_COLUMNS, "gap_abs", "family", "rooms", "best_known", "ratio_to_best", "time_to_best_s",
                 "incumbents", "explanation"])
     for r in records:
-        w.writerow([r.instance, r.method, r.status, _fmt(r.g_exact, ".10g"), _fmt(r.certified_lower_bound, ".10g"),
+        w.writerow([r.instance, r.method, r.status, _full(r.g_exact), _full(r.certified_lower_bound),
                     _fmt(r.gap_rel, ".6g"), _fmt(r.time_s, ".3f"), _fmt(r.peak_rss_mb, ".1f"),
-                    _fmt(r.gap_abs, ".6g"), r.family, r.rooms, _fmt(r.best_known, ".10g"),
+                    _fmt(r.gap_abs, ".6g"), r.family, r.rooms, _full(r.best_known),
                     _fmt(r.ratio_to_best, ".6f"), _fmt(r.time_to_best_s, ".3f"), r.incumbents, r.explanation])
     return buf.getvalue()
 

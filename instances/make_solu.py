@@ -3,6 +3,7 @@
 Run from the repository root::
 
     python instances/make_solu.py [--time-limit S] [--workers N] [--only NAME ...] [--family F ...]
+    python instances/make_solu.py --merge-bench DIR [DIR ...]   # fold in cpscene bench answers
 
 Per instance: the house's CP-SAT list stage (10 s, seed 0), the Problem with the house's style and
 the ``cpscene`` formulation, then CP-SAT on the instance stage (``cpscene.solve.solve`` in mode
@@ -13,7 +14,7 @@ of the limit); the best verified answer is kept and its method recorded in ``sol
 the stored scene (``cpscene.prepare.build_problem_for_scene``). Existing values are kept when
 they are better (lower G, higher bound) for the same list choice, so reruns only improve them.
 
-Output: ``=opt= NAME G`` (CP-SAT proved the optimum), ``=best= NAME G`` (best known),
+Output: ``=opt= NAME G`` (proven: the best certified bound is within 1e-4 * max(1, |G|) of G), ``=best= NAME G`` (best known),
 ``=bestdual= NAME LB`` (best certified lower bound), ``=inf= NAME`` (no answer: the reasons are
 in ``solutions/index.json``), ``=unkn= NAME`` (no answer found in time);
 ``solutions/NAME.scene.json`` holds the scene of every =opt=/=best= value.
@@ -25,6 +26,7 @@ import argparse
 import dataclasses
 import datetime as dt
 import json
+import math
 import subprocess
 import sys
 import time
@@ -47,6 +49,8 @@ from cpscene.verify import evaluate
 
 HERE = Path(__file__).resolve().parent
 FAMILY_ORDER = ("s", "tight", "infeasible", "m", "multilabel", "l", "xl")
+#: =opt= when the best certified lower bound is within this share of max(1, |G|) of G.
+OPT_TOLERANCE = 1e-4
 BASE_LIMITS = {"s": 15.0, "tight": 15.0, "infeasible": 15.0, "m": 20.0, "multilabel": 20.0, "l": 45.0, "xl": 60.0}
 
 
@@ -76,7 +80,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--only", nargs="*", default=None, help="instance names to (re)compute")
     ap.add_argument("--family", action="append", default=None, help="families to (re)compute")
     ap.add_argument("--root", default=str(HERE), help="suite root (default: instances/)")
-    ap.add_argument("--also", default="greedy,anneal", help="baselines also run; the best answer is kept")
+    ap.add_argument("--also", default="greedy,anneal", help="baselines also run (a third of the limit each); "
+                    "the best answer and the best bound are kept")
+    ap.add_argument("--merge-bench", nargs="+", type=Path, default=None, metavar="DIR",
+                    help="only fold the verified answers and bounds of these cpscene bench folders in")
     args = ap.parse_args(argv)
 
     root = Path(args.root)
@@ -85,6 +92,12 @@ def main(argv: list[str] | None = None) -> int:
     index_path = sol_dir / "index.json"
     entries: dict[str, SoluEntry] = read_solu(solu_path) if solu_path.exists() else {}
     index: dict[str, Any] = json.loads(index_path.read_text()) if index_path.exists() else {}
+    if args.merge_bench:
+        n = merge_bench(root, args.merge_bench, entries, index)
+        write_solu(solu_path, entries, _header())
+        atomic_write_text(index_path, json.dumps(index, indent=1, sort_keys=True) + "\n")
+        print(f"{n} values or bounds improved", file=sys.stderr)
+        return 0
     families = [f for f in FAMILY_ORDER if (root / f).is_dir() and (not args.family or f in args.family)]
     for fam in families:
         for path in find_instances([root / fam]):
@@ -112,6 +125,9 @@ def main(argv: list[str] | None = None) -> int:
                 method = "cpsat"
                 for alt in [m for m in args.also.split(",") if m]:
                     b = method_runner(alt)(prep.problem, time_limit_s=max(1.0, limit / 3), seed=args.seed)
+                    if b.lower_bound is not None and math.isfinite(b.lower_bound) and (
+                            res.certified_lower_bound is None or b.lower_bound > res.certified_lower_bound):
+                        res = dataclasses.replace(res, certified_lower_bound=b.lower_bound)
                     if b.scene is not None and b.feasible and (res.g_exact is None or b.g_exact < res.g_exact - 1e-12):
                         res = dataclasses.replace(res, scene=b.scene, g_exact=b.g_exact,
                                                   status="proven_optimal" if b.status == "optimal" else "feasible")
@@ -148,9 +164,7 @@ def main(argv: list[str] | None = None) -> int:
                         lb = prev.bestdual if lb is None else max(lb, prev.bestdual)
                     if lb is not None:
                         lb = min(lb, g_best)
-                    proven = res.status == "proven_optimal" or (prev is not None and prev.kind == "opt" and keep_old)
-                    if lb is not None and g_best - lb <= 1e-9:
-                        proven = True
+                    proven = lb is not None and g_best - lb <= OPT_TOLERANCE * max(1.0, abs(g_best))
                     new_entry = SoluEntry(name, "opt" if proven else "best", g_best, lb)
                     entries[name] = new_entry
                     meta.update(certified_lower_bound=lb, run={"status": res.status, "g_exact": g,
@@ -162,6 +176,63 @@ def main(argv: list[str] | None = None) -> int:
             write_solu(solu_path, entries, _header())
             atomic_write_text(index_path, json.dumps(index, indent=1, sort_keys=True) + "\n")
     return 0
+
+
+def merge_bench(root: Path, dirs: list[Path], entries: dict[str, SoluEntry], index: dict[str, Any]) -> int:
+    """Fold verified answers and certified bounds of ``cpscene bench`` output folders into the
+    reference values (no solving). A run counts only when its Problem came from the same list
+    choice as the stored reference; its scene is re-verified on the Problem rebuilt from the house."""
+    import csv
+
+    changed = 0
+    sol_dir = root / "solutions"
+    for d in dirs:
+        with (d / "summary.csv").open(encoding="utf-8") as fh:
+            rows = list(csv.DictReader(fh))
+        for r in rows:
+            name, method = r["instance"], r["method"]
+            house_path = root / r["family"] / f"{name}.json"
+            if name not in entries or not house_path.exists() or entries[name].kind == "inf":
+                continue
+            prob = d / "problems" / f"{name}.json"
+            choice = json.loads(prob.read_text(encoding="utf-8")).get("choice") if prob.exists() else None
+            if index.get(name, {}).get("choice") != choice:
+                print(f"{name} {method} ({d.name}): other list choice, skipped", file=sys.stderr)
+                continue
+            e = entries[name]
+            meta = index[name]
+            scene_file = d / "solutions" / f"{name}__{method}.scene.json"
+            if r["g_exact"] and scene_file.exists():
+                scene = Scene.from_json_dict(json.loads(scene_file.read_text(encoding="utf-8")))
+                g, ok, vio = verified_g(house_path, scene)
+                if not ok or abs(g - float(r["g_exact"])) > 1e-9:
+                    raise SystemExit(f"{name} {method} ({d.name}): the verifier disagrees (G {g}; {vio})")
+                if e.value is None or g < e.value - 1e-12:
+                    atomic_write_text(sol_dir / f"{name}.scene.json",
+                                      json.dumps(scene.to_json_dict(), indent=1, sort_keys=True) + "\n")
+                    e.value = g
+                    meta.update(g_exact=g, method=f"{method} (cpscene bench, {meta_of(d)})")
+                    changed += 1
+            run_file = d / "runs" / f"{name}__{method}.json"  # full precision (the CSV rounds)
+            lb = json.loads(run_file.read_text(encoding="utf-8")).get("certified_lower_bound") if run_file.exists() else None
+            if lb is not None and math.isfinite(lb) and (e.bestdual is None or lb > e.bestdual):
+                if e.value is not None and lb > e.value + 1e-9:
+                    print(f"{name} {method} ({d.name}): bound {lb} above the best value {e.value}, skipped",
+                          file=sys.stderr)
+                    continue
+                e.bestdual = lb if e.value is None else min(lb, e.value)
+                meta.update(certified_lower_bound=e.bestdual, bound_from=f"{method} (cpscene bench, {meta_of(d)})")
+                changed += 1
+            if e.value is not None:
+                proven = e.bestdual is not None and e.value - e.bestdual <= OPT_TOLERANCE * max(1.0, abs(e.value))
+                e.kind = "opt" if proven else "best"
+    return changed
+
+
+def meta_of(d: Path) -> str:
+    env = json.loads((d / "environment.json").read_text(encoding="utf-8"))
+    cfg = env["config"]
+    return f"{cfg['time_limit_s']} s, {cfg['workers']} worker(s), seed {cfg['seed']}, {env['date'][:10]}"
 
 
 def _header() -> list[str]:

@@ -32,7 +32,7 @@ def _num(x: str, spec: str) -> str:
 
 
 def _pct(x: str) -> str:
-    return "-" if x in ("", None) else f"{100 * float(x):.1f}%"
+    return "-" if x in ("", None) else f"{100 * float(x):.2f}%"
 
 
 def load(dirs: list[Path]) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
@@ -101,7 +101,7 @@ def targets(rows: list[dict[str, Any]]) -> list[str]:
                    "the gap limit)"
                    + ("." if not proven else ", all with gap <= 1%." if all(r in small for r in proven) else
                       ", not all of them with gap <= 1%.")
-                   + (" Largest gaps: " + ", ".join(f"{r['instance']} {100 * float(r['gap']):.1f}%"
+                   + (" Largest gaps: " + ", ".join(f"{r['instance']} {_pct(r['gap'])}"
                                                     for r in sorted(with_lb, key=lambda r: -float(r['gap']))[:6]) + "."
                       if with_lb else ""))
     return out
