@@ -207,7 +207,9 @@ def solve_anneal(
                 temp *= ALPHA
                 if temp < T_MIN_RATIO * t0:
                     reheats += 1
-                    temp = t0 / (2.0**reheats)
+                    # halve the restart temperature on every reheat, back to t0 after 30
+                    # (2.0**reheats overflows a float after 1023 reheats on long runs)
+                    temp = t0 / (2.0 ** (reheats % 30))
                     states = [s.copy() for s in best_states]
                     parts = [fr.parts(st) for fr, st in zip(fp.rooms, states, strict=True)]
                     sum_a = sum(p[0] for p in parts)
