@@ -115,7 +115,17 @@ def rectangle_fits(
     0 or 90 degrees or aligned with an edge of the polygon (exact fits accepted within ``tol``)."""
     if width < 0 or depth < 0:
         raise ValueError("width and depth must be non-negative")
-    return _fits_cached(_normalise(polygon), float(width), float(depth), float(tol))
+    return _fits_cached(_at_origin(_normalise(polygon)), float(width), float(depth), float(tol))
+
+
+def _at_origin(pts: tuple[Point, ...]) -> tuple[Point, ...]:
+    """The polygon translated so its bounding box starts at the origin (rounded to 1e-9 m):
+    fitting is translation-invariant, so identical rooms of a hotel floor share cache entries."""
+    if not pts:
+        return pts
+    x0 = min(p[0] for p in pts)
+    y0 = min(p[1] for p in pts)
+    return tuple((round(x - x0, 9), round(y - y0, 9)) for x, y in pts)
 
 
 def fitting(polygon: Sequence[Sequence[float]], footprints: Iterable[tuple[str, float, float]]) -> list[str]:
