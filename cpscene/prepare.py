@@ -183,7 +183,7 @@ def build_room_problem(
         fitting = tuple(_instance_option(i) for i in cands if rectangle_fits(room.polygon, i.width, i.depth))
         tmin = tmins[token]
         tmax = max(m.theta_max(token, room.labels), tmin)
-        slots.append(CategorySlot(token, tmin, tmax, fitting))
+        slots.append(CategorySlot(token, tmin, tmax, fitting, catalog_count=len(cands)))
         seen: list[str] = []
         for inst in fitting:
             for c in inst.classes:

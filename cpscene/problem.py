@@ -71,7 +71,11 @@ class CategorySlot:
     category: str
     theta_min: int
     theta_max: int
+    #: the catalog instances of the category that fit the room.
     instances: tuple[InstanceOption, ...]
+    #: how many catalog instances the category has before the fit filter (for explanations;
+    #: 0 when unknown).
+    catalog_count: int = 0
 
 
 @dataclass(frozen=True)
@@ -203,6 +207,7 @@ def _room_from_json(r: Mapping[str, Any]) -> RoomProblem:
                     )
                     for i in s["instances"]
                 ),
+                int(s.get("catalog_count", 0)),
             )
             for s in r["categories"]
         ),

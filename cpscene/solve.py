@@ -229,7 +229,10 @@ def explain_room(room: RoomProblem) -> list[str]:
             continue
         cands = usable_instances(room, s)
         if not cands:
-            if not s.instances:
+            if not s.instances and s.catalog_count:
+                why = (f"none of the catalog's {s.catalog_count} instances of it fits the room polygon "
+                       f"(room area {room.area:.2f} m2)")
+            elif not s.instances:
                 why = "the catalog has no candidate instance"
             else:
                 missing = sorted({k for i in s.instances for k in i.classes if not room.finishes.get(k)})
