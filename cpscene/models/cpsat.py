@@ -57,6 +57,9 @@ class SolverSetup:
     deterministic: bool
     presolve: bool
     log: bool
+    #: CP-SAT ``linearization_level``; 2 (CP-SAT's default is 1) puts every constraint's linear
+    #: relaxation into the LP and proves the example rooms about twice as fast (docs/solver.md).
+    linearization_level: int = 2
 
 
 def make_solver(setup: SolverSetup) -> cp_model.CpSolver:
@@ -84,6 +87,7 @@ def make_solver(setup: SolverSetup) -> cp_model.CpSolver:
     # sums stay far below 2^31, and this switch removes the code path entirely.
     p.presolve_inclusion_work_limit = 0
     p.log_search_progress = bool(setup.log)
+    p.linearization_level = int(setup.linearization_level)
     return solver
 
 
