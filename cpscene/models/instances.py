@@ -25,9 +25,15 @@ from typing import Any
 import numpy as np
 
 from cpscene.formulation import Formulation
-from cpscene.geometry import rectangle_fits
 from cpscene.models.cpsat import COEFFICIENT_BUDGET, CpModel, CpSolver, model_fingerprint
-from cpscene.problem import CategorySlot, Colour, InstanceOption, Problem, RoomProblem
+from cpscene.problem import (
+    CategorySlot,
+    Colour,
+    InstanceOption,
+    Problem,
+    RoomProblem,
+    usable_instances,
+)
 from cpscene.scene import Placement, RoomScene, Scene
 from cpscene.verify import colour_distance, max_colour_distance
 
@@ -103,18 +109,6 @@ def segment_breakpoints(fv: Any, max_segments: int) -> list[int]:
         if ok:
             return pts
         tol *= 1.5
-
-
-def usable_instances(room: RoomProblem, slot: CategorySlot) -> list[InstanceOption]:
-    """The slot's candidates that fit the room polygon and have a finish for every class
-    (the only ones the model offers; the verifier rejects the others)."""
-    poly = tuple(tuple(float(c) for c in pt) for pt in room.polygon)
-    return [i for i in slot.instances if all(room.finishes.get(k) for k in i.classes) and _fits(poly, i.width, i.depth)]
-
-
-@functools.lru_cache(maxsize=65536)
-def _fits(polygon: tuple[tuple[float, ...], ...], width: float, depth: float) -> bool:
-    return rectangle_fits(polygon, width, depth)
 
 
 @functools.lru_cache(maxsize=64)
