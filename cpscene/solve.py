@@ -32,7 +32,7 @@ from typing import Any, Literal
 from cpscene.errors import InfeasibleError, InputError
 from cpscene.formulation import Formulation
 from cpscene.log import logger
-from cpscene.problem import Problem, RoomProblem
+from cpscene.problem import Problem, RoomProblem, usable_instances
 from cpscene.scene import Scene
 from cpscene.verify import Evaluation, evaluate
 
@@ -215,8 +215,6 @@ def versions() -> dict[str, str]:
 # ------------------------------------------------------------------ infeasibility
 def explain_room(room: RoomProblem) -> list[str]:
     """Reasons the room has no answer that are visible before search (empty when none found)."""
-    from cpscene.models.instances import usable_instances
-
     out: list[str] = []
     rid = room.room_id
     need = 0.0
