@@ -369,15 +369,19 @@ def _run(
     done = threading.Event()
     if stop_event is not None:
         stop_when_set(solver, stop_event, done)
-    code = solver.solve(model, cb)
-    done.set()
-    wall = time.perf_counter() - t0
-    st = status_name(code)
-    if st in ("OPTIMAL", "FEASIBLE"):
-        q.put((solver.objective_value, solver.best_objective_bound, solver.wall_time,
-               [int(solver.value(v)) for v in variables]))
-    q.put(None)
-    consumer.join()
+    try:
+        code = solver.solve(model, cb)
+        wall = time.perf_counter() - t0
+        st = status_name(code)
+        if st in ("OPTIMAL", "FEASIBLE"):
+            q.put((solver.objective_value, solver.best_objective_bound, solver.wall_time,
+                   [int(solver.value(v)) for v in variables]))
+    finally:
+        # also on an exception (or Ctrl-C) out of solve: end the stop watcher and the consumer
+        # instead of leaving them polling / blocked for the rest of the process
+        done.set()
+        q.put(None)
+        consumer.join()
     has = st in ("OPTIMAL", "FEASIBLE")
     return _Outcome(
         status=st,
