@@ -492,6 +492,16 @@ def _solve_by_rooms(
         except Exception:  # noqa: BLE001 - a user callback must not kill the solve
             logger.exception("on_incumbent callback failed")
 
+    def attempt(i: int, sub_params: SolveParams, budget: float, cb: Callable[[Incumbent], None] | None,
+                hint_scene: Scene | None = None) -> Result:
+        """Room i's solve; a failure is that room's ``unknown`` (logged), so the other rooms'
+        answers and bounds are kept."""
+        try:
+            return _solve_whole(subs[i], sub_params, budget, cb, stop_event, hint_scene=hint_scene)
+        except Exception as exc:  # noqa: BLE001 - one room's failure must not lose the others
+            logger.exception("room %s: solving failed", problem.rooms[i].room_id)
+            return Result(status="unknown", explanation=(f"solving failed: {type(exc).__name__}: {exc}",))
+
     emit()
     # time is shared in proportion to a room's model size (its candidate instances), and what a
     # room leaves unused goes to the rooms after it
@@ -499,7 +509,6 @@ def _solve_by_rooms(
     order = sorted(range(n), key=lambda k: (weight[k], k))  # small rooms first: leftovers go to big ones
     results: list[Result] = [Result(status="unknown")] * n
     for pos, i in enumerate(order):
-        sub = subs[i]
         share = weight[i] / sum(weight[k] for k in order[pos:])
         budget = max((tl - (time.perf_counter() - t0)) * share, 0.05)
         sub_params = params
@@ -515,7 +524,7 @@ def _solve_by_rooms(
         if stop_event is not None and stop_event.is_set():
             res = Result(status="unknown", explanation=("stopped before this room was solved",))
         else:
-            res = _solve_whole(sub, sub_params, budget, room_incumbent if on_incumbent else None, stop_event)
+            res = attempt(i, sub_params, budget, room_incumbent if on_incumbent else None)
         results[i] = res
         with lock:
             offer(i, res.scene, res.g_exact)
@@ -540,8 +549,7 @@ def _solve_by_rooms(
                 offer(i, inc.scene, inc.g_exact)
                 emit()
 
-        res = _solve_whole(subs[i], params, budget, room_incumbent2 if on_incumbent else None, stop_event,
-                           hint_scene=Scene((current[i],)))
+        res = attempt(i, params, budget, room_incumbent2 if on_incumbent else None, hint_scene=Scene((current[i],)))
         prev = results[i]
         with lock:
             offer(i, res.scene, res.g_exact)
@@ -569,10 +577,12 @@ def _solve_by_rooms(
         return Result(status="infeasible", explanation=expl, time_s=total_time, deterministic_time=det_time,
                       model_fingerprint=fingerprint, discretisation_error=errors, incumbents=n_inc, **common)
     if any(c is None for c in current):
-        missing = [problem.rooms[i].room_id for i, c in enumerate(current) if c is None]
+        missing = [i for i, c in enumerate(current) if c is None]
         return Result(status="unknown", time_s=total_time, deterministic_time=det_time, incumbents=n_inc,
                       model_fingerprint=fingerprint, discretisation_error=errors,
-                      explanation=tuple(f"room {rid}: no answer found within the time limit" for rid in missing),
+                      explanation=tuple(f"room {problem.rooms[i].room_id}: "
+                                        + ("; ".join(results[i].explanation) or "no answer found within the time limit")
+                                        for i in missing),
                       **common)
     scene = Scene(tuple(current))
     ev = evaluate(problem, scene)
@@ -605,8 +615,8 @@ def _solve_by_rooms(
         scale=max((r.scale for r in results), default=0),
         model_fingerprint=fingerprint,
         incumbents=n_inc,
-        explanation=tuple(f"room {problem.rooms[i].room_id}: {r.status}" for i, r in enumerate(results)
-                          if r.status not in ("proven_optimal", "optimal_within_gap")),
+        explanation=tuple(f"room {problem.rooms[i].room_id}: {r.status}" + "".join(f"; {e}" for e in r.explanation)
+                          for i, r in enumerate(results) if r.status not in ("proven_optimal", "optimal_within_gap")),
         **common,
     )
 

@@ -246,3 +246,24 @@ def test_paper_g3_is_not_decomposed() -> None:
     problem = random_problem(1, n_rooms=2)
     paper = dataclasses.replace(problem, formulation=problem.formulation.replace(**{"g3.variant": "paper"}))
     assert not separable(paper)
+
+
+def test_a_failing_room_keeps_the_other_rooms_answers(monkeypatch: pytest.MonkeyPatch) -> None:
+    """An exception while solving one room is that room's failure: the house keeps every room's
+    greedy or CP-SAT answer, reports at most 'feasible' and names the failure."""
+    import cpscene.solve as solve_mod
+
+    p = tiny(3, rooms=3)
+    bad = p.rooms[1].room_id
+    real = solve_mod._solve_whole
+
+    def flaky(problem: Problem, *args, **kwargs):  # type: ignore[no-untyped-def]
+        if problem.rooms[0].room_id == bad and len(problem.rooms) == 1:
+            raise RuntimeError("boom")
+        return real(problem, *args, **kwargs)
+
+    monkeypatch.setattr(solve_mod, "_solve_whole", flaky)
+    res = solve_problem(p, FAST)
+    assert res.scene is not None and res.evaluation is not None and res.evaluation.feasible
+    assert res.status == "feasible"
+    assert any(bad in line and "boom" in line for line in res.explanation)
