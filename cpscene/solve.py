@@ -667,9 +667,12 @@ def _solve_whole(
             ev = evaluate(problem, sc)
             return (ev.g, sc, ev, None) if ev.feasible else None
 
-        out2 = _run(strict.model, strict.variables, strict.scale, im.lower_bound_slack, score_strict, params, tl,
+        # the time the first run left (at least a tenth of the limit: a bounded overshoot)
+        tl2 = max(tl - (time.perf_counter() - t0), 0.1 * tl)
+        out2 = _run(strict.model, strict.variables, strict.scale, im.lower_bound_slack, score_strict, params, tl2,
                     on_incumbent, stop_event)
-        out = dataclasses.replace(out2, bound=out.bound, status="FEASIBLE", incumbents=out.incumbents + out2.incumbents)
+        out = dataclasses.replace(out2, bound=out.bound, status="FEASIBLE", incumbents=out.incumbents + out2.incumbents,
+                                  det_time=out.det_time + out2.det_time)
     if out.best.scene is None or out.best.evaluation is None:
         return Result(status="unknown", cpsat_status=out.status, time_s=time.perf_counter() - t0,
                       deterministic_time=out.det_time, model_fingerprint=fp, incumbents=out.incumbents,
