@@ -32,7 +32,11 @@ STATUS_NAMES: dict[int, str] = {
     int(cp_model.UNKNOWN): "UNKNOWN",
 }
 
-#: every objective coefficient times the magnitude of its variable, summed, stays below this.
+#: the scale is chosen so that 8 x (an upper estimate of the reachable objective) stays below
+#: this. It bounds the reachable objective, not the naive activity sum(|coef| x max|var|): the
+#: G2 class-pair literals of one table are mutually exclusive but all count in that sum, which
+#: reaches about 2.3e9 (> 2^31) on the studio example. Single coefficients stay below ~1e7 and
+#: linear constraints' naive activities below ~1.4e8.
 COEFFICIENT_BUDGET = 2**30
 
 
@@ -83,8 +87,10 @@ def make_solver(setup: SolverSetup) -> cp_model.CpSolver:
             p.max_deterministic_time = float(setup.det_time_limit)
     if not setup.presolve:
         p.cp_model_presolve = False
-    # google/or-tools#5293 (9.15): presolve inclusion can overflow on large coefficient sums; our
-    # sums stay far below 2^31, and this switch removes the code path entirely.
+    # google/or-tools#5293 (9.15): the at-most-one/linear inclusion presolve sums activities in a
+    # 32-bit int and can certify a wrong optimum; constraint activities stay far below 2^31, but
+    # the objective's naive activity can exceed it (see COEFFICIENT_BUDGET), and this switch
+    # removes that code path entirely. Keep it until a release carries the int64 fix.
     p.presolve_inclusion_work_limit = 0
     p.log_search_progress = bool(setup.log)
     p.linearization_level = int(setup.linearization_level)
