@@ -21,7 +21,6 @@ import multiprocessing as mp
 import os
 import platform
 import sys
-import tempfile
 import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -30,6 +29,8 @@ from typing import Any
 
 from cpscene.errors import InputError
 from cpscene.house import House, load_house
+from cpscene.io import atomic_path
+from cpscene.io import atomic_write_text as io_atomic_write_text
 from cpscene.log import logger
 from cpscene.problem import ListProblem, Problem
 
@@ -41,15 +42,15 @@ SUMMARY_COLUMNS = ("instance", "method", "status", "g_exact", "certified_lower_b
 
 # ------------------------------------------------------------------ files
 def atomic_write_text(path: Path, text: str) -> None:
+    """:func:`cpscene.io.atomic_write_text`, creating the parent folders first."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=str(path.parent))
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    io_atomic_write_text(path, text)
+
+
+def _save_figure(fig: Any, path: Path, dpi: int) -> None:
+    """``fig.savefig`` through a temporary file next to ``path`` (atomic, like every output)."""
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=dpi)
 
 
 def find_instances(paths: Iterable[str | Path]) -> list[Path]:
@@ -680,7 +681,7 @@ def write_plots(records: Sequence[RunRecord], plot_dir: Path) -> list[Path]:
     ax.legend()
     fig.tight_layout()
     p = plot_dir / "profile_g.png"
-    fig.savefig(p, dpi=110)
+    _save_figure(fig, p, 110)
     plt.close(fig)
     written.append(p)
     # 2. performance profile over time to best (time at which a method reached its final answer,
@@ -713,7 +714,7 @@ def write_plots(records: Sequence[RunRecord], plot_dir: Path) -> list[Path]:
     ax.legend()
     fig.tight_layout()
     p = plot_dir / "profile_time.png"
-    fig.savefig(p, dpi=110)
+    _save_figure(fig, p, 110)
     plt.close(fig)
     written.append(p)
     # 3. exact G relative to the best known, per method
@@ -727,7 +728,7 @@ def write_plots(records: Sequence[RunRecord], plot_dir: Path) -> list[Path]:
     ax.set_title("Exact G relative to the best known")
     fig.tight_layout()
     p = plot_dir / "g_ratio.png"
-    fig.savefig(p, dpi=110)
+    _save_figure(fig, p, 110)
     plt.close(fig)
     written.append(p)
     # 4. incumbent G (solid) and certified bound (dashed) over time, one panel per instance
@@ -762,7 +763,7 @@ def write_plots(records: Sequence[RunRecord], plot_dir: Path) -> list[Path]:
         fig.suptitle("Incumbent exact G (solid) and certified lower bound (dashed) over time; grey: best known")
         fig.tight_layout()
         p = plot_dir / f"gap_over_time_{page // per_page + 1}.png"
-        fig.savefig(p, dpi=90)
+        _save_figure(fig, p, 90)
         plt.close(fig)
         written.append(p)
     return written
