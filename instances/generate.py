@@ -45,6 +45,7 @@ from shapely.geometry import Polygon, box
 from shapely.geometry.polygon import orient
 
 from cpscene.house import House, house_to_json_dict, parse_house
+from cpscene.io import atomic_write_text
 
 BASE_SEED = 2026
 GRID = 0.05
@@ -458,9 +459,7 @@ def generate_family(fam: Family, out_dir: Path, family_index: int, base: int = B
         path = out_dir / f"{plan.name}.json"
         house: House = parse_house(json.loads(text), source=str(path))
         assert parse_house(house_to_json_dict(house)) == house
-        tmp = path.with_suffix(".json.tmp")
-        tmp.write_text(text, encoding="utf-8")
-        tmp.replace(path)
+        atomic_write_text(path, text)
         paths.append(path)
     return paths
 
@@ -530,9 +529,7 @@ def write_readme(fam: Family, out_dir: Path, family_index: int, paths: Sequence[
         lines.append(f"| {path.name} | {len(house.rooms)} | {house.area:.1f} | {lab_text} | {req} | {house.style} |")
     text = "\n".join(lines) + "\n"
     readme = out_dir / "README.md"
-    tmp = readme.with_suffix(".md.tmp")
-    tmp.write_text(text, encoding="utf-8")
-    tmp.replace(readme)
+    atomic_write_text(readme, text)
     return readme
 
 

@@ -19,6 +19,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from cpscene.io import atomic_write_text
+
 START, END = "<!-- results:start -->", "<!-- results:end -->"
 PROVEN = ("proven_optimal", "optimal")
 
@@ -150,9 +152,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     head, rest = doc.split(START, 1)
     _, tail = rest.split(END, 1)
-    tmp = args.doc.with_suffix(".md.tmp")
-    tmp.write_text(head + text + tail, encoding="utf-8")
-    tmp.replace(args.doc)
+    atomic_write_text(args.doc, head + text + tail)
     return 0
 
 
