@@ -347,7 +347,12 @@ class Builder:
                 if enforce:
                     ct.only_enforce_if(*enforce)
         block.objective.append((1, y))
-        lo_x, hi_x = u - E, u + E
+        self._g1_errors(block, Y, u - E, u + E, w)
+
+    def _g1_errors(self, block: RoomBlock, Y: Any, lo_x: Any, hi_x: Any, w: float) -> None:
+        """G1's worst-case error and lower-bound slack: the surrogate ``Y`` (objective units) at
+        each grid point against ``w * dev^2`` for every exact deviation in ``[lo_x, hi_x]``
+        (coarse units)."""
         minsq = np.where((lo_x <= 0) & (hi_x >= 0), 0.0, np.minimum(lo_x * lo_x, hi_x * hi_x))
         maxsq = np.maximum(lo_x * lo_x, hi_x * hi_x)
         over = Y / self.S - w * minsq
@@ -394,13 +399,7 @@ class Builder:
                 ct.only_enforce_if(*enforce)
         block.objective.append((1, y))
         E = err_f  # fine units
-        lo_x, hi_x = (grid - E) / K, (grid + E) / K  # coarse units
-        minsq = np.where((lo_x <= 0) & (hi_x >= 0), 0.0, np.minimum(lo_x * lo_x, hi_x * hi_x))
-        maxsq = np.maximum(lo_x * lo_x, hi_x * hi_x)
-        over = Y / self.S - w * minsq
-        under = w * maxsq - Y / self.S
-        block.errors["G1"] = float(np.maximum(np.abs(over), np.abs(under)).max()) * (1 + 1e-9) + 1e-12
-        block.over["G1"] = max(0.0, float(over.max())) * (1 + 1e-9) + 1e-12
+        self._g1_errors(block, Y, (grid - E) / K, (grid + E) / K, w)  # coarse units
 
     # ----------------------------------------------------------------- G2
     def _g2(self, block: RoomBlock) -> None:
