@@ -186,9 +186,14 @@ def upper_bounds(room: RoomProblem, form: Formulation, n_rooms: int) -> float:
     return g1 + g2
 
 
-def choose_scale(rooms: Sequence[RoomProblem], form: Formulation, n_rooms: int) -> int:
-    total = sum(upper_bounds(r, form, n_rooms) for r in rooms) + form.weights.mu3 + 1e-9
+def scale_for(total: float) -> int:
+    """Objective units per 1.0 for an objective estimated at most ``total``: DEFAULT_SCALE,
+    lowered so that 8 x total x scale stays within COEFFICIENT_BUDGET, and at least 1000."""
     return int(max(1000, min(DEFAULT_SCALE, COEFFICIENT_BUDGET // (8 * total))))
+
+
+def choose_scale(rooms: Sequence[RoomProblem], form: Formulation, n_rooms: int) -> int:
+    return scale_for(sum(upper_bounds(r, form, n_rooms) for r in rooms) + form.weights.mu3 + 1e-9)
 
 
 class Builder:

@@ -20,8 +20,8 @@ from typing import Any
 from cpscene.errors import InputError
 from cpscene.formulation import Formulation
 from cpscene.lists import evaluate_lists, label_pairs, pair_distance, repeated_rooms
-from cpscene.models.cpsat import COEFFICIENT_BUDGET, CpModel, CpSolver, model_fingerprint
-from cpscene.models.instances import DEFAULT_SCALE, Builder, RoomBlock, upper_bounds
+from cpscene.models.cpsat import CpModel, CpSolver, model_fingerprint
+from cpscene.models.instances import Builder, RoomBlock, scale_for, upper_bounds
 from cpscene.problem import ListOption, ListProblem, Problem, RoomProblem
 from cpscene.scene import Scene
 
@@ -154,7 +154,7 @@ def build_joint_model(jp: JointProblem) -> JointModel:
     hmax = sum(max(u, default=0.0) for u in unit) + sum(max(max(r) for r in t) for t in pair_unit.values() if t)
     total = sum(max(upper_bounds(rp, form, n) for _, rp in jr.options) for jr in jp.rooms) + form.weights.mu3
     total += hw * max(hmax, 0.0) + 1e-9
-    S = int(max(1000, min(DEFAULT_SCALE, COEFFICIENT_BUDGET // (8 * total))))
+    S = scale_for(total)
     model = CpModel()
     b = Builder(model, form, n, S)
     lits: list[list[Any]] = []
