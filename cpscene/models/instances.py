@@ -703,19 +703,16 @@ class Builder:
                     m.add_hint(yv, 1 if on else 0)
 
 
-@dataclass
-class InstanceModel:
-    problem: Problem
+class CertifiedModel:
+    """What the instance and the joint model share: the error tables' totals, the variables a
+    solution callback copies and the fingerprint."""
+
     model: CpModel
     builder: Builder
-    blocks: list[RoomBlock]
-    #: integer objective units per 1.0 of G.
-    scale: int
-    #: worst-case absolute discretisation error per term, in G units (weighted).
+    #: worst-case absolute discretisation error per term (weighted, objective units / scale).
     errors: dict[str, float]
     #: worst-case excess of the surrogate over the exact term (what the lower bound subtracts).
     over: dict[str, float]
-    strict_ceiling: bool = False
 
     @property
     def total_error(self) -> float:
@@ -730,6 +727,24 @@ class InstanceModel:
         """The variables a solution callback copies (decode reads only these)."""
         return self.builder.tracked
 
+    def fingerprint(self) -> str:
+        return model_fingerprint(self.model)
+
+
+@dataclass
+class InstanceModel(CertifiedModel):
+    problem: Problem
+    model: CpModel
+    builder: Builder
+    blocks: list[RoomBlock]
+    #: integer objective units per 1.0 of G.
+    scale: int
+    #: worst-case absolute discretisation error per term, in G units (weighted).
+    errors: dict[str, float]
+    #: worst-case excess of the surrogate over the exact term (what the lower bound subtracts).
+    over: dict[str, float]
+    strict_ceiling: bool = False
+
     def decode_values(self, values: Sequence[int]) -> Scene:
         return Scene(tuple(self.builder.decode_block(b, values) for b in self.blocks))
 
@@ -739,9 +754,6 @@ class InstanceModel:
     def add_hint(self, scene: Scene) -> None:
         for b in self.blocks:
             self.builder.hint_block(b, scene.room(b.room.room_id))
-
-    def fingerprint(self) -> str:
-        return model_fingerprint(self.model)
 
 
 def build_instance_model(problem: Problem, *, strict_ceiling: bool = False, scale: int | None = None) -> InstanceModel:
@@ -770,5 +782,5 @@ def build_instance_model(problem: Problem, *, strict_ceiling: bool = False, scal
     return InstanceModel(problem, model, b, blocks, S, errors, over, strict_ceiling)
 
 
-__all__ = ["Builder", "InstanceModel", "RoomBlock", "SlotVars", "build_instance_model", "interchangeable_groups",
+__all__ = ["Builder", "CertifiedModel", "InstanceModel", "RoomBlock", "SlotVars", "build_instance_model", "interchangeable_groups",
            "usable_instances"]

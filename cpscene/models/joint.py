@@ -20,8 +20,8 @@ from typing import Any
 from cpscene.errors import InputError
 from cpscene.formulation import Formulation
 from cpscene.lists import evaluate_lists, label_pairs, pair_distance, repeated_rooms
-from cpscene.models.cpsat import CpModel, CpSolver, model_fingerprint
-from cpscene.models.instances import Builder, RoomBlock, scale_for, upper_bounds
+from cpscene.models.cpsat import CpModel, CpSolver
+from cpscene.models.instances import Builder, CertifiedModel, RoomBlock, scale_for, upper_bounds
 from cpscene.problem import ListOption, ListProblem, Problem, RoomProblem
 from cpscene.scene import Scene
 
@@ -69,7 +69,7 @@ def joint_problem_from_options(
 
 
 @dataclass
-class JointModel:
+class JointModel(CertifiedModel):
     problem: JointProblem
     model: CpModel
     builder: Builder
@@ -79,18 +79,6 @@ class JointModel:
     scale: int
     errors: dict[str, float]
     over: dict[str, float]
-
-    @property
-    def total_error(self) -> float:
-        return float(sum(self.errors.values()))
-
-    @property
-    def lower_bound_slack(self) -> float:
-        return float(sum(self.over.values()))
-
-    @property
-    def variables(self) -> list[Any]:
-        return self.builder.tracked
 
     def decode_values(self, values: Sequence[int]) -> tuple[dict[str, str], Scene]:
         b = self.builder
@@ -116,9 +104,6 @@ class JointModel:
                 on = choice.get(jr.room_id) == o.id
                 self.model.add_hint(lit, 1 if on else 0)
                 self.builder.hint_block(blk, scene.room(jr.room_id) if on else None)
-
-    def fingerprint(self) -> str:
-        return model_fingerprint(self.model)
 
 
 def h_coefficients(lp: ListProblem) -> tuple[list[list[float]], dict[tuple[int, int], list[list[float]]]]:
