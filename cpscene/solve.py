@@ -678,17 +678,25 @@ def _solve_whole(
                       deterministic_time=out.det_time, model_fingerprint=fp, incumbents=out.incumbents,
                       discretisation_error=_errors(im.errors, im.over), scale=im.scale,
                       explanation=(f"no answer found within the time limit ({out.status})",), **common)
+    return _certified_result(out, out.best.evaluation.g, im, fp, t0, params, common)
+
+
+def _certified_result(out: _Outcome, value: float, model: Any, fp: str, t0: float, params: SolveParams,
+                      common: Mapping[str, Any], **extra: Any) -> Result:
+    """The Result of a run with a verified answer; ``value`` is the exact objective the
+    certificate bounds (G, or J in joint mode), ``model`` the InstanceModel or JointModel."""
     ev = out.best.evaluation
-    lb = (out.bound if out.bound is not None else -math.inf) - im.lower_bound_slack
-    lb = min(lb, ev.g)  # a valid lower bound never exceeds a feasible value (guards float noise)
-    gap = ev.g - lb
+    assert ev is not None and out.best.scene is not None
+    lb = (out.bound if out.bound is not None else -math.inf) - model.lower_bound_slack
+    lb = min(lb, value)  # a valid lower bound never exceeds a feasible value (guards float noise)
+    gap = value - lb
     return Result(
-        status=_status(out.status, out.objective, out.bound, im.scale, ev.g, lb, params),
+        status=_status(out.status, out.objective, out.bound, model.scale, value, lb, params),
         g_exact=ev.g,
         terms=dict(ev.terms),
         certified_lower_bound=lb,
         gap_abs=gap,
-        gap_rel=gap / max(1.0, abs(ev.g)),
+        gap_rel=gap / max(1.0, abs(value)),
         time_s=time.perf_counter() - t0,
         deterministic_time=out.det_time,
         scene=out.best.scene,
@@ -696,11 +704,12 @@ def _solve_whole(
         cpsat_status=out.status,
         cpsat_objective=out.objective,
         cpsat_bound=out.bound,
-        discretisation_error=_errors(im.errors, im.over),
-        scale=im.scale,
+        discretisation_error=_errors(model.errors, model.over),
+        scale=model.scale,
         model_fingerprint=fp,
         incumbents=out.incumbents,
         **common,
+        **extra,
     )
 
 
@@ -787,33 +796,11 @@ def solve_joint(
                       model_fingerprint=fp, incumbents=out.incumbents,
                       explanation=(f"no verified answer within the time limit ({out.status})",), **common)
     choice, h, prob = out.best.extra
-    ev = out.best.evaluation
     j = out.best.exact
-    lb = min((out.bound if out.bound is not None else -math.inf) - jm.lower_bound_slack, j)
-    gap = j - lb
-    return Result(
-        status=_status(out.status, out.objective, out.bound, jm.scale, j, lb, params),
-        g_exact=ev.g,
-        objective_exact=j,
-        terms=dict(ev.terms),
-        certified_lower_bound=lb,
-        gap_abs=gap,
-        gap_rel=gap / max(1.0, abs(j)),
-        time_s=time.perf_counter() - t0,
-        deterministic_time=out.det_time,
-        scene=out.best.scene,
-        evaluation=ev,
-        cpsat_status=out.status,
-        cpsat_objective=out.objective,
-        cpsat_bound=out.bound,
-        discretisation_error=_errors(jm.errors, jm.over),
-        scale=jm.scale,
-        model_fingerprint=fp,
-        incumbents=out.incumbents,
+    return _certified_result(
+        out, j, jm, fp, t0, params, common, objective_exact=j, problem=prob,
         lists={"H1": h["H1"], "H2": h["H2"], "H": h["H"], "choice": dict(choice),
                "h_weight": jp.formulation.joint.h_weight, "status": "joint"},
-        problem=prob,
-        **common,
     )
 
 
