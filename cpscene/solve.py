@@ -40,7 +40,9 @@ Mode = Literal["sequential", "joint", "instances", "lists"]
 STATUSES = ("proven_optimal", "optimal_within_gap", "feasible", "infeasible", "unknown")
 GAP_FORMULA = (
     "gap_abs = g_exact - certified_lower_bound; gap_rel = gap_abs / max(1, |g_exact|); "
-    "certified_lower_bound = cpsat_bound - discretisation_error.lower_bound_slack"
+    "certified_lower_bound = cpsat_bound - discretisation_error.lower_bound_slack "
+    "(per-room decomposition: the sum of the rooms' certified bounds); "
+    "proven_optimal needs gap_abs <= tolerance"
 )
 
 
@@ -158,6 +160,9 @@ class Result:
     objective_exact: float | None = None
     explanation: tuple[str, ...] = ()
     problem: Problem | None = None
+    #: the certified gap a proof must reach: ``abs_gap + rel_gap * max(1, |value|)`` for one
+    #: model; under the per-room decomposition the sum of the rooms' tolerances.
+    tolerance: float | None = None
 
     @property
     def feasible(self) -> bool:
@@ -177,6 +182,7 @@ class Result:
             "gap_abs": self.gap_abs,
             "gap_rel": self.gap_rel,
             "gap_formula": GAP_FORMULA,
+            "tolerance": self.tolerance,
             "time_s": self.time_s,
             "deterministic_time": self.deterministic_time,
             "scene": self.scene.to_json_dict() if self.scene is not None else None,
@@ -588,7 +594,8 @@ def _solve_by_rooms(
     ev = evaluate(problem, scene)
     lb = min(sum(bounds), ev.g)
     gap = ev.g - lb
-    tol = params.abs_gap + params.rel_gap * max(1.0, abs(ev.g))
+    # every room is certified against its own tolerance, so the house's is their sum
+    tol = sum(r.tolerance if r.tolerance is not None else params.abs_gap + params.rel_gap for r in results)
     if all(r.status == "proven_optimal" for r in results) and gap <= tol:
         status = "proven_optimal"
     elif all(r.status in ("proven_optimal", "optimal_within_gap") for r in results) and gap <= tol:
@@ -599,6 +606,7 @@ def _solve_by_rooms(
     bnds = [r.cpsat_bound for r in results]
     return Result(
         status=status,
+        tolerance=tol,
         g_exact=ev.g,
         terms=dict(ev.terms),
         certified_lower_bound=lb,
@@ -691,6 +699,7 @@ def _certified_result(out: _Outcome, value: float, model: Any, fp: str, t0: floa
     lb = min(lb, value)  # a valid lower bound never exceeds a feasible value (guards float noise)
     gap = value - lb
     return Result(
+        tolerance=params.abs_gap + params.rel_gap * max(1.0, abs(value)),
         status=_status(out.status, out.objective, out.bound, model.scale, value, lb, params),
         g_exact=ev.g,
         terms=dict(ev.terms),
