@@ -333,7 +333,13 @@ def _run(
     on_incumbent: Callable[[Incumbent], None] | None,
     stop_event: threading.Event | None,
 ) -> _Outcome:
-    from cpscene.models.cpsat import QueueCallback, make_solver, status_name, stop_when_set
+    from cpscene.models.cpsat import (
+        QueueCallback,
+        make_solver,
+        solve_interruptibly,
+        status_name,
+        stop_when_set,
+    )
 
     solver = make_solver(_setup(params, time_limit))
     q: queue.Queue[Any] = queue.Queue()
@@ -376,7 +382,11 @@ def _run(
     if stop_event is not None:
         stop_when_set(solver, stop_event, done)
     try:
-        code = solver.solve(model, cb)
+        code, interrupted = solve_interruptibly(solver, model, cb)
+        if interrupted:
+            logger.info("interrupted: the search stops with its best answer so far")
+            if stop_event is not None:  # tells a caller with more searches to run (rooms) to stop
+                stop_event.set()
         wall = time.perf_counter() - t0
         st = status_name(code)
         if st in ("OPTIMAL", "FEASIBLE"):
@@ -459,6 +469,8 @@ def _solve_by_rooms(
 ) -> Result:
     t0 = time.perf_counter()
     n = len(problem.rooms)
+    # set by a stop request or by Ctrl-C in any room's search (_run): the rooms after it are skipped
+    stop = stop_event if stop_event is not None else threading.Event()
     common: dict[str, Any] = {"seed": params.seed, "workers": 1 if params.deterministic else params.workers,
                               "deterministic": params.deterministic, "mode": "instances", "problem": problem}
     reasons = explain_problem(problem)
@@ -503,7 +515,10 @@ def _solve_by_rooms(
         """Room i's solve; a failure is that room's ``unknown`` (logged), so the other rooms'
         answers and bounds are kept."""
         try:
-            return _solve_whole(subs[i], sub_params, budget, cb, stop_event, hint_scene=hint_scene)
+            return _solve_whole(subs[i], sub_params, budget, cb, stop, hint_scene=hint_scene)
+        except KeyboardInterrupt:  # Ctrl-C outside CP-SAT (building the room's model): stop here
+            stop.set()
+            return Result(status="unknown", explanation=("interrupted",))
         except Exception as exc:  # noqa: BLE001 - one room's failure must not lose the others
             logger.exception("room %s: solving failed", problem.rooms[i].room_id)
             return Result(status="unknown", explanation=(f"solving failed: {type(exc).__name__}: {exc}",))
@@ -527,7 +542,7 @@ def _solve_by_rooms(
                 offer(i, inc.scene, inc.g_exact)
                 emit()
 
-        if stop_event is not None and stop_event.is_set():
+        if stop.is_set():
             res = Result(status="unknown", explanation=("stopped before this room was solved",))
         else:
             res = attempt(i, sub_params, budget, room_incumbent if on_incumbent else None)
@@ -546,7 +561,7 @@ def _solve_by_rooms(
     )
     for pos, i in enumerate(open_rooms):
         left = tl - (time.perf_counter() - t0)
-        if left < 0.5 or params.deterministic or (stop_event is not None and stop_event.is_set()):
+        if left < 0.5 or params.deterministic or stop.is_set():
             break
         budget = left / (len(open_rooms) - pos)
 

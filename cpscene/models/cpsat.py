@@ -93,6 +93,9 @@ def make_solver(setup: SolverSetup) -> cp_model.CpSolver:
     # removes that code path entirely. Keep it until a release carries the int64 fix.
     p.presolve_inclusion_work_limit = 0
     p.log_search_progress = bool(setup.log)
+    # Ctrl-C is handled in Python by solve_interruptibly (CP-SAT's own handler would swallow it:
+    # a decomposed solve would stop one room's search and carry on with the next rooms)
+    p.catch_sigint_signal = False
     p.linearization_level = int(setup.linearization_level)
     return solver
 
@@ -130,6 +133,38 @@ def stop_when_set(solver: cp_model.CpSolver, event: threading.Event, done: threa
     return t
 
 
+def solve_interruptibly(solver: cp_model.CpSolver, model: cp_model.CpModel,
+                        callback: cp_model.CpSolverSolutionCallback | None = None) -> tuple[Any, bool]:
+    """``solver.solve(model, callback)`` in a helper thread while this thread waits; a
+    KeyboardInterrupt (Ctrl-C) during the wait stops the search instead of propagating.
+    Returns (status code, whether it was interrupted). An exception of ``solve`` is re-raised."""
+    out: dict[str, Any] = {}
+    finished = threading.Event()
+
+    def work() -> None:
+        try:
+            out["code"] = solver.solve(model, callback)
+        except BaseException as exc:  # noqa: BLE001 - handed to the waiting thread
+            out["exc"] = exc
+        finally:
+            finished.set()
+
+    threading.Thread(target=work, name="cpscene-cpsat", daemon=True).start()
+    interrupted = False
+    while True:
+        try:
+            if finished.wait(0.05 if interrupted else 1.0):
+                break
+            if interrupted:  # stop_search before the search started is lost: repeat it
+                solver.stop_search()
+        except KeyboardInterrupt:
+            interrupted = True
+            solver.stop_search()
+    if "exc" in out:
+        raise out["exc"]
+    return out["code"], interrupted
+
+
 def status_name(code: Any) -> str:
     return STATUS_NAMES.get(int(code), "UNKNOWN")
 
@@ -146,6 +181,7 @@ __all__ = [
     "make_solver",
     "model_fingerprint",
     "ortools_version",
+    "solve_interruptibly",
     "status_name",
     "stop_when_set",
 ]
