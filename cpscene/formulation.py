@@ -268,27 +268,48 @@ def _check_ranges(obj: Any, where: str) -> None:
 FORMULATIONS_DIR = Path(__file__).resolve().parent.parent / "formulations"
 
 
+def formulation_dirs() -> list[Path]:
+    """Where named formulations are looked up: the checkout's ``formulations/`` and the installed
+    data package ``cpscene.formulations`` (the same files, installed by ``pip install .``)."""
+    dirs = [FORMULATIONS_DIR] if FORMULATIONS_DIR.is_dir() else []
+    try:
+        from importlib import resources
+
+        installed = Path(str(resources.files("cpscene.formulations")))
+    except (ModuleNotFoundError, TypeError):
+        installed = None
+    if installed is not None and installed.is_dir() and installed.resolve() not in [d.resolve() for d in dirs]:
+        dirs.append(installed)
+    return dirs
+
+
+def known_formulations() -> list[str]:
+    return sorted({q.stem for d in formulation_dirs() for q in d.glob("*.toml")})
+
+
 def load_formulation(name_or_path: str | Path | None = None) -> Formulation:
     """Load a formulation by file path or by name of a file in ``formulations/``.
 
-    ``None`` gives the default (``formulations/cpscene.toml`` if present, else the defaults).
+    ``None`` gives the default (``formulations/cpscene.toml``, else the built-in defaults, which
+    are the same values).
     """
     if name_or_path is None:
         name_or_path = "cpscene"
     p = Path(name_or_path)
     if p.suffix == ".toml" and p.exists():
         return Formulation.from_toml(p)
-    for base in (FORMULATIONS_DIR, Path(__file__).resolve().parent / "resources" / "formulations"):
+    for base in formulation_dirs():
         cand = base / f"{name_or_path}.toml"
         if cand.exists():
             return Formulation.from_toml(cand)
     if str(name_or_path) == "cpscene":
         return Formulation()
-    known = sorted(q.stem for q in FORMULATIONS_DIR.glob("*.toml")) if FORMULATIONS_DIR.exists() else []
+    known = known_formulations()
     raise InputError(f"unknown formulation {str(name_or_path)!r}; known: {', '.join(known) or '(none)'}")
 
 
 __all__ = [
+    "FORMULATIONS_DIR",
     "Formulation",
     "G1Params",
     "G2Params",
@@ -297,5 +318,7 @@ __all__ = [
     "JointParams",
     "ListParams",
     "Weights",
+    "formulation_dirs",
+    "known_formulations",
     "load_formulation",
 ]
