@@ -577,7 +577,10 @@ def _solve_by_rooms(
             if res.certified_lower_bound is not None:
                 bounds[i] = max(bounds[i], res.certified_lower_bound)
             emit()
-        merged_status = res.status if res.status in ("proven_optimal", "optimal_within_gap") else prev.status
+        # the better of the two passes' statuses (a first pass stopped without an answer is 'unknown',
+        # a warm-started second pass that finds one is 'feasible')
+        rank = ("proven_optimal", "optimal_within_gap", "feasible", "unknown")
+        merged_status = min(res.status, prev.status, key=lambda st: rank.index(st) if st in rank else len(rank))
         results[i] = dataclasses.replace(
             res, status=merged_status, incumbents=prev.incumbents + res.incumbents,
             deterministic_time=prev.deterministic_time + res.deterministic_time,

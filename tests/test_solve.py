@@ -295,3 +295,26 @@ def test_ctrl_c_in_a_decomposed_solve_stops_every_room_and_keeps_the_answers(mon
     assert res.scene is not None and res.evaluation is not None and res.evaluation.feasible
     assert res.status == "feasible"
     assert any("interrupted" in e or "stopped before this room was solved" in e for e in res.explanation)
+
+
+def test_second_pass_status_replaces_an_unknown_first_pass(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A room whose first pass ends without an answer ('unknown') and whose warm-started second
+    pass finds one is reported by the second pass's status, not as 'unknown'."""
+    import cpscene.solve as solve_mod
+
+    p = tiny(3, rooms=2)
+    real = solve_mod._solve_whole
+    seen: set[str] = set()
+
+    def first_pass_finds_nothing(problem: Problem, *args, **kwargs):  # type: ignore[no-untyped-def]
+        rid = problem.rooms[0].room_id
+        if rid not in seen:
+            seen.add(rid)
+            return Result(status="unknown", explanation=("no answer found within the time limit (UNKNOWN)",))
+        return real(problem, *args, **kwargs)
+
+    monkeypatch.setattr(solve_mod, "_solve_whole", first_pass_finds_nothing)
+    # zero gap limits: the discretisation slack keeps the second pass at 'feasible'
+    res = solve_problem(p, SolveParams(mode="instances", workers=1, time_limit_s=10, rel_gap=0.0, abs_gap=0.0))
+    assert res.scene is not None and res.status == "feasible"
+    assert res.explanation and all(e.endswith(": feasible") for e in res.explanation)
