@@ -268,13 +268,15 @@ def test_fake_result_is_a_real_result() -> None:
 
 def test_ctrl_c_before_an_answer_writes_nothing(house: Path, tmp_path: Path, monkeypatch,  # type: ignore[no-untyped-def]
                                                capsys) -> None:
-    import _thread
+    import signal
     import threading
 
     import cpscene.solve
 
     def slow(house: object, *a: object, **kw: object) -> object:
-        threading.Timer(0.2, _thread.interrupt_main).start()  # the user presses Ctrl-C
+        # the user presses Ctrl-C: a real SIGINT (interrupt_main does not wake the wait below,
+        # so the test sat out all 20 s)
+        threading.Timer(0.2, os.kill, (os.getpid(), signal.SIGINT)).start()
         threading.Event().wait(20)
         raise AssertionError("not interrupted")
 
