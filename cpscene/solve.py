@@ -369,7 +369,7 @@ def _run(
                 else:
                     improved = False
             if improved and on_incumbent is not None:
-                lb = bound / scale - total_error
+                lb = min(bound / scale - total_error, exact)  # as in the Result: never above a feasible value
                 gap = exact - lb
                 try:
                     on_incumbent(Incumbent(exact, lb, gap, gap / max(1.0, abs(exact)), time.perf_counter() - t0, scene))
