@@ -415,6 +415,7 @@ class Builder:
             block.errors["G2"] = block.over["G2"] = 0.0
             return
         enc = form.g2.encoding
+        tables = 0
         by_cat = {sv.slot.category: sv for sv in block.slots}
         for gp in room.group_pairs:
             sa, sb = by_cat.get(gp.cat_a), by_cat.get(gp.cat_b)
@@ -437,6 +438,7 @@ class Builder:
                     if c > 0:
                         cost[fa, fb] = c
                 total_err += worst / self.S
+                tables += 1
                 if not cost:
                     continue
                 name = f"{room.room_id},{gp.cat_a},{gp.cat_b},{ka},{kb}"
@@ -448,7 +450,8 @@ class Builder:
                 else:
                     self._g2_classes(block, name, ya, yb, cost, transport=enc == "transport")
         block.errors["G2"] = total_err * (1 + 1e-9)
-        block.over["G2"] = 1e-9 * len(room.group_pairs) / self.S
+        # a cost is floor(exact + 1e-9): at most 1e-9 units above the exact cost, once per table
+        block.over["G2"] = 1e-9 * tables / self.S
 
     def _g2_classes(self, block: RoomBlock, name: str, ya: dict[str, Any], yb: dict[str, Any],
                     cost: dict[tuple[str, str], int], transport: bool) -> None:
