@@ -10,6 +10,7 @@ own child process (peak RSS recorded). Writes ``DIR/summary.csv``, ``DIR/summary
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from typing import Any
 
@@ -46,8 +47,9 @@ def run(args: argparse.Namespace) -> int:
     for m in methods:
         if m not in KNOWN_METHODS:
             raise InputError(f"unknown method {m!r}; known: {', '.join(KNOWN_METHODS)}", "--methods")
-    if not args.time_limit > 0:
-        raise InputError("the time limit must be positive", "--time-limit")
+    if not (math.isfinite(args.time_limit) and args.time_limit > 0):
+        raise InputError(f"the time limit must be a positive number of seconds, got {args.time_limit:g}",
+                         "--time-limit")
     if args.workers < 1 or args.num_procs < 1:
         raise InputError("--workers and --num-procs must be at least 1", "--workers")
     config = BenchConfig(methods=methods, time_limit_s=float(args.time_limit), seed=int(args.seed),
