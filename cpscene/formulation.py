@@ -272,13 +272,8 @@ def formulation_dirs() -> list[Path]:
     """Where named formulations are looked up: the checkout's ``formulations/`` and the installed
     data package ``cpscene.formulations`` (the same files, installed by ``pip install .``)."""
     dirs = [FORMULATIONS_DIR] if FORMULATIONS_DIR.is_dir() else []
-    try:
-        from importlib import resources
-
-        installed = Path(str(resources.files("cpscene.formulations")))
-    except (ModuleNotFoundError, TypeError):
-        installed = None
-    if installed is not None and installed.is_dir() and installed.resolve() not in [d.resolve() for d in dirs]:
+    installed = Path(__file__).resolve().parent / "formulations"
+    if installed.is_dir() and installed not in dirs:
         dirs.append(installed)
     return dirs
 
