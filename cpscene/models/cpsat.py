@@ -35,8 +35,8 @@ STATUS_NAMES: dict[int, str] = {
 #: the scale is chosen so that 8 x (an upper estimate of the reachable objective) stays below
 #: this. It bounds the reachable objective, not the naive activity sum(|coef| x max|var|): the
 #: G2 class-pair literals of one table are mutually exclusive but all count in that sum, which
-#: reaches about 2.3e9 (> 2^31) on the studio example. Single coefficients stay below ~1e7 and
-#: linear constraints' naive activities below ~1.4e8.
+#: is 1.9e9 - 2.3e9 (around 2^31 = 2.15e9) on the example and l/ houses, whole-house and per-room
+#: models alike. Single coefficients stay below ~1e7, linear constraints' activities below ~1.4e8.
 COEFFICIENT_BUDGET = 2**30
 
 
