@@ -33,7 +33,7 @@ from cpscene.errors import InfeasibleError, InputError
 from cpscene.formulation import Formulation
 from cpscene.log import logger
 from cpscene.problem import Problem, RoomProblem, usable_instances
-from cpscene.scene import Scene
+from cpscene.scene import RoomScene, Scene
 from cpscene.verify import Evaluation, evaluate
 
 Mode = Literal["sequential", "joint", "instances", "lists"]
@@ -477,23 +477,34 @@ def _solve_by_rooms(
     if reasons:
         return Result(status="infeasible", explanation=tuple(reasons), time_s=time.perf_counter() - t0, **common)
     subs = [room_subproblem(problem, i) for i in range(n)]
+    # rooms whose problems are identical up to their id and position (a hotel floor's guest rooms)
+    # are solved once: the representative's answer and certificate hold for every member
+    members = _identical_rooms(subs)
+    reps = [i for i in range(n) if members[i][0] == i]
     # the current answer of every room (greedy until CP-SAT has one) and its certified bound;
     # every term is >= 0, so 0 is a valid bound for a room not solved yet
     current: list[Any] = [None] * n
     current_g = [math.inf] * n
     bounds = [0.0] * n
-    if params.hint or on_incumbent is not None:
-        for i, sub in enumerate(subs):
-            g = _greedy(sub)
-            if g is not None:
-                current[i], current_g[i] = g.rooms[0], evaluate(sub, g).g
     lock = threading.Lock()
     emitted = [math.inf]
 
     def offer(i: int, scene: Scene | None, g: float | None) -> None:
-        """Keep room i's answer if it beats the current one (its G is the room's share)."""
+        """Keep room i's answer (and its twins') if it beats the current one (its G is the
+        room's share)."""
         if scene is not None and g is not None and g < current_g[i] - 1e-15:
-            current[i], current_g[i] = scene.rooms[0], g
+            for j in members[i]:
+                current[j], current_g[j] = _renamed(scene.rooms[0], problem.rooms[j].room_id), g
+
+    def set_bound(i: int, bound: float) -> None:
+        for j in members[i]:
+            bounds[j] = max(bounds[j], bound)
+
+    if params.hint or on_incumbent is not None:
+        for i in reps:
+            g = _greedy(subs[i])
+            if g is not None:
+                offer(i, g, evaluate(subs[i], g).g)
 
     def emit() -> None:
         if on_incumbent is None or any(c is None for c in current):
@@ -527,7 +538,7 @@ def _solve_by_rooms(
     # time is shared in proportion to a room's model size (its candidate instances), and what a
     # room leaves unused goes to the rooms after it
     weight = [1.0 + sum(len(s.instances) for s in r.categories) for r in problem.rooms]
-    order = sorted(range(n), key=lambda k: (weight[k], k))  # small rooms first: leftovers go to big ones
+    order = sorted(reps, key=lambda k: (weight[k], k))  # small rooms first: leftovers go to big ones
     results: list[Result] = [Result(status="unknown")] * n
     for pos, i in enumerate(order):
         share = weight[i] / sum(weight[k] for k in order[pos:])
@@ -535,7 +546,7 @@ def _solve_by_rooms(
         sub_params = params
         if params.deterministic:
             det = params.det_time_limit if params.det_time_limit is not None else params.time_limit_s
-            sub_params = dataclasses.replace(params, det_time_limit=det * weight[i] / sum(weight))
+            sub_params = dataclasses.replace(params, det_time_limit=det * weight[i] / sum(weight[k] for k in reps))
 
         def room_incumbent(inc: Incumbent, i: int = i) -> None:
             with lock:
@@ -546,16 +557,17 @@ def _solve_by_rooms(
             res = Result(status="unknown", explanation=("stopped before this room was solved",))
         else:
             res = attempt(i, sub_params, budget, room_incumbent if on_incumbent else None)
-        results[i] = res
+        for j in members[i]:
+            results[j] = res
         with lock:
             offer(i, res.scene, res.g_exact)
             if res.certified_lower_bound is not None:
-                bounds[i] = max(0.0, res.certified_lower_bound)
+                set_bound(i, max(0.0, res.certified_lower_bound))
             emit()
     # second pass: the time the first pass left goes to the rooms still open, largest gap first,
     # warm-started from their best answer; a room's bound only ever improves
     open_rooms = sorted(
-        (i for i in range(n) if results[i].status not in ("proven_optimal", "optimal_within_gap", "infeasible")
+        (i for i in reps if results[i].status not in ("proven_optimal", "optimal_within_gap", "infeasible")
          and current[i] is not None),
         key=lambda k: -(current_g[k] - bounds[k]),
     )
@@ -575,18 +587,20 @@ def _solve_by_rooms(
         with lock:
             offer(i, res.scene, res.g_exact)
             if res.certified_lower_bound is not None:
-                bounds[i] = max(bounds[i], res.certified_lower_bound)
+                set_bound(i, res.certified_lower_bound)
             emit()
         # the better of the two passes' statuses (a first pass stopped without an answer is 'unknown',
         # a warm-started second pass that finds one is 'feasible')
         rank = ("proven_optimal", "optimal_within_gap", "feasible", "unknown")
         merged_status = min(res.status, prev.status, key=lambda st: rank.index(st) if st in rank else len(rank))
-        results[i] = dataclasses.replace(
+        merged = dataclasses.replace(
             res, status=merged_status, incumbents=prev.incumbents + res.incumbents,
             deterministic_time=prev.deterministic_time + res.deterministic_time,
         )
+        for j in members[i]:
+            results[j] = merged
     total_time = time.perf_counter() - t0
-    det_time = sum(r.deterministic_time for r in results)
+    det_time = sum(results[i].deterministic_time for i in reps)
     fp = "|".join(r.model_fingerprint for r in results)
     import hashlib
 
@@ -595,7 +609,7 @@ def _solve_by_rooms(
     for r in results:
         for k, v in r.discretisation_error.items():
             errors[k] = errors.get(k, 0.0) + v
-    n_inc = sum(r.incumbents for r in results)
+    n_inc = sum(results[i].incumbents for i in reps)
     if any(r.status == "infeasible" for r in results):
         expl = tuple(line for r in results if r.status == "infeasible" for line in r.explanation)
         return Result(status="infeasible", explanation=expl, time_s=total_time, deterministic_time=det_time,
@@ -645,6 +659,36 @@ def _solve_by_rooms(
                           for i, r in enumerate(results) if r.status not in ("proven_optimal", "optimal_within_gap")),
         **common,
     )
+
+
+def _renamed(room: RoomScene, room_id: str) -> RoomScene:
+    return room if room.room_id == room_id else dataclasses.replace(room, room_id=room_id)
+
+
+def _identical_rooms(subs: list[Problem]) -> list[list[int]]:
+    """For every room, the indices of the rooms whose single-room problems are identical up to the
+    room id and a translation of the polygon (the representative, the smallest index, first).
+    Fitting is translation-invariant and the objective does not see positions, so one answer and
+    one certificate serve them all."""
+    import json
+
+    def key(sub: Problem) -> str:
+        d = sub.to_json_dict()
+        room = d["rooms"][0]
+        room["room_id"] = ""
+        pts = room["polygon"]
+        x0 = min(p[0] for p in pts)
+        y0 = min(p[1] for p in pts)
+        room["polygon"] = [[round(x - x0, 9), round(y - y0, 9)] for x, y in pts]
+        d["name"] = ""
+        return json.dumps(d, sort_keys=True)
+
+    keys = [key(sub) for sub in subs]
+    first: dict[str, int] = {}
+    groups: dict[int, list[int]] = {}
+    for i, k in enumerate(keys):
+        groups.setdefault(first.setdefault(k, i), []).append(i)
+    return [groups[first[k]] for k in keys]
 
 
 def _solve_whole(

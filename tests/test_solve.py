@@ -318,3 +318,23 @@ def test_second_pass_status_replaces_an_unknown_first_pass(monkeypatch: pytest.M
     res = solve_problem(p, SolveParams(mode="instances", workers=1, time_limit_s=10, rel_gap=0.0, abs_gap=0.0))
     assert res.scene is not None and res.status == "feasible"
     assert res.explanation and all(e.endswith(": feasible") for e in res.explanation)
+
+
+def test_identical_rooms_are_solved_once_and_share_the_answer() -> None:
+    """Two rooms identical up to id and position (a hotel floor) get the same answer and bound."""
+    from cpscene.solve import _identical_rooms, room_subproblem
+
+    base = random_problem(7, n_rooms=1, n_categories=2, n_instances=2, n_finishes=2)
+    r0 = base.rooms[0]
+    moved = tuple((x + 10.0, y - 3.0) for x, y in r0.polygon)
+    twin = dataclasses.replace(r0, room_id="twin", polygon=moved)
+    other = random_problem(8, n_rooms=1, n_categories=2, n_instances=2, n_finishes=2).rooms[0]
+    problem = dataclasses.replace(base, rooms=(r0, twin, dataclasses.replace(other, room_id="other")))
+    groups = _identical_rooms([room_subproblem(problem, i) for i in range(3)])
+    assert groups == [[0, 1], [0, 1], [2]]
+    res = solve_problem(problem, SolveParams(mode="instances", time_limit_s=20, workers=1))
+    _, best = solve_exhaustive(problem)
+    assert res.scene is not None and res.g_exact is not None and res.certified_lower_bound is not None
+    assert res.certified_lower_bound <= best.g + 1e-12 <= res.g_exact + 2e-12
+    a, b = res.scene.rooms[0], res.scene.rooms[1]
+    assert b.room_id == "twin" and a.placements == b.placements
