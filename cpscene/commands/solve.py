@@ -210,9 +210,10 @@ def run_pipeline(
     prog = progress or Progress()
     n = len(house.rooms)
     prog.start(f"cpscene: solving {house.name} ({n} room{'s' if n != 1 else ''}, {mode}, limit {time_limit:g} s)")
-    # In the main thread on purpose: during the search CP-SAT's own SIGINT handler turns Ctrl-C
-    # into "stop and return the best answer so far" (the outputs are then written as usual);
-    # during preparation Ctrl-C raises KeyboardInterrupt (exit 130, nothing written).
+    # In the main thread on purpose: during the search (every room's, when the house is solved
+    # room by room) cpscene.models.cpsat.solve_interruptibly turns Ctrl-C into "stop and return
+    # the best answer so far" (the outputs are then written as usual); during preparation Ctrl-C
+    # raises KeyboardInterrupt (exit 130, nothing written).
     try:
         result = solve(house, style=style, formulation=form, params=params, on_incumbent=prog.incumbent)
     finally:
