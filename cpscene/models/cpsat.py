@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import hashlib
 import queue
+import signal
 import threading
 import time
 from collections.abc import Sequence
@@ -133,11 +134,23 @@ def stop_when_set(solver: cp_model.CpSolver, event: threading.Event, done: threa
     return t
 
 
+def _rearm_sigint() -> None:
+    """Re-install Python's SIGINT handler (main thread only). A CP-SAT 9.15 solve with
+    ``catch_sigint_signal`` on (its default, e.g. another module's CpSolver) leaves SIGINT at
+    SIG_DFL when it returns, so a later Ctrl-C would kill the process without a KeyboardInterrupt."""
+    if threading.current_thread() is not threading.main_thread():
+        return
+    handler = signal.getsignal(signal.SIGINT)
+    if handler is not None:  # None: a handler not installed from Python; leave it
+        signal.signal(signal.SIGINT, handler)
+
+
 def solve_interruptibly(solver: cp_model.CpSolver, model: cp_model.CpModel,
                         callback: cp_model.CpSolverSolutionCallback | None = None) -> tuple[Any, bool]:
     """``solver.solve(model, callback)`` in a helper thread while this thread waits; a
     KeyboardInterrupt (Ctrl-C) during the wait stops the search instead of propagating.
     Returns (status code, whether it was interrupted). An exception of ``solve`` is re-raised."""
+    _rearm_sigint()
     out: dict[str, Any] = {}
     finished = threading.Event()
 
