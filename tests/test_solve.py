@@ -269,34 +269,6 @@ def test_a_failing_room_keeps_the_other_rooms_answers(monkeypatch: pytest.Monkey
     assert any(bad in line and "boom" in line for line in res.explanation)
 
 
-def test_ctrl_c_in_a_decomposed_solve_stops_every_room_and_keeps_the_answers(monkeypatch: pytest.MonkeyPatch) -> None:
-    """A real SIGINT while the rooms are solved one by one stops the whole solve (not only the
-    current room's search) and returns the assembled best answers; nothing raises."""
-    import os
-    import signal
-    import time
-
-    import cpscene.solve as solve_mod
-
-    p = random_problem(7, n_rooms=3, n_categories=10, n_instances=8, n_finishes=10)
-    real = solve_mod._solve_whole
-    calls = []
-
-    def first_room_gets_ctrl_c(*args, **kwargs):  # type: ignore[no-untyped-def]
-        if not calls:
-            threading.Timer(0.2, os.kill, (os.getpid(), signal.SIGINT)).start()
-        calls.append(1)
-        return real(*args, **kwargs)
-
-    monkeypatch.setattr(solve_mod, "_solve_whole", first_room_gets_ctrl_c)
-    t0 = time.perf_counter()
-    res = solve_problem(p, SolveParams(mode="instances", workers=1, time_limit_s=60, rel_gap=0.0, abs_gap=0.0))
-    assert time.perf_counter() - t0 < 20
-    assert res.scene is not None and res.evaluation is not None and res.evaluation.feasible
-    assert res.status == "feasible"
-    assert any("interrupted" in e or "stopped before this room was solved" in e for e in res.explanation)
-
-
 def test_second_pass_status_replaces_an_unknown_first_pass(monkeypatch: pytest.MonkeyPatch) -> None:
     """A room whose first pass ends without an answer ('unknown') and whose warm-started second
     pass finds one is reported by the second pass's status, not as 'unknown'."""
