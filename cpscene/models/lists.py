@@ -76,6 +76,9 @@ def solve_lists(lp: ListProblem, time_limit: float = 10.0, workers: int = 1, see
     solver.parameters.max_time_in_seconds = float(time_limit)
     solver.parameters.num_workers = int(workers)
     solver.parameters.random_seed = int(seed)
+    # Ctrl-C is cpscene's to handle (cpsat.solve_interruptibly), not CP-SAT's: its own handler would
+    # swallow the interrupt here and leave SIGINT at the system default for the later searches
+    solver.parameters.catch_sigint_signal = False
     t0 = time.perf_counter()
     status = solver.solve(m)
     wall = time.perf_counter() - t0
