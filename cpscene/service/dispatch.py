@@ -15,6 +15,7 @@ A solve still running at ``time_limit_s + kill_grace_s`` gets SIGTERM then SIGKI
 
 from __future__ import annotations
 
+import abc
 import contextlib
 import json
 import os
@@ -51,7 +52,7 @@ class _Running:
     extra: dict[str, Any] = field(default_factory=dict)
 
 
-class Dispatcher:
+class Dispatcher(abc.ABC):
     """Base: the loop, recovery and the bookkeeping shared by both engines."""
 
     engine = "base"
@@ -127,17 +128,20 @@ class Dispatcher:
         return tl + self.config.kill_grace_s
 
     # engine hooks
+    @abc.abstractmethod
     def launch(self, run: _Running) -> None:
-        raise NotImplementedError
+        """Engine hook (local processes or Dask)."""
 
+    @abc.abstractmethod
     def reap(self, run: _Running) -> bool:
-        raise NotImplementedError
+        """Engine hook (local processes or Dask)."""
 
+    @abc.abstractmethod
     def enforce(self, run: _Running) -> None:
-        raise NotImplementedError
+        """Engine hook (local processes or Dask)."""
 
-    def shutdown(self) -> None:
-        pass
+    def shutdown(self) -> None:  # noqa: B027 - optional hook, nothing to release by default
+        return None
 
 
 class LocalDispatcher(Dispatcher):
