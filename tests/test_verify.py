@@ -467,3 +467,28 @@ def test_problem_json_rejects_non_finite_numbers() -> None:
     data["rooms"][0]["area"] = float("nan")
     with pytest.raises(InputError, match=r"\$\.rooms\[0\].*finite"):
         Problem.from_json_dict(data)
+
+
+def test_verify_command_uses_the_style_a_scene_json_records(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """A scene.json written by `cpscene solve` records its style; `cpscene verify HOUSE SCENE`
+    rebuilds the same Problem from it (the example house names no style of its own)."""
+    import json
+    from pathlib import Path
+
+    from cpscene.baselines.greedy import solve_greedy
+    from cpscene.commands.verify import load_problem_and_scene
+    from cpscene.house import load_house
+    from cpscene.prepare import build_list_problem, build_problem
+
+    house_path = Path(__file__).resolve().parent.parent / "instances" / "examples" / "two-bedroom.json"
+    house = load_house(house_path)
+    lp = build_list_problem(house)
+    problem = build_problem(house, {r.room_id: r.options[0].id for r in lp.rooms}, style="sample:coffee",
+                            list_problem=lp)
+    scene, ev = solve_greedy(problem)
+    doc = scene.to_json_dict()
+    doc["house"] = {"style": "sample:coffee"}
+    path = tmp_path / "scene.json"
+    path.write_text(json.dumps(doc), encoding="utf-8")
+    again, _ = load_problem_and_scene(str(house_path), str(path), None)
+    assert evaluate(again, scene).g == pytest.approx(ev.g, abs=1e-12)

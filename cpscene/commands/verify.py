@@ -31,6 +31,9 @@ def register(subparsers: Any) -> None:
     p.add_argument("scene", metavar="SCENE.json", help="the scene to verify")
     p.add_argument("--formulation", "-f", default=None,
                    help="formulation name or .toml path (default: the problem's own, or cpscene)")
+    p.add_argument("--style", default=None,
+                   help="style of a house file's target palettes (image, sample:NAME); default: the style "
+                        "the scene.json records, else the house's own")
     p.add_argument("--json", action="store_true", help="print the evaluation as JSON")
     p.set_defaults(func=run)
 
@@ -53,7 +56,9 @@ def is_problem_json(data: Any) -> bool:
     return isinstance(rooms, list) and bool(rooms) and all(isinstance(r, dict) and "categories" in r for r in rooms)
 
 
-def load_problem_and_scene(problem_path: str, scene_path: str, formulation: str | None) -> tuple[Any, Any]:
+def load_problem_and_scene(
+    problem_path: str, scene_path: str, formulation: str | None, style: str | None = None
+) -> tuple[Any, Any]:
     import dataclasses
 
     from cpscene.formulation import load_formulation
@@ -87,7 +92,11 @@ def load_problem_and_scene(problem_path: str, scene_path: str, formulation: str 
     from cpscene.house import load_house
 
     house = load_house(problem_path)
-    problem = build_problem_for_scene(house, scene, load_formulation(formulation), style=None)
+    if style is None:
+        # a scene.json written by `cpscene solve` records the style it was solved against
+        recorded = scene_data.get("house", {}).get("style") if isinstance(scene_data, dict) else None
+        style = recorded if isinstance(recorded, str) else None
+    problem = build_problem_for_scene(house, scene, load_formulation(formulation), style=style)
     return problem, scene
 
 
@@ -115,7 +124,7 @@ def format_evaluation(ev: Any) -> str:
 def run(args: argparse.Namespace) -> int:
     from cpscene.verify import evaluate
 
-    problem, scene = load_problem_and_scene(args.problem, args.scene, args.formulation)
+    problem, scene = load_problem_and_scene(args.problem, args.scene, args.formulation, args.style)
     ev = evaluate(problem, scene)
     if args.json:
         print(json.dumps(ev.to_json_dict(), indent=2, sort_keys=True))
