@@ -252,11 +252,17 @@ def test_e2e_bad_input_in_a_subprocess_has_no_traceback(tmp_path: Path) -> None:
     assert not (tmp_path / "out").exists()
 
 
-@pytest.mark.skipif(os.environ.get("CPSCENE_E2E_DEMO") != "1", reason="slow: set CPSCENE_E2E_DEMO=1")
 def test_e2e_demo(tmp_path: Path) -> None:
-    proc = _cli("demo", "-o", "demo", cwd=tmp_path, timeout=180)
+    """The README's run command: `cpscene demo` in a subprocess writes all four outputs with a
+    certified answer (about 10-25 s)."""
+    import json
+
+    proc = _cli("demo", "-o", "demo", "--time-limit", "20", cwd=tmp_path, timeout=240)
     assert proc.returncode == 0, proc.stderr
     assert _outputs(tmp_path / "demo") == sorted(OUTPUT_FILES)
+    doc = json.loads((tmp_path / "demo" / "scene.json").read_text(encoding="utf-8"))
+    assert doc["house"]["status"] in ("proven_optimal", "optimal_within_gap", "feasible")
+    assert doc["house"]["certified_lower_bound"] <= doc["house"]["g"]
 
 
 def test_fake_result_is_a_real_result() -> None:
