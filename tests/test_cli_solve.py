@@ -2,8 +2,8 @@
 
 Most tests run ``cpscene.cli.main`` in-process; the solver is replaced by a fake where the
 test is about the command, not the search. ``test_e2e_*`` run the real pipeline (house ->
-prepare -> CP-SAT -> exporters) in a subprocess on a one-room house; the full demo run is
-opt-in (``CPSCENE_E2E_DEMO=1``) because it takes about 40 s.
+prepare -> CP-SAT -> exporters) in a subprocess: a one-room house, and the full demo (the
+README's run command, about 10 s).
 """
 
 from __future__ import annotations
