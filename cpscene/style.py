@@ -677,8 +677,8 @@ class TemplateLibrary:
     """Style templates grouped by house, each image tagged with a room type.
 
     Formats (:func:`load_templates`): Structured3D
-    (``scene_XXXXX/2D_rendering/<room_id>/panorama/full/rgb_rawlight.png`` with the room
-    types from ``scene_XXXXX/annotation_3d.json`` ``semantics``) or the simple layout
+    (``scene_<NNNNN>/2D_rendering/<room_id>/panorama/full/rgb_rawlight.png`` with the room
+    types from ``scene_<NNNNN>/annotation_3d.json`` ``semantics``) or the simple layout
     ``<house>/<room_type>[_anything].png|jpg|...``.
     """
 
