@@ -556,7 +556,9 @@ def _solve_by_rooms(
         if stop.is_set():
             res = Result(status="unknown", explanation=("stopped before this room was solved",))
         else:
-            res = attempt(i, sub_params, budget, room_incumbent if on_incumbent else None)
+            # the greedy answer computed above is the hint (saves _solve_whole a second greedy run)
+            first_hint = Scene((current[i],)) if params.hint and current[i] is not None else None
+            res = attempt(i, sub_params, budget, room_incumbent if on_incumbent else None, first_hint)
         for j in members[i]:
             results[j] = res
         with lock:
