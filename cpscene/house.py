@@ -18,6 +18,7 @@ from __future__ import annotations
 import json
 import math
 import re
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -223,19 +224,25 @@ def _ring(points: list[tuple[float, float]], jpath: str, ctx: _Ctx) -> tuple[tup
     return tuple(dedup)
 
 
-def _xy_points(value: Any, jpath: str, ctx: _Ctx) -> list[tuple[float, float]]:
+def _points(
+    value: Any, jpath: str, ctx: _Ctx, what: str, point: Callable[[Any, str], tuple[float, float]]
+) -> list[tuple[float, float]]:
+    """A list of at least 3 points, each read by ``point(item, its_json_path)``."""
     if not isinstance(value, list):
-        raise ctx.fail(f"polygon must be a list of [x, y] points in metres, got {_type_name(value)}", jpath)
+        raise ctx.fail(f"{what}, got {_type_name(value)}", jpath)
     if len(value) < 3:
         raise ctx.fail(f"a polygon needs at least 3 points, got {len(value)}", jpath)
-    out: list[tuple[float, float]] = []
-    for i, pt in enumerate(value):
-        p = f"{jpath}[{i}]"
+    return [point(pt, f"{jpath}[{i}]") for i, pt in enumerate(value)]
+
+
+def _xy_points(value: Any, jpath: str, ctx: _Ctx) -> list[tuple[float, float]]:
+    def point(pt: Any, p: str) -> tuple[float, float]:
         if not isinstance(pt, list) or len(pt) != 2:
             raise ctx.fail(f"a point must be a list [x, y] of two numbers, got {_type_name(pt)}"
                            + (f" of length {len(pt)}" if isinstance(pt, list) else ""), p)
-        out.append((_number(pt[0], f"{p}[0]", ctx), _number(pt[1], f"{p}[1]", ctx)))
-    return out
+        return _number(pt[0], f"{p}[0]", ctx), _number(pt[1], f"{p}[1]", ctx)
+
+    return _points(value, jpath, ctx, "polygon must be a list of [x, y] points in metres", point)
 
 
 def _check_overlaps(rooms: list[Room], paths: list[str], ctx: _Ctx) -> None:
@@ -334,20 +341,15 @@ def _thor_room_type(value: Any, jpath: str, ctx: _Ctx) -> tuple[str, ...]:
 
 
 def _xz_points(value: Any, jpath: str, ctx: _Ctx) -> list[tuple[float, float]]:
-    if not isinstance(value, list):
-        raise ctx.fail(f"floorPolygon must be a list of {{x, y, z}} points, got {_type_name(value)}", jpath)
-    if len(value) < 3:
-        raise ctx.fail(f"a polygon needs at least 3 points, got {len(value)}", jpath)
-    out: list[tuple[float, float]] = []
-    for i, pt in enumerate(value):
-        p = f"{jpath}[{i}]"
+    def point(pt: Any, p: str) -> tuple[float, float]:
         if not isinstance(pt, dict):
             raise ctx.fail(f"a floorPolygon point must be an object {{x, y, z}}, got {_type_name(pt)}", p)
         for key in ("x", "z"):
             if key not in pt:
                 raise ctx.fail(f"a floorPolygon point needs {key!r}", p)
-        out.append((_number(pt["x"], f"{p}.x", ctx), _number(pt["z"], f"{p}.z", ctx)))
-    return out
+        return _number(pt["x"], f"{p}.x", ctx), _number(pt["z"], f"{p}.z", ctx)
+
+    return _points(value, jpath, ctx, "floorPolygon must be a list of {x, y, z} points", point)
 
 
 def is_thor_house(data: Any) -> bool:
