@@ -648,6 +648,29 @@ def performance_profile(ratios: Mapping[str, Sequence[float]], taus: Sequence[fl
     return out
 
 
+def _plot_profile(
+    taus: Sequence[float], prof: Mapping[str, Sequence[float]], methods: Sequence[str], path: Path, *,
+    xlabel: str, ylabel: str, title: str, log_x: bool = False,
+) -> Path:
+    """One Dolan-More performance profile (a step line per method), saved to ``path``."""
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for m in methods:
+        ax.step(taus, prof[m], where="post", label=m)
+    if log_x:
+        ax.set_xscale("log")
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.set_ylim(0, 1.02)
+    ax.legend()
+    fig.tight_layout()
+    _save_figure(fig, path, 110)
+    plt.close(fig)
+    return path
+
+
 def write_plots(records: Sequence[RunRecord], plot_dir: Path) -> list[Path]:
     import matplotlib
 
@@ -671,19 +694,11 @@ def write_plots(records: Sequence[RunRecord], plot_dir: Path) -> list[Path]:
     tmax = max([1.05, *finite]) * 1.05
     taus = [1 + (tmax - 1) * k / 400 for k in range(401)]
     prof = performance_profile(ratios, taus)
-    fig, ax = plt.subplots(figsize=(6, 4))
-    for m in methods:
-        ax.step(taus, prof[m], where="post", label=m)
-    ax.set_xlabel("tau (exact G / best known G)")
-    ax.set_ylabel("share of instances with ratio <= tau")
-    ax.set_title(f"Performance profile over exact G ({len(instances)} instances)")
-    ax.set_ylim(0, 1.02)
-    ax.legend()
-    fig.tight_layout()
-    p = plot_dir / "profile_g.png"
-    _save_figure(fig, p, 110)
-    plt.close(fig)
-    written.append(p)
+    written.append(_plot_profile(
+        taus, prof, methods, plot_dir / "profile_g.png", xlabel="tau (exact G / best known G)",
+        ylabel="share of instances with ratio <= tau",
+        title=f"Performance profile over exact G ({len(instances)} instances)",
+    ))
     # 2. performance profile over time to best (time at which a method reached its final answer,
     #    counted only where that answer is the best known)
     tratios: dict[str, list[float]] = {}
@@ -703,20 +718,11 @@ def write_plots(records: Sequence[RunRecord], plot_dir: Path) -> list[Path]:
     tm = max([2.0, *fin]) * 1.1
     taus2 = [math.exp(math.log(tm) * k / 400) for k in range(401)]
     prof2 = performance_profile(tratios, taus2)
-    fig, ax = plt.subplots(figsize=(6, 4))
-    for m in methods:
-        ax.step(taus2, prof2[m], where="post", label=m)
-    ax.set_xscale("log")
-    ax.set_xlabel("tau (time to best known / fastest time to best known)")
-    ax.set_ylabel("share of instances")
-    ax.set_title("Performance profile over time to the best known G")
-    ax.set_ylim(0, 1.02)
-    ax.legend()
-    fig.tight_layout()
-    p = plot_dir / "profile_time.png"
-    _save_figure(fig, p, 110)
-    plt.close(fig)
-    written.append(p)
+    written.append(_plot_profile(
+        taus2, prof2, methods, plot_dir / "profile_time.png", log_x=True,
+        xlabel="tau (time to best known / fastest time to best known)", ylabel="share of instances",
+        title="Performance profile over time to the best known G",
+    ))
     # 3. exact G relative to the best known, per method
     fig, ax = plt.subplots(figsize=(6, 4))
     data = [[x for x in ratios[m] if math.isfinite(x)] for m in methods]
