@@ -142,12 +142,9 @@ def parse_solu(text: str, source: str = "solu") -> dict[str, SoluEntry]:
 
 
 def read_solu(path: str | Path) -> dict[str, SoluEntry]:
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise InputError(f"cannot read solu file: {exc.strerror or exc}", str(p)) from exc
-    return parse_solu(text, str(p))
+    from cpscene.io import read_user_text
+
+    return parse_solu(read_user_text(path, "solu file"), str(Path(path)))
 
 
 def format_solu(entries: Mapping[str, SoluEntry], header: Sequence[str] = ()) -> str:

@@ -145,13 +145,10 @@ class Formulation:
 
     @classmethod
     def from_toml(cls, path: str | Path) -> Formulation:
+        from cpscene.io import read_user_text
+
         p = Path(path)
-        try:
-            text = p.read_text(encoding="utf-8")
-        except OSError as exc:
-            raise InputError(f"cannot read formulation file: {exc.strerror}", str(p)) from exc
-        except UnicodeDecodeError as exc:
-            raise InputError(f"formulation file is not UTF-8 text: {exc.reason}", str(p)) from exc
+        text = read_user_text(p, "formulation file")
         try:
             data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:

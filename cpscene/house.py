@@ -24,7 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from cpscene.errors import InputError
-from cpscene.io import atomic_write_text
+from cpscene.io import atomic_write_text, read_user_text
 from cpscene.log import logger
 from cpscene.vocab import CATEGORIES, FIXTURES, ROOM_TYPE_ALIASES, ROOM_TYPES, normalise_room_type
 
@@ -434,12 +434,7 @@ def _no_duplicate_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
 def load_house(path: str | Path) -> House:
     """Read and validate a house JSON file (cpscene schema or AI2-THOR house JSON)."""
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise InputError(f"cannot read house file: {exc.strerror or exc}", str(p)) from exc
-    except UnicodeDecodeError as exc:
-        raise InputError(f"house file is not UTF-8 text: {exc.reason}", str(p)) from exc
+    text = read_user_text(p, "house file")
     try:
         data = json.loads(text, object_pairs_hook=_no_duplicate_keys)
     except json.JSONDecodeError as exc:

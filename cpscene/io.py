@@ -54,3 +54,15 @@ def atomic_write_text(path: str | os.PathLike[str], text: str, encoding: str = "
 
 
 __all__ = ["atomic_path", "atomic_write_bytes", "atomic_write_text"]
+
+
+def read_user_text(path: str | os.PathLike[str], what: str = "file") -> str:
+    """The UTF-8 text of a file the user named; an unreadable or non-UTF-8 file is an
+    :class:`InputError` naming the path and ``what`` it was meant to be."""
+    p = Path(path)
+    try:
+        return p.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise InputError(f"cannot read {what}: {exc.strerror or exc}", str(p)) from exc
+    except UnicodeDecodeError as exc:
+        raise InputError(f"{what} is not UTF-8 text: {exc.reason}", str(p)) from exc

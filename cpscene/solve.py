@@ -107,11 +107,12 @@ class SolveParams:
 
     @classmethod
     def from_toml(cls, path: str | Path) -> SolveParams:
+        from cpscene.io import read_user_text
+
         p = Path(path)
+        text = read_user_text(p, "parameter file")
         try:
-            data = tomllib.loads(p.read_text(encoding="utf-8"))
-        except OSError as exc:
-            raise InputError(f"cannot read parameter file: {exc.strerror}", str(p)) from exc
+            data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:
             raise InputError(f"not valid TOML: {exc}", str(p)) from exc
         return cls.from_dict(data.get("solve", data), str(p))

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import argparse
 import json
-from pathlib import Path
 from typing import Any
 
 from cpscene.errors import InputError
@@ -39,12 +38,9 @@ def register(subparsers: Any) -> None:
 
 
 def _read_json(path: str) -> Any:
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except OSError as exc:
-        raise InputError(f"cannot read file: {exc.strerror}", path) from exc
-    except UnicodeDecodeError as exc:
-        raise InputError(f"not UTF-8 text: {exc.reason}", path) from exc
+    from cpscene.io import read_user_text
+
+    text = read_user_text(path)
     try:
         return json.loads(text)
     except json.JSONDecodeError as exc:
