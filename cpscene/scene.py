@@ -24,10 +24,40 @@ class Placement:
 
 
 @dataclass(frozen=True)
+class Pose:
+    """Where one copy of a placed object stands (the arrangement stage's answer).
+
+    Plan coordinates in metres (x east, y north, as the house polygons). ``x``, ``y`` is the centre
+    of the copy's footprint. ``rotation`` is in degrees counter-clockwise seen from above, one of
+    0, 90, 180, 270: at 0 the catalog ``width`` runs along +x, the ``depth`` along y, and the object's
+    front (its access side) faces -y. ``support`` is ``"floor"``, ``"wall"`` (wall art, mounted
+    objects) or ``"<category>#<copy>"`` of the object it stands on (a television on its stand);
+    ``elevation`` is the height of the copy's underside above the floor (m).
+    """
+
+    category: str
+    copy: int
+    instance_id: str
+    x: float
+    y: float
+    rotation: int = 0
+    support: str = "floor"
+    elevation: float = 0.0
+
+
+#: ``RoomScene.arrangement`` when no layout was computed for the room.
+ARRANGEMENT_NONE = "none"
+
+
+@dataclass(frozen=True)
 class RoomScene:
     room_id: str
     list_id: str
     placements: tuple[Placement, ...]
+    #: one pose per copy (theta of each placement) when the room is arranged, else empty.
+    poses: tuple[Pose, ...] = ()
+    #: ``"solved"`` when ``poses`` come from the layout model, else ``"none"`` or the reason.
+    arrangement: str = ARRANGEMENT_NONE
 
     def placement(self, category: str) -> Placement | None:
         for p in self.placements:
@@ -62,6 +92,26 @@ class Scene:
                         }
                         for p in r.placements
                     ],
+                    **(
+                        {
+                            "arrangement": r.arrangement,
+                            "poses": [
+                                {
+                                    "category": q.category,
+                                    "copy": q.copy,
+                                    "instance_id": q.instance_id,
+                                    "x": q.x,
+                                    "y": q.y,
+                                    "rotation": q.rotation,
+                                    "support": q.support,
+                                    "elevation": q.elevation,
+                                }
+                                for q in r.poses
+                            ],
+                        }
+                        if r.poses or r.arrangement != ARRANGEMENT_NONE
+                        else {}
+                    ),
                 }
                 for r in self.rooms
             ],
@@ -103,8 +153,49 @@ class Scene:
             list_id = r.get("list_id", "")
             if not isinstance(list_id, str):
                 raise InputError(f"list_id must be a string, got {_kind(list_id)}", f"{at}.list_id")
-            rooms.append(RoomScene(room_id=_str(r, "room_id", at), list_id=list_id, placements=tuple(placements)))
+            arrangement = r.get("arrangement", ARRANGEMENT_NONE)
+            if not isinstance(arrangement, str):
+                raise InputError(f"arrangement must be a string, got {_kind(arrangement)}", f"{at}.arrangement")
+            poses = tuple(_pose(q, f"{at}.poses[{k}]") for k, q in enumerate(r.get("poses") or []))
+            rooms.append(
+                RoomScene(
+                    room_id=_str(r, "room_id", at),
+                    list_id=list_id,
+                    placements=tuple(placements),
+                    poses=poses,
+                    arrangement=arrangement,
+                )
+            )
         return cls(rooms=tuple(rooms))
+
+
+def _pose(q: Any, at: str) -> Pose:
+    if not isinstance(q, Mapping):
+        raise InputError(f"a pose must be a JSON object, got {_kind(q)}", at)
+    nums = {}
+    for key in ("x", "y", "elevation"):
+        v = q.get(key, 0.0)
+        if isinstance(v, bool) or not isinstance(v, int | float) or v != v or v in (float("inf"), float("-inf")):
+            raise InputError(f"{key} must be a finite number, got {v!r}", f"{at}.{key}")
+        nums[key] = float(v)
+    copy, rotation = q.get("copy", 0), q.get("rotation", 0)
+    if isinstance(copy, bool) or not isinstance(copy, int) or copy < 0:
+        raise InputError(f"copy must be a non-negative integer, got {copy!r}", f"{at}.copy")
+    if isinstance(rotation, bool) or rotation not in (0, 90, 180, 270):
+        raise InputError(f"rotation must be one of 0, 90, 180, 270, got {rotation!r}", f"{at}.rotation")
+    support = q.get("support", "floor")
+    if not isinstance(support, str) or not support:
+        raise InputError(f"support must be a non-empty string, got {support!r}", f"{at}.support")
+    return Pose(
+        category=_str(q, "category", at),
+        copy=copy,
+        instance_id=_str(q, "instance_id", at),
+        x=nums["x"],
+        y=nums["y"],
+        rotation=int(rotation),
+        support=support,
+        elevation=nums["elevation"],
+    )
 
 
 def _kind(value: Any) -> str:
@@ -128,4 +219,4 @@ def _str(d: Mapping[str, Any], key: str, at: str) -> str:
         raise InputError(f"{key} must be a non-empty string, got {value!r}", f"{at}.{key}")
     return value
 
-__all__ = ["SCENE_SCHEMA_VERSION", "Placement", "RoomScene", "Scene"]
+__all__ = ["ARRANGEMENT_NONE", "SCENE_SCHEMA_VERSION", "Placement", "Pose", "RoomScene", "Scene"]
