@@ -125,10 +125,10 @@ def test_bad_inputs(tmp_path: Path) -> None:
 
 
 def test_pixel_cap_checked_from_header(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    import cpscene.style as style
+    import cpscene.style.image as style_image  # where the cap is looked up
 
     path = save(blocks_image(), tmp_path / "b.png")  # 100 x 20 = 2000 px
-    monkeypatch.setattr(style, "MAX_PIXELS", 1000)
+    monkeypatch.setattr(style_image, "MAX_PIXELS", 1000)
     with pytest.raises(InputError, match="MP cap") as e:
         extract_palette(path)
     assert "b.png" in str(e.value)
