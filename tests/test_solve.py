@@ -251,7 +251,7 @@ def test_paper_g3_is_not_decomposed() -> None:
 def test_a_failing_room_keeps_the_other_rooms_answers(monkeypatch: pytest.MonkeyPatch) -> None:
     """An exception while solving one room is that room's failure: the house keeps every room's
     greedy or CP-SAT answer, reports at most 'feasible' and names the failure."""
-    import cpscene.solve as solve_mod
+    import cpscene.solve.rooms as solve_mod  # where the per-room solves look up _solve_whole
 
     p = tiny(3, rooms=3)
     bad = p.rooms[1].room_id
@@ -272,7 +272,7 @@ def test_a_failing_room_keeps_the_other_rooms_answers(monkeypatch: pytest.Monkey
 def test_second_pass_status_replaces_an_unknown_first_pass(monkeypatch: pytest.MonkeyPatch) -> None:
     """A room whose first pass ends without an answer ('unknown') and whose warm-started second
     pass finds one is reported by the second pass's status, not as 'unknown'."""
-    import cpscene.solve as solve_mod
+    import cpscene.solve.rooms as solve_mod  # where the per-room solves look up _solve_whole
 
     p = tiny(3, rooms=2)
     real = solve_mod._solve_whole

@@ -1,0 +1,103 @@
+"""The entry points: :func:`solve` (every mode) and :func:`solve_problem` (the instance stage)."""
+
+from __future__ import annotations
+
+import dataclasses
+import threading
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from cpscene.errors import InfeasibleError, InputError
+from cpscene.formulation import Formulation
+from cpscene.problem import Problem
+from cpscene.solve.joint import solve_joint
+from cpscene.solve.result import Incumbent, Result, SolveParams
+from cpscene.solve.rooms import _solve_by_rooms, separable
+from cpscene.solve.whole import _solve_whole
+
+
+def solve_problem(
+    problem: Problem,
+    params: SolveParams | None = None,
+    *,
+    on_incumbent: Callable[[Incumbent], None] | None = None,
+    stop_event: threading.Event | None = None,
+    time_limit: float | None = None,
+) -> Result:
+    """The instance stage: CP-SAT on ``problem``, scored and certified (see the module docstring).
+
+    When the objective separates over rooms and ``params.decompose`` is set, every room is
+    solved as its own model (:func:`room_subproblem`) and the certificates add up: the house's
+    certified lower bound is the sum of the rooms' certified bounds, its G the verifier's G of
+    the assembled scene (equal to the sum of the rooms' G)."""
+    params = params or SolveParams(mode="instances")
+    tl = float(time_limit if time_limit is not None else params.time_limit_s)
+    if not tl > 0:
+        raise InputError(f"time limit must be positive, got {tl}", "time_limit_s")
+    if params.decompose and len(problem.rooms) > 1 and separable(problem):
+        return _solve_by_rooms(problem, params, tl, on_incumbent, stop_event)
+    return _solve_whole(problem, params, tl, on_incumbent, stop_event)
+
+
+def solve(
+    house_or_problem: Any,
+    style: Any = None,
+    formulation: Formulation | str | None = None,
+    params: SolveParams | None = None,
+    *,
+    on_incumbent: Callable[[Incumbent], None] | None = None,
+    stop_event: threading.Event | None = None,
+) -> Result:
+    """Solve a House (or a path to one), a prepared Problem or a JointProblem."""
+    from cpscene.models.joint import JointProblem
+
+    params = params or SolveParams()
+    if isinstance(house_or_problem, Problem):
+        if params.mode in ("joint", "lists"):
+            raise InputError(f"mode {params.mode!r} needs a house, not a prepared Problem", "mode")
+        return solve_problem(house_or_problem, params, on_incumbent=on_incumbent, stop_event=stop_event)
+    if isinstance(house_or_problem, JointProblem):
+        return solve_joint(house_or_problem, params, on_incumbent=on_incumbent, stop_event=stop_event)
+    house = house_or_problem
+    if isinstance(house, str | Path):
+        from cpscene.house import load_house
+
+        house = load_house(house)
+    from cpscene import prepare
+    from cpscene.models.lists import solve_lists
+
+    form = prepare.resolve_formulation(formulation)
+    t0 = time.perf_counter()
+    lp = prepare.build_list_problem(house, form)
+    if params.mode == "joint":
+        if hasattr(prepare, "build_joint_problem"):
+            jp = prepare.build_joint_problem(house, form, style=style, list_problem=lp)
+        else:
+            from cpscene.models.joint import joint_problem_from_options
+
+            lp2, options = prepare.build_room_options(house, form, style=style, list_problem=lp)
+            jp = joint_problem_from_options(lp2, options, form, name=getattr(house, "name", None))
+        remaining = max(0.1, params.time_limit_s - (time.perf_counter() - t0))
+        res = solve_joint(jp, params, on_incumbent=on_incumbent, stop_event=stop_event,
+                          time_limit=remaining if not params.deterministic else params.time_limit_s)
+        return dataclasses.replace(res, time_s=time.perf_counter() - t0)
+    list_time = params.time_limit_s if params.mode == "lists" else max(0.1, min(10.0, params.time_limit_s / 4))
+    try:
+        ls = solve_lists(lp, time_limit=list_time, workers=1 if params.deterministic else params.workers,
+                         seed=params.seed)
+    except InfeasibleError as exc:
+        return Result(status="infeasible", explanation=tuple(exc.reasons) or (str(exc),), mode=params.mode,
+                      seed=params.seed, workers=params.workers, deterministic=params.deterministic)
+    lists = {"H1": ls.H1, "H2": ls.H2, "H": ls.objective, "choice": dict(ls.choice), "status": ls.status,
+             "bound": ls.bound}
+    if params.mode == "lists":
+        return Result(status="proven_optimal" if ls.optimal else "feasible", lists=lists, mode="lists",
+                      time_s=time.perf_counter() - t0, seed=params.seed, workers=params.workers,
+                      deterministic=params.deterministic)
+    problem = prepare.build_problem(house, ls.choice, form, None, style=style, list_problem=lp)
+    remaining = max(0.1, params.time_limit_s - (time.perf_counter() - t0))
+    res = solve_problem(problem, params, on_incumbent=on_incumbent, stop_event=stop_event,
+                        time_limit=remaining if not params.deterministic else params.time_limit_s)
+    return dataclasses.replace(res, lists=lists, mode=params.mode, time_s=time.perf_counter() - t0)

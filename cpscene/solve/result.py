@@ -1,0 +1,198 @@
+"""What a solve takes and returns: :class:`SolveParams`, :class:`Incumbent`, :class:`Result`, the statuses and the gap formula."""
+
+from __future__ import annotations
+
+import dataclasses
+import platform
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+from cpscene.errors import InfeasibleError, InputError
+from cpscene.problem import Problem
+from cpscene.scene import Scene
+from cpscene.verify import Evaluation
+
+Mode = Literal["sequential", "joint", "instances", "lists"]
+STATUSES = ("proven_optimal", "optimal_within_gap", "feasible", "infeasible", "unknown")
+GAP_FORMULA = (
+    "gap_abs = g_exact - certified_lower_bound; gap_rel = gap_abs / max(1, |g_exact|); "
+    "certified_lower_bound = cpsat_bound - discretisation_error.lower_bound_slack "
+    "(per-room decomposition: the sum of the rooms' certified bounds); "
+    "proven_optimal needs gap_abs <= tolerance"
+)
+
+
+@dataclass(frozen=True)
+class SolveParams:
+    mode: Mode = "sequential"
+    time_limit_s: float = 30.0
+    det_time_limit: float | None = None
+    rel_gap: float = 1e-4
+    abs_gap: float = 1e-6
+    workers: int = 2
+    seed: int = 0
+    deterministic: bool = False
+    hint: bool = True
+    presolve: bool = True
+    log: bool = False
+    #: solve the rooms one at a time when the objective separates over rooms (every variant but
+    #: the paper's exp(-sum D)); the house's certified bound is the sum of the rooms' bounds.
+    decompose: bool = True
+
+    def __post_init__(self) -> None:
+        if self.mode not in ("sequential", "joint", "instances", "lists"):
+            raise InputError(f"mode {self.mode!r} is not one of sequential, joint, instances, lists", "mode")
+        if not self.time_limit_s > 0:
+            raise InputError(f"time limit must be positive, got {self.time_limit_s}", "time_limit_s")
+        if self.det_time_limit is not None and not self.det_time_limit > 0:
+            raise InputError(f"deterministic time limit must be positive, got {self.det_time_limit}", "det_time_limit")
+        if self.rel_gap < 0 or self.abs_gap < 0:
+            raise InputError("gap limits must be non-negative", "rel_gap")
+        if self.workers < 1:
+            raise InputError(f"workers must be >= 1, got {self.workers}", "workers")
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any], source: str = "params") -> SolveParams:
+        fields = {f.name: f for f in dataclasses.fields(cls)}
+        kwargs: dict[str, Any] = {}
+        for k, v in data.items():
+            if k not in fields:
+                raise InputError(f"unknown key {k!r} (allowed: {', '.join(sorted(fields))})", f"{source}.{k}")
+            default = fields[k].default
+            if k == "det_time_limit":
+                if v is not None and (isinstance(v, bool) or not isinstance(v, int | float)):
+                    raise InputError(f"expected a number, got {v!r}", f"{source}.{k}")
+                kwargs[k] = None if v is None else float(v)
+            elif isinstance(default, bool):
+                if not isinstance(v, bool):
+                    raise InputError(f"expected true or false, got {v!r}", f"{source}.{k}")
+                kwargs[k] = v
+            elif isinstance(default, int):
+                if isinstance(v, bool) or not isinstance(v, int):
+                    raise InputError(f"expected an integer, got {v!r}", f"{source}.{k}")
+                kwargs[k] = v
+            elif isinstance(default, float):
+                if isinstance(v, bool) or not isinstance(v, int | float):
+                    raise InputError(f"expected a number, got {v!r}", f"{source}.{k}")
+                kwargs[k] = float(v)
+            else:
+                if not isinstance(v, str):
+                    raise InputError(f"expected a string, got {v!r}", f"{source}.{k}")
+                kwargs[k] = v
+        return cls(**kwargs)
+
+    @classmethod
+    def from_toml(cls, path: str | Path) -> SolveParams:
+        from cpscene.io import read_user_text
+
+        p = Path(path)
+        text = read_user_text(p, "parameter file")
+        try:
+            data = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as exc:
+            raise InputError(f"not valid TOML: {exc}", str(p)) from exc
+        return cls.from_dict(data.get("solve", data), str(p))
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+
+@dataclass(frozen=True)
+class Incumbent:
+    g_exact: float
+    certified_lower_bound: float
+    gap_abs: float
+    gap_rel: float
+    elapsed_s: float
+    scene: Scene
+
+
+@dataclass(frozen=True)
+class Result:
+    status: str
+    g_exact: float | None = None
+    terms: dict[str, float] = field(default_factory=dict)
+    certified_lower_bound: float | None = None
+    gap_abs: float | None = None
+    gap_rel: float | None = None
+    time_s: float = 0.0
+    deterministic_time: float = 0.0
+    scene: Scene | None = None
+    evaluation: Evaluation | None = None
+    cpsat_status: str = ""
+    #: CP-SAT objective and bound divided by the scale (objective units: G, or J in joint mode).
+    cpsat_objective: float | None = None
+    cpsat_bound: float | None = None
+    discretisation_error: dict[str, float] = field(default_factory=dict)
+    scale: int = 0
+    seed: int = 0
+    workers: int = 1
+    deterministic: bool = False
+    mode: str = "instances"
+    model_fingerprint: str = ""
+    incumbents: int = 0
+    #: the list stage (when it ran): H1, H2, H, choice {room: option}, status.
+    lists: dict[str, Any] | None = None
+    #: joint mode: the exact J = G - h_weight * H the certificate refers to.
+    objective_exact: float | None = None
+    explanation: tuple[str, ...] = ()
+    problem: Problem | None = None
+    #: the certified gap a proof must reach: ``abs_gap + rel_gap * max(1, |value|)`` for one
+    #: model; under the per-room decomposition the sum of the rooms' tolerances.
+    tolerance: float | None = None
+
+    @property
+    def feasible(self) -> bool:
+        return self.scene is not None and self.status in ("proven_optimal", "optimal_within_gap", "feasible")
+
+    def raise_if_infeasible(self) -> None:
+        if self.status == "infeasible":
+            raise InfeasibleError("no answer exists", list(self.explanation))
+
+    def to_json_dict(self) -> dict[str, Any]:
+        return {
+            "status": self.status,
+            "g_exact": self.g_exact,
+            "objective_exact": self.objective_exact,
+            "terms": dict(self.terms),
+            "certified_lower_bound": self.certified_lower_bound,
+            "gap_abs": self.gap_abs,
+            "gap_rel": self.gap_rel,
+            "gap_formula": GAP_FORMULA,
+            "tolerance": self.tolerance,
+            "time_s": self.time_s,
+            "deterministic_time": self.deterministic_time,
+            "scene": self.scene.to_json_dict() if self.scene is not None else None,
+            "evaluation": self.evaluation.to_json_dict() if self.evaluation is not None else None,
+            "cpsat_status": self.cpsat_status,
+            "cpsat_objective": self.cpsat_objective,
+            "cpsat_bound": self.cpsat_bound,
+            "discretisation_error": dict(self.discretisation_error),
+            "scale": self.scale,
+            "seed": self.seed,
+            "workers": self.workers,
+            "deterministic": self.deterministic,
+            "mode": self.mode,
+            "versions": versions(),
+            "model_fingerprint": self.model_fingerprint,
+            "incumbents": self.incumbents,
+            "lists": self.lists,
+            "explanation": list(self.explanation),
+        }
+
+
+def versions() -> dict[str, str]:
+    import numpy
+
+    import cpscene
+    from cpscene.models.cpsat import ortools_version
+
+    return {
+        "python": platform.python_version(),
+        "ortools": ortools_version(),
+        "numpy": str(numpy.__version__),
+        "cpscene": str(getattr(cpscene, "__version__", "unknown")),
+    }

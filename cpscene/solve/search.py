@@ -1,0 +1,209 @@
+"""Running one CP-SAT model: solver setup, incumbents verified outside the callback, the status and certificate of the outcome, the greedy hint."""
+
+from __future__ import annotations
+
+import math
+import queue
+import threading
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from cpscene.log import logger
+from cpscene.problem import Problem
+from cpscene.scene import Scene
+from cpscene.solve.result import Incumbent, Result, SolveParams
+from cpscene.verify import Evaluation
+
+
+def _setup(params: SolveParams, time_limit: float | None = None) -> Any:
+    from cpscene.models.cpsat import SolverSetup
+
+    return SolverSetup(
+        time_limit_s=float(time_limit if time_limit is not None else params.time_limit_s),
+        det_time_limit=params.det_time_limit,
+        rel_gap=params.rel_gap,
+        abs_gap=params.abs_gap,
+        workers=params.workers,
+        seed=params.seed,
+        deterministic=params.deterministic,
+        presolve=params.presolve,
+        log=params.log,
+    )
+
+
+@dataclass
+class _Best:
+    exact: float = math.inf
+    scene: Scene | None = None
+    evaluation: Evaluation | None = None
+    extra: Any = None
+
+
+@dataclass
+class _Outcome:
+    status: str
+    best: _Best
+    objective: float | None
+    bound: float | None
+    incumbents: int
+    wall: float
+    det_time: float
+
+
+def _run(
+    model: Any,
+    variables: list[Any],
+    scale: int,
+    total_error: float,
+    score: Callable[[list[int]], tuple[float, Scene, Evaluation, Any] | None],
+    params: SolveParams,
+    time_limit: float,
+    on_incumbent: Callable[[Incumbent], None] | None,
+    stop_event: threading.Event | None,
+) -> _Outcome:
+    from cpscene.models.cpsat import (
+        QueueCallback,
+        make_solver,
+        solve_interruptibly,
+        status_name,
+        stop_when_set,
+    )
+
+    solver = make_solver(_setup(params, time_limit))
+    q: queue.Queue[Any] = queue.Queue()
+    cb = QueueCallback(variables, q)
+    best = _Best()
+    lock = threading.Lock()
+    t0 = time.perf_counter()
+
+    def consume() -> None:
+        while True:
+            item = q.get()
+            if item is None:
+                return
+            obj, bound, _wall, values = item
+            try:
+                scored = score(values)
+            except Exception:  # noqa: BLE001 - keep consuming; the failure is logged
+                logger.exception("decoding or verifying an incumbent failed")
+                continue
+            if scored is None:
+                continue
+            exact, scene, ev, extra = scored
+            with lock:
+                if exact < best.exact - 1e-15:
+                    best.exact, best.scene, best.evaluation, best.extra = exact, scene, ev, extra
+                    improved = True
+                else:
+                    improved = False
+            if improved and on_incumbent is not None:
+                lb = min(bound / scale - total_error, exact)  # as in the Result: never above a feasible value
+                gap = exact - lb
+                try:
+                    on_incumbent(Incumbent(exact, lb, gap, gap / max(1.0, abs(exact)), time.perf_counter() - t0, scene))
+                except Exception:  # noqa: BLE001 - a user callback must not kill the solve
+                    logger.exception("on_incumbent callback failed")
+
+    consumer = threading.Thread(target=consume, name="cpscene-verify", daemon=True)
+    consumer.start()
+    done = threading.Event()
+    if stop_event is not None:
+        stop_when_set(solver, stop_event, done)
+    try:
+        code, interrupted = solve_interruptibly(solver, model, cb)
+        if interrupted:
+            logger.info("interrupted: the search stops with its best answer so far")
+            if stop_event is not None:  # tells a caller with more searches to run (rooms) to stop
+                stop_event.set()
+        wall = time.perf_counter() - t0
+        st = status_name(code)
+        if st in ("OPTIMAL", "FEASIBLE"):
+            q.put((solver.objective_value, solver.best_objective_bound, solver.wall_time,
+                   [int(solver.value(v)) for v in variables]))
+    finally:
+        # also on an exception (or Ctrl-C) out of solve: end the stop watcher and the consumer
+        # instead of leaving them polling / blocked for the rest of the process
+        done.set()
+        q.put(None)
+        consumer.join()
+    has = st in ("OPTIMAL", "FEASIBLE")
+    return _Outcome(
+        status=st,
+        best=best,
+        objective=float(solver.objective_value) / scale if has else None,
+        bound=float(solver.best_objective_bound) / scale if has else None,
+        incumbents=cb.count,
+        wall=wall,
+        det_time=float(solver.deterministic_time),
+    )
+
+
+def _status(cpsat: str, objective: float | None, bound: float | None, scale: int, exact: float, lb: float,
+            params: SolveParams) -> str:
+    tol = params.abs_gap + params.rel_gap * max(1.0, abs(exact))
+    within = exact - lb <= tol
+    if cpsat == "OPTIMAL" and objective is not None and bound is not None:
+        closed = abs(objective - bound) * scale < 0.5
+        if within:
+            return "proven_optimal" if closed else "optimal_within_gap"
+    return "feasible"
+
+
+def _certified_result(out: _Outcome, value: float, model: Any, fp: str, t0: float, params: SolveParams,
+                      common: Mapping[str, Any], **extra: Any) -> Result:
+    """The Result of a run with a verified answer; ``value`` is the exact objective the
+    certificate bounds (G, or J in joint mode), ``model`` the InstanceModel or JointModel."""
+    ev = out.best.evaluation
+    assert ev is not None and out.best.scene is not None
+    lb = (out.bound if out.bound is not None else -math.inf) - model.lower_bound_slack
+    lb = min(lb, value)  # a valid lower bound never exceeds a feasible value (guards float noise)
+    gap = value - lb
+    return Result(
+        tolerance=params.abs_gap + params.rel_gap * max(1.0, abs(value)),
+        status=_status(out.status, out.objective, out.bound, model.scale, value, lb, params),
+        g_exact=ev.g,
+        terms=dict(ev.terms),
+        certified_lower_bound=lb,
+        gap_abs=gap,
+        gap_rel=gap / max(1.0, abs(value)),
+        time_s=time.perf_counter() - t0,
+        deterministic_time=out.det_time,
+        scene=out.best.scene,
+        evaluation=ev,
+        cpsat_status=out.status,
+        cpsat_objective=out.objective,
+        cpsat_bound=out.bound,
+        discretisation_error=_errors(model.errors, model.over),
+        scale=model.scale,
+        model_fingerprint=fp,
+        incumbents=out.incumbents,
+        **common,
+        **extra,
+    )
+
+
+def _greedy(problem: Problem) -> Scene | None:
+    """The hint: the feasible answer of ``cpscene.baselines.greedy`` (deterministic), if any."""
+    from cpscene.baselines.greedy import solve_greedy
+
+    try:
+        res = solve_greedy(problem)
+    except Exception:  # noqa: BLE001 - a failing hint must never fail the solve
+        logger.exception("greedy hint failed; solving without a hint")
+        return None
+    if res.scene is None or res.evaluation is None or not res.evaluation.feasible:
+        return None
+    return res.scene
+
+
+def _errors(errors: Mapping[str, float], over: Mapping[str, float]) -> dict[str, float]:
+    """Per term the two-sided worst-case error (``G1`` ...), their sum (``total``), per term the
+    worst-case excess of the surrogate (``G1_over`` ...) and its sum (``lower_bound_slack``, what
+    the certificate subtracts)."""
+    out = {k: float(v) for k, v in errors.items()}
+    out["total"] = float(sum(errors.values()))
+    out.update({f"{k}_over": float(v) for k, v in over.items()})
+    out["lower_bound_slack"] = float(sum(over.values()))
+    return out
