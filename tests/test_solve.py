@@ -288,6 +288,7 @@ def test_second_pass_status_replaces_an_unknown_first_pass(monkeypatch: pytest.M
     monkeypatch.setattr(solve_mod, "_solve_whole", first_pass_finds_nothing)
     # zero gap limits: the discretisation slack keeps the second pass at 'feasible'
     res = solve_problem(p, SolveParams(mode="instances", workers=1, time_limit_s=10, rel_gap=0.0, abs_gap=0.0))
+    assert seen == {r.room_id for r in p.rooms}  # the patch was reached: every room had a failed first pass
     assert res.scene is not None and res.status == "feasible"
     assert res.explanation and all(e.endswith(": feasible") for e in res.explanation)
 
