@@ -23,6 +23,8 @@ class InputError(CpsceneError):
 
     def __init__(self, message: str, path: str | None = None) -> None:
         self.path = path
+        #: the message without the path
+        self.message = message
         super().__init__(f"{path}: {message}" if path else message)
 
 
@@ -41,3 +43,26 @@ class InfeasibleError(CpsceneError):
         self.reasons = list(reasons or [])
         text = message if not self.reasons else message + "\n" + "\n".join(f"  - {r}" for r in self.reasons)
         super().__init__(text)
+
+
+class MissingExtraError(CpsceneError):
+    """A command needs an optional dependency group (``pip install "cpscene[NAME]"``) that is not
+    installed."""
+
+    exit_code = 1
+
+
+def require_extra(module: str, extra: str, purpose: str) -> None:
+    """Raise :class:`MissingExtraError` unless ``module`` can be imported; ``extra`` is the
+    ``[project.optional-dependencies]`` group that provides it, ``purpose`` what needs it."""
+    import importlib.util
+
+    try:
+        found = importlib.util.find_spec(module) is not None
+    except (ImportError, ValueError):
+        found = False
+    if not found:
+        raise MissingExtraError(
+            f"{purpose} needs the optional package {module!r}, which is not installed; "
+            f'install it with: pip install "cpscene[{extra}]"'
+        )

@@ -24,7 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from cpscene.errors import InputError
-from cpscene.io import atomic_write_text, read_user_text
+from cpscene.io import STDIN, atomic_write_text, read_user_json
 from cpscene.log import logger
 from cpscene.vocab import CATEGORIES, FIXTURES, ROOM_TYPE_ALIASES, ROOM_TYPES, normalise_room_type
 
@@ -422,28 +422,13 @@ def parse_house(data: Any, source: str = "house", default_name: str | None = Non
     return _parse_native(data, ctx)
 
 
-def _no_duplicate_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for key, value in pairs:
-        if key in out:
-            raise ValueError(f"duplicate key {key!r} in a JSON object")
-        out[key] = value
-    return out
-
-
 def load_house(path: str | Path) -> House:
-    """Read and validate a house JSON file (cpscene schema or AI2-THOR house JSON)."""
+    """Read and validate a house JSON file (cpscene schema or AI2-THOR house JSON); ``-`` reads
+    the house from standard input."""
+    if str(path) == STDIN:
+        return parse_house(read_user_json(STDIN, "house file"), source="<stdin>", default_name="stdin")
     p = Path(path)
-    text = read_user_text(p, "house file")
-    try:
-        data = json.loads(text, object_pairs_hook=_no_duplicate_keys)
-    except json.JSONDecodeError as exc:
-        raise InputError(
-            f"malformed JSON at line {exc.lineno}, column {exc.colno}: {exc.msg}", str(p)
-        ) from exc
-    except ValueError as exc:
-        raise InputError(str(exc), str(p)) from exc
-    return parse_house(data, source=str(p), default_name=p.stem)
+    return parse_house(read_user_json(p, "house file"), source=str(p), default_name=p.stem)
 
 
 def house_to_json_dict(house: House) -> dict[str, Any]:

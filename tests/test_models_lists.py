@@ -120,7 +120,7 @@ def test_cli_bad_time_limit_and_lambda(capsys: pytest.CaptureFixture[str]) -> No
 
     from cpscene.cli import main
 
-    house = Path(__file__).resolve().parent.parent / "cpscene" / "resources" / "examples" / "two-bedroom.json"
+    house = Path(__file__).resolve().parent.parent / "instances" / "examples" / "two-bedroom.json"
     assert main(["lists", "--time-limit", "-1", str(house)]) == 2
     assert "--time-limit" in capsys.readouterr().err
     assert main(["lists", "--lambda", "nan", str(house)]) == 2

@@ -145,9 +145,10 @@ def _plot_profile(
     xlabel: str, ylabel: str, title: str, log_x: bool = False,
 ) -> Path:
     """One Dolan-More performance profile (a step line per method), saved to ``path``."""
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
 
-    fig, ax = plt.subplots(figsize=(6, 4))
+    fig = Figure(figsize=(6, 4))
+    ax = fig.subplots()
     for m in methods:
         ax.step(taus, prof[m], where="post", label=m)
     if log_x:
@@ -159,15 +160,12 @@ def _plot_profile(
     ax.legend()
     fig.tight_layout()
     _save_figure(fig, path, 110)
-    plt.close(fig)
     return path
 
 
 def write_plots(records: Sequence[RunRecord], plot_dir: Path) -> list[Path]:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    # matplotlib.figure.Figure without pyplot: no backend switch, no global figure registry
+    from matplotlib.figure import Figure
 
     plot_dir.mkdir(parents=True, exist_ok=True)
     written: list[Path] = []
@@ -216,7 +214,8 @@ def write_plots(records: Sequence[RunRecord], plot_dir: Path) -> list[Path]:
         title="Performance profile over time to the best known G",
     ))
     # 3. exact G relative to the best known, per method
-    fig, ax = plt.subplots(figsize=(6, 4))
+    fig = Figure(figsize=(6, 4))
+    ax = fig.subplots()
     data = [[x for x in ratios[m] if math.isfinite(x)] for m in methods]
     ax.boxplot(data, showfliers=True)
     ax.set_xticks(range(1, len(methods) + 1), methods)
@@ -227,7 +226,6 @@ def write_plots(records: Sequence[RunRecord], plot_dir: Path) -> list[Path]:
     fig.tight_layout()
     p = plot_dir / "g_ratio.png"
     _save_figure(fig, p, 110)
-    plt.close(fig)
     written.append(p)
     # 4. incumbent G (solid) and certified bound (dashed) over time, one panel per instance
     per_page = 12
@@ -235,7 +233,8 @@ def write_plots(records: Sequence[RunRecord], plot_dir: Path) -> list[Path]:
         chunk = instances[page:page + per_page]
         cols = 4
         rows = math.ceil(len(chunk) / cols)
-        fig, axes = plt.subplots(rows, cols, figsize=(4 * cols, 3 * rows), squeeze=False)
+        fig = Figure(figsize=(4 * cols, 3 * rows))
+        axes = fig.subplots(rows, cols, squeeze=False)
         for ax, inst in zip([a for row in axes for a in row], chunk, strict=False):
             for k, m in enumerate(methods):
                 r = by.get((inst, m))
@@ -262,6 +261,5 @@ def write_plots(records: Sequence[RunRecord], plot_dir: Path) -> list[Path]:
         fig.tight_layout()
         p = plot_dir / f"gap_over_time_{page // per_page + 1}.png"
         _save_figure(fig, p, 90)
-        plt.close(fig)
         written.append(p)
     return written

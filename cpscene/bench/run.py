@@ -383,7 +383,10 @@ def run_bench(
     if dup:
         raise InputError(f"instance names must be unique, repeated: {', '.join(sorted(dup))}")
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"cannot create the output folder: {exc.strerror or exc}", str(out)) from exc
     solu_path = Path(config.solu) if config.solu else default_solu(files)
     solu = read_solu(solu_path) if solu_path is not None and solu_path.exists() else None
     config = BenchConfig(**{**config.__dict__, "solu": str(solu_path) if solu_path else None})

@@ -15,6 +15,7 @@ import sys
 from typing import Any
 
 from cpscene.errors import InputError
+from cpscene.limits import check_seed
 
 
 def register(subparsers: Any) -> None:
@@ -34,7 +35,6 @@ def register(subparsers: Any) -> None:
     p.add_argument("--formulation", "-f", default=None, help="formulation name or .toml (default: cpscene)")
     p.add_argument("--solu", default=None,
                    help="reference values (default: the cpscene.solu found above the instances, if any)")
-    p.add_argument("--quiet", "-q", action="store_true", help="no progress lines on stderr")
     p.set_defaults(func=run)
 
 
@@ -50,14 +50,17 @@ def run(args: argparse.Namespace) -> int:
     if not (math.isfinite(args.time_limit) and args.time_limit > 0):
         raise InputError(f"the time limit must be a positive number of seconds, got {args.time_limit:g}",
                          "--time-limit")
-    if args.workers < 1 or args.num_procs < 1:
-        raise InputError("--workers and --num-procs must be at least 1", "--workers")
+    if args.workers < 1:
+        raise InputError(f"must be at least 1, got {args.workers}", "--workers")
+    if args.num_procs < 1:
+        raise InputError(f"must be at least 1, got {args.num_procs}", "--num-procs")
+    check_seed(args.seed, "--seed")
     config = BenchConfig(methods=methods, time_limit_s=float(args.time_limit), seed=int(args.seed),
                          workers=int(args.workers), num_procs=int(args.num_procs), formulation=args.formulation,
                          solu=args.solu)
 
     def progress(line: str) -> None:
-        if not args.quiet:
+        if getattr(args, "verbosity", 0) >= 0:  # -q: no progress lines
             print(line, file=sys.stderr, flush=True)
 
     records = run_bench(args.instances, config, args.output, progress=progress, argv=sys.argv)

@@ -36,7 +36,10 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"must be a positive number of seconds, got {args.time_limit!r}", "--time-limit")
     f = load_formulation(args.formulation)
     if args.lam is not None:
-        f = f.replace(**{"weights.lambda": args.lam})
+        try:
+            f = f.replace(**{"weights.lambda": args.lam})
+        except InputError as exc:  # the formulation names its own key path; the user typed --lambda
+            raise InputError(exc.message, "--lambda") from exc
     house = load_house(args.house)
     lp = build_list_problem(house, f)
     sol = solve_lists(lp, time_limit=args.time_limit)

@@ -9,6 +9,7 @@ from typing import Any
 
 from cpscene.errors import InputError
 from cpscene.io import atomic_path
+from cpscene.limits import check_seed
 
 
 def register(subparsers: Any) -> None:
@@ -31,6 +32,7 @@ def run(args: argparse.Namespace) -> int:
 
     if args.k < 1:
         raise InputError("k must be at least 1", "-k")
+    check_seed(args.seed, "--seed")
     palette = extract_palette(args.image, k=args.k, seed=args.seed)
     if args.output:
         draw_swatches(palette, args.output)
@@ -55,13 +57,11 @@ def draw_swatches(palette: Any, output: str) -> None:
         raise InputError("output must end in .svg or .png", output)
     if not out.parent.exists():
         raise InputError("output folder does not exist", str(out.parent))
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure  # no pyplot: the backend of a host program is left alone
     from matplotlib.patches import Rectangle
 
-    fig, ax = plt.subplots(figsize=(6, 1.2))
+    fig = Figure(figsize=(6, 1.2))
+    ax = fig.subplots()
     x = 0.0
     for c in palette.colours:
         ax.add_patch(Rectangle((x, 0), c.weight, 1, facecolor=c.rgb, edgecolor="none"))
@@ -69,8 +69,5 @@ def draw_swatches(palette: Any, output: str) -> None:
     ax.set_xlim(0, 1)
     ax.set_ylim(0, 1)
     ax.axis("off")
-    try:
-        with atomic_path(out) as tmp:
-            fig.savefig(tmp, format=fmt, bbox_inches="tight", pad_inches=0, dpi=100)
-    finally:
-        plt.close(fig)
+    with atomic_path(out) as tmp:
+        fig.savefig(tmp, format=fmt, bbox_inches="tight", pad_inches=0, dpi=100)

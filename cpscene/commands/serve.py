@@ -67,9 +67,16 @@ def _check_options(args: argparse.Namespace) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    import sqlite3
+
+    from cpscene.errors import InputError, require_extra
+
+    require_extra("fastapi", "service", "cpscene serve")
+    require_extra("uvicorn", "service", "cpscene serve")
+    if args.scheduler is not None:
+        require_extra("distributed", "dask", "cpscene serve --scheduler")
     import uvicorn
 
-    from cpscene.errors import InputError
     from cpscene.service.app import create_app
     from cpscene.service.config import Limits, ServiceConfig
 
@@ -96,7 +103,10 @@ def run(args: argparse.Namespace) -> int:
         term_grace_s=args.term_grace,
         style_root=args.style_root,
     )
-    app = create_app(config)
+    try:
+        app = create_app(config)
+    except sqlite3.Error as exc:  # not a database, a read-only file or folder, a locked db
+        raise InputError(f"cannot use this file as the job store: {exc}", str(args.db)) from exc
     print(f"cpscene serve: http://{args.host}:{args.port} (db {args.db}, "
           f"{'dask ' + args.scheduler if args.scheduler else f'{args.workers} local worker(s)'})",
           flush=True)

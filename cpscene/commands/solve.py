@@ -16,6 +16,15 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from cpscene.errors import CpsceneError, InfeasibleError, InputError
+from cpscene.limits import SEED_MAX, check_seed
+from cpscene.log import logger
+
+
+class SolveDefaults:
+    """Option defaults that equal ``cpscene.solve.SolveParams``'s (tests/test_cli_solve.py checks
+    it; importing the solver here would slow down every ``cpscene --help``)."""
+
+    rel_gap = 1e-4
 
 EXIT_OK = 0
 EXIT_BAD_INPUT = 2
@@ -50,7 +59,7 @@ def register(subparsers: Any) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("house", metavar="HOUSE.json", help="floor plan in the cpscene house schema (docs/house.md) "
-                   "or an AI2-THOR / ProcTHOR house JSON")
+                   "or an AI2-THOR / ProcTHOR house JSON; - reads it from standard input")
     add_solve_options(p)
     p.add_argument("-o", "--output", metavar="OUTDIR", default=None,
                    help="output folder (default: ./<house file name>-scene)")
@@ -68,21 +77,39 @@ def add_solve_options(p: argparse.ArgumentParser, *, style: bool = True, time_li
                    help=f"wall-clock limit in seconds for the whole solve (default {time_limit:g})")
     if style:
         p.add_argument("--workers", "-w", type=int, default=2, metavar="N", help="CP-SAT workers (default 2)")
-        p.add_argument("--seed", type=int, default=0, metavar="K", help="CP-SAT random seed (default 0)")
-        p.add_argument("--deterministic", action="store_true",
-                       help="reproducible search (one worker per stage where needed; same seed, same answer)")
+        p.add_argument("--seed", type=int, default=0, metavar="K",
+                       help=f"CP-SAT random seed, 0..{SEED_MAX} (default 0)")
+    p.add_argument("--deterministic", action="store_true",
+                   help="reproducible search (one worker per stage where needed; same seed, same answer)")
+    if style:
+        p.add_argument("--det-time-limit", type=float, metavar="T", default=None,
+                       help="CP-SAT deterministic time limit per search (with --deterministic it replaces "
+                       "the wall-clock limit of each search)")
+        p.add_argument("--rel-gap", type=float, metavar="R", default=SolveDefaults.rel_gap,
+                       help=f"stop when (G - bound) / |G| <= R (default {SolveDefaults.rel_gap:g})")
         p.add_argument("--mode", choices=("sequential", "joint"), default="sequential",
                        help="sequential: lists first, then instances (default); joint: both in one model")
+    p.add_argument("--log", action="store_true", help="stream CP-SAT's search log to stderr")
     p.add_argument("--json", action="store_true", help="print the solver result as JSON on stdout")
 
 
 # ------------------------------------------------------------------- progress
+def live_terminal(stream: TextIO) -> bool:
+    """Whether ``stream`` is a terminal that understands the carriage return and erase-line codes
+    of the progress line (a TTY whose ``TERM`` is not ``dumb``)."""
+    try:
+        tty = stream.isatty()
+    except (AttributeError, ValueError):
+        return False
+    return tty and os.environ.get("TERM", "") != "dumb"
+
+
 class Progress:
-    """One live status line on a terminal (stderr); silent when stderr is not a TTY."""
+    """One live status line on a terminal (stderr); silent when stderr is not a live terminal."""
 
     def __init__(self, stream: TextIO | None = None, enabled: bool | None = None) -> None:
         self.stream = stream or sys.stderr
-        self.enabled = self.stream.isatty() if enabled is None else enabled
+        self.enabled = live_terminal(self.stream) if enabled is None else enabled
         self.t0 = time.monotonic()
         self.best: Any = None
         self._lock = threading.Lock()
@@ -128,13 +155,18 @@ class Progress:
 
 
 # ------------------------------------------------------------------- pipeline
-def _check_numbers(time_limit: float, workers: int) -> None:
+def _check_numbers(time_limit: float, workers: int, seed: int, rel_gap: float, det_time_limit: float | None) -> None:
     import math
 
     if not math.isfinite(time_limit) or time_limit <= 0:
         raise InputError(f"the time limit must be a positive number of seconds, got {time_limit:g}", "--time-limit")
     if workers < 1:
         raise InputError(f"workers must be at least 1, got {workers}", "--workers")
+    check_seed(seed, "--seed")
+    if not (math.isfinite(rel_gap) and rel_gap >= 0):
+        raise InputError(f"the relative gap must be a non-negative number, got {rel_gap:g}", "--rel-gap")
+    if det_time_limit is not None and not (math.isfinite(det_time_limit) and det_time_limit > 0):
+        raise InputError(f"the deterministic time limit must be positive, got {det_time_limit:g}", "--det-time-limit")
 
 
 def _check_style(style: str | None, house: Any, house_path: str) -> None:
@@ -188,6 +220,9 @@ def run_pipeline(
     seed: int = 0,
     deterministic: bool = False,
     mode: str = "sequential",
+    rel_gap: float = SolveDefaults.rel_gap,
+    det_time_limit: float | None = None,
+    log: bool = False,
     outdir: str,
     json_out: bool = False,
     progress: Progress | None = None,
@@ -197,17 +232,22 @@ def run_pipeline(
     from cpscene.formulation import load_formulation
     from cpscene.house import load_house
 
-    _check_numbers(time_limit, workers)
+    _check_numbers(time_limit, workers, seed, rel_gap, det_time_limit)
     out = check_output_dir(outdir)
     house = load_house(house_path)
     _check_style(style, house, house_path)
     form = load_formulation(formulation)
+    logger.info("house %s: %d rooms; formulation %s; style %s", house.name, len(house.rooms), form.name,
+                style if style is not None else house.style)
 
     from cpscene.solve import SolveParams, solve
 
     params = SolveParams(mode=mode, time_limit_s=float(time_limit), workers=workers, seed=seed,  # type: ignore[arg-type]
-                         deterministic=deterministic)
-    prog = progress or Progress()
+                         deterministic=deterministic, rel_gap=float(rel_gap), det_time_limit=det_time_limit,
+                         log=log)
+    logger.info("solver parameters: %s", params.to_dict())
+    # the search log and a live status line would overwrite each other on stderr
+    prog = progress or Progress(enabled=False if log else None)
     n = len(house.rooms)
     prog.start(f"cpscene: solving {house.name} ({n} room{'s' if n != 1 else ''}, {mode}, limit {time_limit:g} s)")
     # In the main thread on purpose: during the search (every room's, when the house is solved
@@ -218,6 +258,8 @@ def run_pipeline(
         result = solve(house, style=style, formulation=form, params=params, on_incumbent=prog.incumbent)
     finally:
         prog.stop()
+    logger.info("%s: status %s, G %s, certified lower bound %s, %.1f s", house.name, result.status,
+                result.g_exact, result.certified_lower_bound, result.time_s)
     from cpscene.export.result_view import _plain
 
     data = _plain(result.to_json_dict())
@@ -248,8 +290,15 @@ def run_pipeline(
 
 
 def default_outdir(house_path: str) -> str:
-    stem = Path(house_path).stem or "house"
+    from cpscene.io import STDIN
+
+    stem = "stdin" if house_path == STDIN else (Path(house_path).stem or "house")
     return f"{stem}-scene"
+
+
+def progress_for(args: argparse.Namespace) -> Progress | None:
+    """No progress line under -q; otherwise the default (on a live terminal only)."""
+    return Progress(enabled=False) if getattr(args, "verbosity", 0) < 0 else None
 
 
 def run(args: argparse.Namespace) -> int:
@@ -262,6 +311,10 @@ def run(args: argparse.Namespace) -> int:
         seed=args.seed,
         deterministic=args.deterministic,
         mode=args.mode,
-        outdir=args.output or default_outdir(args.house),
+        rel_gap=args.rel_gap,
+        det_time_limit=args.det_time_limit,
+        log=args.log,
+        outdir=args.output if args.output is not None else default_outdir(args.house),
         json_out=args.json,
+        progress=progress_for(args),
     )

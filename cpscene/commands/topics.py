@@ -120,15 +120,13 @@ def plot(p: dict[str, dict[str, float]], output: str, top: int) -> None:
         raise InputError("plot file must end in .svg or .png", output)
     if not out.parent.exists():
         raise InputError("output folder does not exist", str(out.parent))
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure  # no pyplot: the backend of a host program is left alone
 
     types = list(p)
     cols = 3
     rows = (len(types) + cols - 1) // cols
-    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.0 * rows), squeeze=False)
+    fig = Figure(figsize=(4.2 * cols, 3.0 * rows))
+    axes = fig.subplots(rows, cols, squeeze=False)
     for ax, t in zip(axes.flat, types, strict=False):
         items = list(p[t].items())[:top][::-1]
         ax.barh([c for c, _ in items], [v for _, v in items], color="#4a7ab0")
@@ -137,8 +135,5 @@ def plot(p: dict[str, dict[str, float]], output: str, top: int) -> None:
     for ax in list(axes.flat)[len(types):]:
         ax.axis("off")
     fig.tight_layout()
-    try:
-        with atomic_path(out) as tmp:
-            fig.savefig(tmp, format=fmt)
-    finally:
-        plt.close(fig)
+    with atomic_path(out) as tmp:
+        fig.savefig(tmp, format=fmt)

@@ -38,13 +38,9 @@ def register(subparsers: Any) -> None:
 
 
 def _read_json(path: str) -> Any:
-    from cpscene.io import read_user_text
+    from cpscene.io import read_user_json
 
-    text = read_user_text(path)
-    try:
-        return json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise InputError(f"not valid JSON: {exc}", path) from exc
+    return read_user_json(path)
 
 
 def is_problem_json(data: Any) -> bool:
@@ -85,9 +81,11 @@ def load_problem_and_scene(
             "not available in this build; pass a prepared problem JSON instead",
             problem_path,
         ) from exc
-    from cpscene.house import load_house
+    from pathlib import Path
 
-    house = load_house(problem_path)
+    from cpscene.house import parse_house
+
+    house = parse_house(data, source=problem_path, default_name=Path(problem_path).stem)
     if style is None:
         # a scene.json written by `cpscene solve` records the style it was solved against
         recorded = scene_data.get("house", {}).get("style") if isinstance(scene_data, dict) else None

@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 from ortools.sat.python import cp_model
 
 from cpscene.errors import InfeasibleError, InputError
+from cpscene.limits import check_seed
 from cpscene.lists import evaluate_lists, integer_coefficients
 from cpscene.problem import ListProblem
 
@@ -49,6 +50,7 @@ def solve_lists(lp: ListProblem, time_limit: float = 10.0, workers: int = 1, see
     """Choose one option per room maximising H1 + lambda * H2."""
     if not (math.isfinite(time_limit) and time_limit > 0):
         raise InputError(f"the time limit must be a positive number of seconds, got {time_limit!r}", "time_limit")
+    check_seed(seed, "seed")
     for r in lp.rooms:
         if not r.options:
             raise InfeasibleError("no list option", [f"room {r.room_id} has no candidate list"])

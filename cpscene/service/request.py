@@ -232,8 +232,13 @@ def normalise_limits(limits: Any, lim: Limits, default_time_limit_s: float) -> d
                 f"limits.workers: expected an integer in [1, {lim.max_solver_workers}], got {w!r}",
                 "invalid_limits",
             )
-    if "seed" in out and (isinstance(out["seed"], bool) or not isinstance(out["seed"], int)):
-        raise _bad(f"limits.seed: expected an integer, got {out['seed']!r}", "invalid_limits")
+    if "seed" in out:
+        from cpscene.limits import check_seed
+
+        try:
+            check_seed(out["seed"], "limits.seed")
+        except InputError as exc:
+            raise _bad(str(exc), "invalid_limits") from exc
     for key in ("rel_gap", "abs_gap", "det_time_limit"):
         if out.get(key) is not None and _number(out[key], key) < 0:
             raise _bad(f"limits.{key}: must be non-negative", "invalid_limits")

@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 from cpscene.errors import InfeasibleError, InputError
+from cpscene.limits import check_seed
 from cpscene.problem import Problem
 from cpscene.scene import Scene
 from cpscene.verify import Evaluation
@@ -53,6 +54,7 @@ class SolveParams:
             raise InputError("gap limits must be non-negative", "rel_gap")
         if self.workers < 1:
             raise InputError(f"workers must be >= 1, got {self.workers}", "workers")
+        check_seed(self.seed, "seed")
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any], source: str = "params") -> SolveParams:

@@ -85,7 +85,29 @@ def _load(spec: str | os.PathLike[str], target_pixels: int | None) -> NDArray[An
 
 
 def _load_pil(path: Path, target_pixels: int | None) -> NDArray[Any] | None:
-    """Decode with PIL; None when PIL cannot (skimage is tried next)."""
+    """Decode with PIL; None when PIL cannot (skimage is tried next).
+
+    Pillow's own decompression-bomb limit (about 179 MP, checked when the file is opened) is
+    raised to cpscene's :data:`MAX_PIXELS` for the call, so cpscene's cap, with its message,
+    is the one that applies; anything beyond even that is an :class:`InputError` too."""
+    import warnings
+
+    from PIL import Image
+
+    old = Image.MAX_IMAGE_PIXELS
+    Image.MAX_IMAGE_PIXELS = MAX_PIXELS + 1
+    try:
+        with warnings.catch_warnings():  # Pillow warns between its limit and twice it: cpscene's cap decides
+            warnings.simplefilter("ignore", Image.DecompressionBombWarning)
+            return _load_pil_capped(path, target_pixels)
+    except Image.DecompressionBombError as exc:
+        raise InputError(f"image is above the {MAX_PIXELS / 1e6:.0f} MP cap ({exc}); downscale it first",
+                         str(path)) from exc
+    finally:
+        Image.MAX_IMAGE_PIXELS = old
+
+
+def _load_pil_capped(path: Path, target_pixels: int | None) -> NDArray[Any] | None:
     import numpy as np
     from PIL import Image, UnidentifiedImageError
 
@@ -108,9 +130,7 @@ def _load_pil(path: Path, target_pixels: int | None) -> NDArray[Any] | None:
         if target_pixels and img.format == "JPEG" and w * h > 4 * target_pixels:
             scale = math.sqrt(w * h / target_pixels)
             img.draft("RGB", (max(1, int(w / scale)), max(1, int(h / scale))))
-        old = Image.MAX_IMAGE_PIXELS
         try:
-            Image.MAX_IMAGE_PIXELS = MAX_PIXELS + 1
             mode = img.mode
             if mode in ("I;16", "I;16B", "I;16L", "I", "F"):
                 return None  # high bit depth: leave to skimage/imageio
@@ -122,10 +142,8 @@ def _load_pil(path: Path, target_pixels: int | None) -> NDArray[Any] | None:
                 img = img.convert("RGBA" if "A" in mode else "RGB")
             img.load()
             return np.asarray(img)
-        except (OSError, ValueError, Image.DecompressionBombError) as exc:
+        except (OSError, ValueError) as exc:
             raise InputError(f"cannot decode image: {exc}", str(path)) from exc
-        finally:
-            Image.MAX_IMAGE_PIXELS = old
 
 
 def _check_array(arr: NDArray[Any], where: str) -> NDArray[Any]:

@@ -1,6 +1,6 @@
 """Print the room table and a coarse text plan of each example house.
 
-Run from the repository root: ``python instances/examples/plan.py [FILE ...]``.
+Run from the repository root: ``python instances/plan_examples.py [FILE ...]``.
 Each character cell is 0.25 m wide and 0.5 m tall (about square on screen); a cell shows the
 letter of the room that contains its centre, ``.`` where no room is (hall, stairs, walls).
 """
@@ -35,7 +35,7 @@ def plan(house: House) -> str:
 
 
 def main(paths: list[str]) -> None:
-    files = [Path(p) for p in paths] or sorted(Path(__file__).resolve().parent.glob("*.json"))
+    files = [Path(p) for p in paths] or sorted((Path(__file__).resolve().parent / "examples").glob("*.json"))
     for f in files:
         h = load_house(f)
         xs = [x for r in h.rooms for x, _ in r.polygon]

@@ -1,0 +1,1 @@
+"""The example houses, installed as the data-only package ``cpscene.examples`` (see README.md)."""
