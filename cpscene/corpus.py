@@ -165,11 +165,18 @@ def occupation_stats(corpus: Corpus | None = None) -> dict[str, dict[str, object
     dining_room and study use the proxy of ``OCCUPATION_PROXY``. ``delta``/``sigma`` are the
     fitted distribution's mean and standard deviation (what the solver uses).
     """
+    if corpus is None:  # the packaged corpus: from the disk cache (no scipy.stats import on a hit)
+        from cpscene.cache import cached
+
+        return cached("occupation_stats", (), lambda: _occupation_stats(load_corpus()))
+    return _occupation_stats(corpus)
+
+
+def _occupation_stats(c: Corpus) -> dict[str, dict[str, object]]:
     import numpy as np
 
     from cpscene.vocab import ROOM_TYPES
 
-    c = corpus if corpus is not None else load_corpus()
     out: dict[str, dict[str, object]] = {}
     for rt in ROOM_TYPES:
         docs = c.by_label(rt, strong_only=True)

@@ -215,10 +215,18 @@ def _cached(key: tuple[Any, ...], refs: tuple[Any, ...], make: Any) -> Any:
 
 
 def _group_table(corpus: Corpus, source: str, seed: int, simulations: int) -> tuple[dict[str, Any], ...]:
-    return _cached(  # type: ignore[no-any-return]
-        ("table", id(corpus), source, seed, simulations), (corpus,),
-        lambda: _compute_group_table(corpus, source, seed, simulations),
-    )
+    def make() -> tuple[dict[str, Any], ...]:
+        from cpscene.corpus import load_corpus
+
+        if corpus is not load_corpus():
+            return _compute_group_table(corpus, source, seed, simulations)
+        # the packaged corpus: the table depends only on the data, the code and the seed
+        from cpscene.cache import cached
+
+        return cached("group_table", (source, seed, simulations),
+                      lambda: _compute_group_table(corpus, source, seed, simulations))
+
+    return _cached(("table", id(corpus), source, seed, simulations), (corpus,), make)  # type: ignore[no-any-return]
 
 
 def _compute_group_table(corpus: Corpus, source: str, seed: int, simulations: int) -> tuple[dict[str, Any], ...]:

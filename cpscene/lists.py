@@ -358,9 +358,11 @@ def build_category_model(
 
 @lru_cache(maxsize=8)
 def _packaged_model(params: ListParams, h: HParams, fine: bool) -> CategoryModel:
-    return build_category_model(
+    from cpscene.cache import cached
+
+    return cached("category_model", (params, h, fine), lambda: build_category_model(
         load_corpus(), load_annotations(), params, h, fine, table=topic_table(fine)
-    )
+    ))
 
 
 def category_model(formulation: Formulation | None = None, fine: bool = FINE_LISTS) -> CategoryModel:

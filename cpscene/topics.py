@@ -225,9 +225,13 @@ def _packaged(fine: bool) -> tuple[TopicTable, LabelPredictor]:
     return fit(load_corpus(), fine=fine)
 
 
+@lru_cache(maxsize=4)
 def topic_table(fine: bool = False) -> TopicTable:
-    """The L-LDA result on the packaged corpus (trained once per process, cached)."""
-    return _packaged(fine)[0]
+    """The L-LDA result on the packaged corpus (trained once, kept in the disk cache, see
+    :mod:`cpscene.cache`)."""
+    from cpscene.cache import cached
+
+    return cached("topic_table", (fine,), lambda: _packaged(fine)[0])
 
 
 def label_predictor(fine: bool = False) -> LabelPredictor:

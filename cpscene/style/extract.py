@@ -189,7 +189,12 @@ def palette_of(spec: str | os.PathLike[str], k: int = 5, seed: int = 0) -> Palet
         key = (text, 0.0, 0, k, seed)
     hit = _CACHE.get(key)
     if hit is None:
-        hit = extract_palette(text, k=k, seed=seed)
+        if text.startswith("sample:"):  # a packaged photo: from the disk cache (cpscene.cache)
+            from cpscene.cache import cached
+
+            hit = cached("sample_palette", (text, k, seed), lambda: extract_palette(text, k=k, seed=seed))
+        else:
+            hit = extract_palette(text, k=k, seed=seed)
         if len(_CACHE) > 4096:
             _CACHE.clear()
         _CACHE[key] = hit
