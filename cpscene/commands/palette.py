@@ -28,12 +28,12 @@ def register(subparsers: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from cpscene.style import extract_palette
+    from cpscene.style import palette_of
 
     if args.k < 1:
         raise InputError("k must be at least 1", "-k")
     check_seed(args.seed, "--seed")
-    palette = extract_palette(args.image, k=args.k, seed=args.seed)
+    palette = palette_of(args.image, k=args.k, seed=args.seed)  # sample:NAME from the disk cache
     if args.output:
         draw_swatches(palette, args.output)
     if args.json:
