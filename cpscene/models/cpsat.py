@@ -10,6 +10,7 @@ from __future__ import annotations
 import hashlib
 import queue
 import signal
+import sys
 import threading
 import time
 from collections.abc import Sequence
@@ -93,12 +94,26 @@ def make_solver(setup: SolverSetup) -> cp_model.CpSolver:
     # the objective's naive activity can exceed it (see COEFFICIENT_BUDGET), and this switch
     # removes that code path entirely. Keep it until a release carries the int64 fix.
     p.presolve_inclusion_work_limit = 0
-    p.log_search_progress = bool(setup.log)
+    if setup.log:
+        stream_log_to_stderr(solver)
     # Ctrl-C is handled in Python by solve_interruptibly (CP-SAT's own handler would swallow it:
     # a decomposed solve would stop one room's search and carry on with the next rooms)
     p.catch_sigint_signal = False
     p.linearization_level = int(setup.linearization_level)
     return solver
+
+
+def _stderr_line(line: str) -> None:
+    sys.stderr.write(line + "\n")
+    sys.stderr.flush()
+
+
+def stream_log_to_stderr(solver: cp_model.CpSolver) -> None:
+    """Turn on CP-SAT's search log and send it to stderr, line by line (CP-SAT writes it to
+    stdout by default, where it would mix with a command's JSON output)."""
+    solver.parameters.log_search_progress = True
+    solver.parameters.log_to_stdout = False
+    solver.log_callback = _stderr_line
 
 
 class QueueCallback(cp_model.CpSolverSolutionCallback):
@@ -197,4 +212,5 @@ __all__ = [
     "solve_interruptibly",
     "status_name",
     "stop_when_set",
+    "stream_log_to_stderr",
 ]

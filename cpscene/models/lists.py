@@ -46,8 +46,9 @@ class ListSolution:
         return self.status == "OPTIMAL"
 
 
-def solve_lists(lp: ListProblem, time_limit: float = 10.0, workers: int = 1, seed: int = 0) -> ListSolution:
-    """Choose one option per room maximising H1 + lambda * H2."""
+def solve_lists(lp: ListProblem, time_limit: float = 10.0, workers: int = 1, seed: int = 0,
+                log: bool = False) -> ListSolution:
+    """Choose one option per room maximising H1 + lambda * H2 (``log``: CP-SAT's search log on stderr)."""
     if not (math.isfinite(time_limit) and time_limit > 0):
         raise InputError(f"the time limit must be a positive number of seconds, got {time_limit!r}", "time_limit")
     check_seed(seed, "seed")
@@ -81,6 +82,10 @@ def solve_lists(lp: ListProblem, time_limit: float = 10.0, workers: int = 1, see
     # Ctrl-C is cpscene's to handle (cpsat.solve_interruptibly), not CP-SAT's: its own handler would
     # swallow the interrupt here and leave SIGINT at the system default for the later searches
     solver.parameters.catch_sigint_signal = False
+    if log:
+        from cpscene.models.cpsat import stream_log_to_stderr
+
+        stream_log_to_stderr(solver)
     t0 = time.perf_counter()
     status = solver.solve(m)
     wall = time.perf_counter() - t0

@@ -86,7 +86,7 @@ def solve(
     list_time = params.time_limit_s if params.mode == "lists" else max(0.1, min(10.0, params.time_limit_s / 4))
     try:
         ls = solve_lists(lp, time_limit=list_time, workers=1 if params.deterministic else params.workers,
-                         seed=params.seed)
+                         seed=params.seed, log=params.log)
     except InfeasibleError as exc:
         return Result(status="infeasible", explanation=tuple(exc.reasons) or (str(exc),), mode=params.mode,
                       seed=params.seed, workers=params.workers, deterministic=params.deterministic)
