@@ -64,6 +64,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="cpscene",
         description="Exact, certified style-compatible multi-room indoor scene synthesis.",
+        epilog="The docs/*.md pages named in the help texts are in the source distribution and the "
+        "repository (a site: `mkdocs build`). `python -m cpscene` is the same command.",
     )
     parser.add_argument("--version", action="version", version=f"cpscene {__version__}")
     _add_verbosity(parser, 0)

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import argparse
 import json
-from importlib import resources
 from typing import Any
 
 from cpscene.errors import InputError
@@ -46,6 +45,8 @@ def register(subparsers: Any) -> None:
 def examples() -> dict[str, Any]:
     """The bundled example houses: name -> resource (a Traversable). From the installed data
     package ``cpscene.examples``, else (a source tree on ``PYTHONPATH``) ``instances/examples``."""
+    from importlib import resources
+
     folder: Any
     try:
         folder = resources.files("cpscene.examples")
@@ -66,6 +67,8 @@ def _describe(name: str, resource: Any) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    from importlib import resources
+
     from cpscene.commands.solve import progress_for, run_pipeline
 
     known = examples()

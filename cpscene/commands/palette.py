@@ -8,7 +8,6 @@ from pathlib import Path
 from typing import Any
 
 from cpscene.errors import InputError
-from cpscene.io import atomic_path
 from cpscene.limits import check_seed
 
 
@@ -69,5 +68,7 @@ def draw_swatches(palette: Any, output: str) -> None:
     ax.set_xlim(0, 1)
     ax.set_ylim(0, 1)
     ax.axis("off")
+    from cpscene.io import atomic_path
+
     with atomic_path(out) as tmp:
         fig.savefig(tmp, format=fmt, bbox_inches="tight", pad_inches=0, dpi=100)

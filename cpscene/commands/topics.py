@@ -15,7 +15,6 @@ from pathlib import Path
 from typing import Any
 
 from cpscene.errors import InputError
-from cpscene.io import atomic_path
 
 
 def register(subparsers: Any) -> None:
@@ -135,5 +134,7 @@ def plot(p: dict[str, dict[str, float]], output: str, top: int) -> None:
     for ax in list(axes.flat)[len(types):]:
         ax.axis("off")
     fig.tight_layout()
+    from cpscene.io import atomic_path
+
     with atomic_path(out) as tmp:
         fig.savefig(tmp, format=fmt)
