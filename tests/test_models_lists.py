@@ -124,4 +124,4 @@ def test_cli_bad_time_limit_and_lambda(capsys: pytest.CaptureFixture[str]) -> No
     assert main(["lists", "--time-limit", "-1", str(house)]) == 2
     assert "--time-limit" in capsys.readouterr().err
     assert main(["lists", "--lambda", "nan", str(house)]) == 2
-    assert "weights.lambda" in capsys.readouterr().err
+    assert "--lambda: expected a finite number" in capsys.readouterr().err  # the option typed, not an internal path
