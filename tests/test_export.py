@@ -233,6 +233,28 @@ def test_plan_png_and_svg() -> None:
         assert r.room_id in text
     assert "INDICATIVE ARRANGEMENT" in text
     assert plan_svg(p, result) == svg  # deterministic
+    # text stays text (svg.fonttype none): the room ids are <text> elements, not glyph paths
+    texts = " ".join("".join(e.itertext()) for e in root.iter() if e.tag.endswith("text"))
+    for r in p.rooms:
+        assert r.room_id in texts
+    assert not any(e.tag.endswith("use") for e in root.iter())  # no glyph references
+
+
+def test_plan_leaves_the_matplotlib_backend_and_pyplot_alone() -> None:
+    import matplotlib
+    import matplotlib.pyplot as plt
+
+    p, _, result = solved()
+    before = matplotlib.get_backend()
+    try:
+        matplotlib.use("pdf")  # what a user's notebook might have chosen
+        figures = plt.get_fignums()
+        plan_png(p, result)
+        plan_svg(p, result)
+        assert matplotlib.get_backend() == "pdf"
+        assert plt.get_fignums() == figures  # no pyplot figure created or left open
+    finally:
+        matplotlib.use(before)
 
 
 # ----------------------------------------------------------------------------- writing

@@ -1,4 +1,5 @@
-"""``plan.svg`` / ``plan.png``: a top-down floor plan of the answer (matplotlib, Agg).
+"""``plan.svg`` / ``plan.png``: a top-down floor plan of the answer (matplotlib ``Figure`` and canvas,
+no pyplot and no backend switch; SVG text stays text).
 
 Left: the rooms (outline, id, labels, area) and every chosen object copy as a rectangle of
 its footprint, filled with its main finish colour and labelled with a short category name,
@@ -194,10 +195,7 @@ def _draw_palettes(ax: Any, problem: Problem, rv: ResultView, layouts: dict[str,
 
 
 def _figure(problem: Problem, result: Any) -> Any:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
     from matplotlib.patches import Patch
 
     rv = view(problem, result)
@@ -212,7 +210,8 @@ def _figure(problem: Problem, result: Any) -> Any:
     panel_h = 1.05 * len(problem.rooms) + 0.3
     fig_w = plan_w + panel_w + 0.4
     fig_h = max(plan_h, panel_h) + 1.2
-    fig = plt.figure(figsize=(fig_w, fig_h), dpi=100)
+    # a bare Figure (no pyplot): no backend is chosen or switched, no global figure registry
+    fig = Figure(figsize=(fig_w, fig_h), dpi=100)
     ax = fig.add_axes((0.2 / fig_w, 0.5 / fig_h, plan_w / fig_w, (fig_h - 1.2) / fig_h))
     ax.set_aspect("equal", adjustable="box")
     ax.set_xlim(minx - 0.3, maxx + 0.3)
@@ -236,19 +235,22 @@ def _figure(problem: Problem, result: Any) -> Any:
 
 
 def _render(problem: Problem, result: Any, fmt: str, dpi: int) -> bytes:
+    """Draw on a bare :class:`~matplotlib.figure.Figure` and print it with the canvas of ``fmt``
+    (``FigureCanvasAgg`` for PNG, ``FigureCanvasSVG`` for SVG): the user's backend is untouched."""
     import matplotlib
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    if fmt == "svg":
+        from matplotlib.backends.backend_svg import FigureCanvasSVG as Canvas
+    else:
+        from matplotlib.backends.backend_agg import FigureCanvasAgg as Canvas  # type: ignore[assignment]
 
-    fig = _figure(problem, result)
     buf = io.BytesIO()
-    try:
-        with matplotlib.rc_context({"svg.hashsalt": "cpscene", "hatch.linewidth": 0.6}):
-            metadata: dict[str, Any] = {"Date": None} if fmt == "svg" else {}
-            fig.savefig(buf, format=fmt, dpi=dpi, metadata=metadata)
-    finally:
-        plt.close(fig)
+    # deterministic SVG ids; text kept as <text> elements (searchable, selectable), not glyph paths
+    with matplotlib.rc_context({"svg.hashsalt": "cpscene", "svg.fonttype": "none", "hatch.linewidth": 0.6}):
+        fig = _figure(problem, result)
+        Canvas(fig)
+        metadata: dict[str, Any] = {"Date": None} if fmt == "svg" else {}
+        fig.savefig(buf, format=fmt, dpi=dpi, metadata=metadata)
     return buf.getvalue()
 
 
