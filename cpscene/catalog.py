@@ -39,6 +39,8 @@ class Instance:
     height: float
     floor: bool
     parts: tuple[PartSlot, ...]
+    #: the AI2-THOR objectType of the asset (``ArmChair``), "" when unknown.
+    thor_type: str = ""
 
     @property
     def area(self) -> float:
@@ -92,6 +94,7 @@ def catalog_from_json(data: dict) -> Catalog:  # type: ignore[type-arg]
                     PartSlot(p["cls"], p.get("raw_class", ""), p.get("material", ""), p["finish"])
                     for p in i["parts"]
                 ),
+                thor_type=i.get("thor_type", ""),
             )
             for i in data["instances"]
         )

@@ -13,7 +13,7 @@ from typing import Any
 
 from cpscene.errors import DataError
 
-DATA_FILES: tuple[str, ...] = ("corpus.json", "catalog.json", "finishes.json", "annotations.json")
+DATA_FILES: tuple[str, ...] = ("corpus.json", "catalog.json", "finishes.json", "annotations.json", "thor.json")
 
 
 @cache

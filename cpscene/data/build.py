@@ -34,6 +34,8 @@ SOURCE_FILES: tuple[str, ...] = (
     "asset-database.json",
     "material-database.json",
     "placement-annotations.json",
+    "solid-wall-colors.json",
+    "wall-holes.json",
 )
 LICENSE_MEMBER = f"{PACKAGE}-{VERSION}.dist-info/LICENSE"
 OUTPUT_FILES: tuple[str, ...] = (
@@ -41,6 +43,7 @@ OUTPUT_FILES: tuple[str, ...] = (
     "catalog.json",
     "finishes.json",
     "annotations.json",
+    "thor.json",
     "LICENSE-procthor.txt",
     "NOTICE",
 )
@@ -49,7 +52,7 @@ DOWNLOAD_TIMEOUT = 300.0  #: seconds
 NOTICE_TEXT = f"""cpscene packaged data
 =====================
 
-The files corpus.json, catalog.json, finishes.json and annotations.json in this folder are
+The files corpus.json, catalog.json, finishes.json, annotations.json and thor.json in this folder are
 derived from the JSON files in procthor/databases/ of the PyPI wheel {PACKAGE}=={VERSION}
 (sha256 {PINNED_SHA256}),
 Copyright 2022 Allen Institute for AI, licensed under the Apache License, Version 2.0

@@ -1,8 +1,8 @@
 """Pure derivation of the packaged data from the procthor wheel's JSON (no I/O here).
 
 ``derive(sources)`` takes the parsed ``procthor/databases/*.json`` files and returns the
-JSON-ready objects of ``corpus.json``, ``catalog.json``, ``finishes.json`` and
-``annotations.json``. Every rule is documented in ``docs/data.md``.
+JSON-ready objects of ``corpus.json``, ``catalog.json``, ``finishes.json``,
+``annotations.json`` and ``thor.json`` (``derive_thor.py``). Every rule is documented in ``docs/data.md``.
 """
 
 from __future__ import annotations
@@ -12,6 +12,7 @@ import statistics
 from collections import Counter, defaultdict
 from typing import Any
 
+from cpscene.data.derive_thor import derive_thor
 from cpscene.data.finish_table import FINISH_LIBRARY, finish_for, munsell_to_colour
 from cpscene.errors import DataError
 from cpscene.vocab import CATEGORIES, NON_FLOOR_CATEGORIES
@@ -327,11 +328,13 @@ def derive(sources: dict[str, Any]) -> dict[str, Any]:
     corpus["fine_categories"] = fine_report
     finishes_json = {"finishes": finishes, "material_map": material_map, "coverage": coverage}
     annotations = _annotations(placement)
+    thor = derive_thor(sources, material_map, tuple(g for g, _, _ in ITHOR_GROUPS), TYPE_TO_CATEGORY)
     return {
         "corpus.json": corpus,
         "catalog.json": catalog,
         "finishes.json": finishes_json,
         "annotations.json": annotations,
+        "thor.json": thor,
     }
 
 
