@@ -10,6 +10,7 @@ import xml.etree.ElementTree as ET
 from functools import lru_cache
 from pathlib import Path
 
+import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -22,9 +23,17 @@ from cpscene.export import (
     plan_png,
     plan_svg,
     scene_glb,
+    scene_json,
     write_outputs,
 )
-from cpscene.export.glb import FLOOR_THICKNESS, build_scene, floor_mesh, load_glb
+from cpscene.export.glb import (
+    FLOOR_THICKNESS,
+    build_scene,
+    floor_mesh,
+    glb_json,
+    load_glb,
+    srgb_to_linear,
+)
 from cpscene.export.layout import arrange
 from cpscene.export.scene_json import load_schema, scene_document
 from cpscene.export.schema_check import validation_errors
@@ -171,28 +180,100 @@ def test_layout_is_inside_the_room_without_overlaps(seed: int) -> None:
 
 
 # ----------------------------------------------------------------------------- GLB
-def test_glb_loads_back_with_one_box_per_copy() -> None:
+def test_glb_loads_back_with_one_slab_per_part_class() -> None:
     p, scene, result = solved()
     data = scene_glb(p, result)
     assert data[:4] == b"glTF"
     loaded = load_glb(data)
-    nodes = sorted(loaded.graph.nodes_geometry)
-    objs = [n for n in nodes if n.startswith("obj:")]
-    floors = [n for n in nodes if n.startswith("floor:")]
-    assert len(objs) == copies(scene)
+    floors = [n for n in loaded.graph.nodes_geometry if n.startswith("floor:")]
     assert sorted(floors) == sorted(f"floor:{r.room_id}" for r in p.rooms)
-    dims = {}
-    for r in p.rooms:
-        for s in r.categories:
-            for i in s.instances:
-                dims[i.id] = sorted((i.width, i.depth, i.height))
+    insts = {i.id: i for r in p.rooms for s in r.categories for i in s.instances}
+    doc = glb_json(data)
+    objects = {n["name"]: n for n in doc["nodes"] if n.get("name", "").count(":") == 3}
+    assert len(objects) == copies(scene)
     for rs in scene.rooms:
         for pl in rs.placements:
             for k in range(pl.theta):
-                _, geom = loaded.graph[f"obj:{rs.room_id}:{pl.category}:{k}"]
-                mesh = loaded.geometry[geom]
-                assert len(mesh.vertices) == 8  # a box
-                assert sorted(mesh.extents) == pytest.approx(dims[pl.instance_id], abs=1e-4)
+                node = f"obj:{rs.room_id}:{pl.category}:{k}"
+                inst = insts[pl.instance_id]
+                extras = objects[node]["extras"]
+                assert extras["instance_id"] == pl.instance_id
+                assert extras["finishes"] == {c: pl.finishes[c] for c in inst.classes}
+                slabs = [f"{node}:{c}" for c in inst.classes]
+                meshes = [loaded.geometry[loaded.graph[s][1]] for s in slabs]
+                assert all(len(m.vertices) == 8 for m in meshes)  # boxes
+                lo = np.min([m.bounds[0] for m in meshes], axis=0)
+                hi = np.max([m.bounds[1] for m in meshes], axis=0)
+                assert sorted(hi - lo) == pytest.approx(sorted((inst.width, inst.depth, inst.height)), abs=1e-4)
+    assert doc["asset"]["generator"].startswith("cpscene ")
+
+
+def test_srgb_to_linear_reference_values() -> None:
+    # IEC 61966-2-1: linear below 0.04045, else ((c + 0.055) / 1.055) ** 2.4
+    got = srgb_to_linear((0.0, 0.02, 0.5))
+    assert got == pytest.approx((0.0, 0.02 / 12.92, ((0.5 + 0.055) / 1.055) ** 2.4), abs=1e-9)
+    assert srgb_to_linear((1.0, 1.0, 1.0)) == pytest.approx((1.0, 1.0, 1.0), abs=1e-12)
+    assert srgb_to_linear((0x93 / 255,) * 3)[0] == pytest.approx(0.2918, abs=1e-4)  # fabric_grey, not 0.5765
+
+
+def test_glb_base_colour_is_the_linear_scene_json_colour() -> None:
+    p, scene, result = solved()
+    doc = glb_json(scene_glb(p, result))
+    nodes = {n["name"]: n for n in doc["nodes"] if "name" in n}
+    checked = 0
+    for room in json.loads(scene_json(p, result))["rooms"]:
+        for pl in room["placements"]:
+            for part in pl.get("parts", []):
+                for k in range(pl["theta"]):
+                    node = nodes[f"obj:{room['room_id']}:{pl['category']}:{k}:{part['class']}"]
+                    material = doc["materials"][doc["meshes"][node["mesh"]]["primitives"][0]["material"]]
+                    factor = material["pbrMetallicRoughness"]["baseColorFactor"]
+                    expected = [c / 12.92 if c <= 0.04045 else ((c + 0.055) / 1.055) ** 2.4 for c in part["rgb"]]
+                    assert factor[:3] == pytest.approx(expected, abs=1e-6)
+                    assert factor[3] == 1.0
+                    assert material["extras"]["finish"] == part["finish"]
+                    checked += 1
+    assert checked == sum(len(inst.classes) * pl.theta for rs in scene.rooms for pl in rs.placements
+                          for r in p.rooms if r.room_id == rs.room_id for s in r.categories
+                          if s.category == pl.category for inst in s.instances if inst.id == pl.instance_id)
+
+
+def _gltf_validator(cache: Path) -> list[str] | None:
+    """The command running the Khronos glTF validator (npm ``gltf-validator``), or None."""
+    import shutil
+    import subprocess
+
+    node = shutil.which("node")
+    if node is None:
+        return None
+    script = str(Path(__file__).parent / "tools" / "gltf_validate.cjs")
+    if not (cache / "node_modules" / "gltf-validator").is_dir():
+        npm = shutil.which("npm")
+        if npm is None:
+            return None
+        proc = subprocess.run([npm, "install", "--no-save", "--prefer-offline", "--no-audit", "--no-fund",
+                               "--prefix", str(cache), "gltf-validator"], capture_output=True, timeout=180)
+        if proc.returncode != 0:
+            return None
+    return [node, script]
+
+
+def test_glb_passes_the_khronos_validator(tmp_path: Path, request: pytest.FixtureRequest) -> None:
+    import os
+    import subprocess
+
+    cache = Path(request.config.cache.mkdir("gltf-validator"))
+    cmd = _gltf_validator(cache)
+    if cmd is None:
+        pytest.skip("node/npm or the npm package gltf-validator is unavailable (npm install gltf-validator)")
+    p, _, result = solved()
+    f = tmp_path / "scene.glb"
+    f.write_bytes(scene_glb(p, result))
+    env = {**os.environ, "NODE_PATH": str(cache / "node_modules")}
+    proc = subprocess.run([*cmd, str(f)], capture_output=True, text=True, timeout=120, env=env, check=True)
+    issues = json.loads(proc.stdout)["issues"]
+    assert issues["numErrors"] == 0, issues["messages"][:5]
+    assert issues["numWarnings"] == 0, issues["messages"][:5]
 
 
 def test_glb_is_y_up_and_objects_stand_on_the_floor() -> None:

@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from cpscene.problem import Colour, FinishOption, InstanceOption, Problem, RoomProblem
-from cpscene.scene import Scene
+from cpscene.scene import Pose, RoomScene, Scene
 
 #: distance kept from the walls (m).
 WALL_MARGIN = 0.05
@@ -31,6 +31,13 @@ GAP = 0.05
 GRID = 0.25
 #: grey used for an object whose main finish cannot be resolved.
 UNKNOWN_RGB = (0.6, 0.6, 0.6)
+#: height (m) of the top of a wall-mounted object in the indicative poses (wall art, a television
+#: without a stand).
+WALL_TOP = 1.8
+#: ``RoomScene.arrangement`` of rooms whose poses come from this display packing.
+ARRANGEMENT_INDICATIVE = "indicative"
+#: categories a television stands on, in order of preference (the first chosen one is used).
+TV_SUPPORTS = ("tv_stand", "dresser", "side_table", "shelving_unit_low")
 
 
 @dataclass(frozen=True)
@@ -214,9 +221,61 @@ def arrange(problem: Problem, scene: Scene) -> dict[str, RoomLayout]:
     return {room.room_id: _pack_room(room, scene) for room in problem.rooms}
 
 
+def indicative_poses(problem: Problem, scene: Scene) -> Scene:
+    """``scene`` with a :class:`~cpscene.scene.Pose` for every copy of the rooms that have none.
+
+    This is the permanent fallback for rooms without a solved layout: the copies of the display
+    packing (:func:`arrange`) become poses (``rotation`` 0, or 90 where the packing turned the
+    footprint), and the room's ``arrangement`` is ``"indicative"``. Non-floor objects get a support:
+    a television stands on the first chosen :data:`TV_SUPPORTS` copy (at its centre, turned with it,
+    ``elevation`` = the support's height), else it hangs, like wall art, with its top at
+    :data:`WALL_TOP` (``support = "wall"``). Rooms that already have poses are returned unchanged.
+    """
+    rooms: list[RoomScene] = []
+    layouts: dict[str, RoomLayout] | None = None
+    for rs in scene.rooms:
+        if rs.poses:
+            rooms.append(rs)
+            continue
+        if layouts is None:
+            layouts = arrange(problem, scene)
+        layout = layouts.get(rs.room_id)
+        items = layout.items if layout is not None else ()
+        poses = {(it.category, it.copy): _item_pose(it) for it in items}
+        for it in items:
+            if not it.floor and it.category == "television":
+                stand = next((poses[(c, 0)] for c in TV_SUPPORTS if (c, 0) in poses), None)
+                if stand is not None:
+                    height = next(i.height for i in items if (i.category, i.copy) == (stand.category, 0))
+                    poses[(it.category, it.copy)] = Pose(it.category, it.copy, it.instance_id, stand.x, stand.y,
+                                                         stand.rotation, f"{stand.category}#0", height)
+        ordered = tuple(poses[(it.category, it.copy)] for it in items)
+        rooms.append(RoomScene(rs.room_id, rs.list_id, rs.placements, ordered,
+                               ARRANGEMENT_INDICATIVE if ordered else rs.arrangement))
+    return Scene(tuple(rooms))
+
+
+def _item_pose(it: Item) -> Pose:
+    rotation = 90 if it.rotated else 0
+    if it.floor:
+        return Pose(it.category, it.copy, it.instance_id, it.x, it.y, rotation)
+    return Pose(it.category, it.copy, it.instance_id, it.x, it.y, rotation, "wall", max(0.0, WALL_TOP - it.height))
+
+
 def hex_of(rgb: tuple[float, float, float]) -> str:
     r, g, b = (max(0, min(255, int(round(c * 255)))) for c in rgb)
     return f"#{r:02x}{g:02x}{b:02x}"
 
 
-__all__ = ["FinishInfo", "Item", "RoomLayout", "arrange", "finish_infos", "hex_of"]
+__all__ = [
+    "ARRANGEMENT_INDICATIVE",
+    "TV_SUPPORTS",
+    "WALL_TOP",
+    "FinishInfo",
+    "Item",
+    "RoomLayout",
+    "arrange",
+    "finish_infos",
+    "hex_of",
+    "indicative_poses",
+]
