@@ -15,11 +15,12 @@ Public functions:
 
 from __future__ import annotations
 
+import copy
 import json
 import math
 import re
-from collections.abc import Callable
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -63,6 +64,10 @@ class House:
     rooms: tuple[Room, ...]
     #: optional house-level style reference: an image path or ``sample:NAME``.
     style: str | None = None
+    #: the decoded AI2-THOR / ProcTHOR JSON this house was read from (a private copy, every key kept:
+    #: walls, doors, windows, objects, proceduralParameters, metadata, unknown keys), else None. Not
+    #: part of equality; the AI2-THOR exporter starts from it. Treat it as read-only.
+    thor: Mapping[str, Any] | None = field(default=None, compare=False, repr=False)
 
     def room(self, room_id: str) -> Room:
         for r in self.rooms:
@@ -397,7 +402,7 @@ def _parse_thor(data: dict[str, Any], ctx: _Ctx, default_name: str) -> House:
         rooms.append(Room(rid, labels, ring))
         poly_paths.append(f"{rp}.floorPolygon")
     _check_overlaps(rooms, poly_paths, ctx)
-    return House(name=name, rooms=tuple(rooms))
+    return House(name=name, rooms=tuple(rooms), thor=copy.deepcopy(data))
 
 
 # --------------------------------------------------------------------------- public API

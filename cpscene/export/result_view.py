@@ -111,6 +111,18 @@ def _scene_of(result: Any, data: Mapping[str, Any]) -> Scene | None:
     return None
 
 
+def result_scene(result: Any) -> Scene:
+    """The :class:`Scene` of ``result`` (a Result, its JSON, or a Scene); InputError when it has none."""
+    if isinstance(result, Scene):
+        return result
+    data = result_json(result)
+    scene = _scene_of(result, data)
+    if scene is None:
+        raise InputError("the result holds no scene to export (status "
+                         f"{data.get('status', 'unknown')!r})", "result.scene")
+    return scene
+
+
 def view(problem: Problem, result: Any) -> ResultView:
     """Normalise ``result`` (Result, its JSON, or a Scene) against ``problem``."""
     if isinstance(result, Scene):
@@ -142,4 +154,4 @@ def view(problem: Problem, result: Any) -> ResultView:
     )
 
 
-__all__ = ["ResultView", "result_json", "view"]
+__all__ = ["ResultView", "result_json", "result_scene", "view"]
