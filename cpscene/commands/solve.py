@@ -31,6 +31,8 @@ EXIT_CODES_HELP = """exit codes:
   5  data error (packaged data missing or corrupt)"""
 
 SOLVED_STATUSES = ("proven_optimal", "optimal_within_gap", "feasible")
+#: ``--export`` formats (ai2thor writes house.json).
+EXPORTS = ("ai2thor",)
 
 
 class NoAnswerError(CpsceneError):
@@ -54,6 +56,9 @@ def register(subparsers: Any) -> None:
     add_solve_options(p)
     p.add_argument("-o", "--output", metavar="OUTDIR", default=None,
                    help="output folder (default: ./<house file name>-scene)")
+    p.add_argument("--export", action="append", choices=EXPORTS, default=[], metavar="FORMAT",
+                   help="also write FORMAT into OUTDIR (repeatable): ai2thor = house.json, the answer as an "
+                   "AI2-THOR / ProcTHOR house (docs/house.md)")
     p.set_defaults(func=run)
 
 
@@ -191,6 +196,7 @@ def run_pipeline(
     outdir: str,
     json_out: bool = False,
     progress: Progress | None = None,
+    exports: tuple[str, ...] | list[str] = (),
 ) -> int:
     """Validate everything, solve, export atomically; returns the exit code (raises CpsceneError)."""
     from cpscene.export import check_output_dir, write_outputs
@@ -237,8 +243,13 @@ def run_pipeline(
         from cpscene.prepare import build_problem_for_scene
 
         problem = build_problem_for_scene(house, result.scene, form, style=style)
+    extra: dict[str, bytes] = {}
+    if "ai2thor" in exports:
+        from cpscene.export import ai2thor_json
+
+        extra["house.json"] = ai2thor_json(house, result, problem)
     outputs = write_outputs(problem, result, out, params=params.to_dict(),
-                            style=style if style is not None else house.style)
+                            style=style if style is not None else house.style, extra=extra)
     if json_out:
         data["outputs"] = {k: str(v) for k, v in outputs.items()}
         print(json.dumps(data, indent=2, sort_keys=True))
@@ -264,4 +275,5 @@ def run(args: argparse.Namespace) -> int:
         mode=args.mode,
         outdir=args.output or default_outdir(args.house),
         json_out=args.json,
+        exports=args.export,
     )

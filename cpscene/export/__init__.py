@@ -1,4 +1,5 @@
-"""Exporters of a solved scene: ``scene.json``, ``plan.svg`` / ``plan.png``, ``scene.glb``.
+"""Exporters of a solved scene: ``scene.json``, ``plan.svg`` / ``plan.png``, ``scene.glb``, and on
+request the AI2-THOR / ProcTHOR ``house.json`` (:func:`to_ai2thor`, which takes the house too).
 
 Every exporter takes ``(problem, result)``: the prepared :class:`cpscene.problem.Problem`
 (``Result.problem`` carries it) and a :class:`cpscene.solve.Result`, its JSON dict, or a
@@ -13,11 +14,12 @@ from __future__ import annotations
 import os
 import shutil
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
 from cpscene.errors import InputError
+from cpscene.export.ai2thor import ai2thor_json, to_ai2thor, validate_ai2thor
 from cpscene.export.glb import scene_glb
 from cpscene.export.plan import plan_png, plan_svg
 
@@ -77,8 +79,10 @@ def write_outputs(
     *,
     params: dict[str, Any] | None = None,
     style: str | None = None,
+    extra: Mapping[str, bytes] | None = None,
 ) -> dict[str, Path]:
-    """Write ``scene.json``, ``plan.svg``, ``plan.png`` and ``scene.glb`` into ``outdir``.
+    """Write ``scene.json``, ``plan.svg``, ``plan.png`` and ``scene.glb`` into ``outdir``, plus the
+    already rendered ``extra`` files (name -> bytes, e.g. ``house.json`` of :func:`ai2thor_json`).
 
     All files are rendered in memory, written into a temporary folder next to ``outdir`` and
     then moved: a missing ``outdir`` is created by one rename of the whole folder; into an
@@ -87,6 +91,11 @@ def write_outputs(
     """
     out = check_output_dir(outdir)
     blobs = render_outputs(problem, result, params=params, style=style)
+    for name in extra or {}:
+        if name in blobs or os.path.basename(name) != name or name in ("", ".", ".."):
+            raise InputError(f"extra output {name!r} must be a plain file name other than {', '.join(OUTPUT_FILES)}",
+                             "extra")
+    blobs.update(extra or {})
     try:
         stage = Path(tempfile.mkdtemp(prefix=f".{out.name}-", dir=out.parent))
     except OSError as exc:
@@ -101,14 +110,14 @@ def write_outputs(
             os.chmod(stage, 0o777 & ~_umask())
             os.rename(stage, out)
         else:
-            for name in OUTPUT_FILES:
+            for name in blobs:
                 os.replace(stage / name, out / name)
     except OSError as exc:
         raise InputError(f"cannot write the outputs: {exc.strerror or exc}", str(out)) from exc
     finally:
         if stage.exists():
             shutil.rmtree(stage, ignore_errors=True)
-    return {name: out / name for name in OUTPUT_FILES}
+    return {name: out / name for name in blobs}
 
 
 def _umask() -> int:
@@ -119,6 +128,7 @@ def _umask() -> int:
 
 __all__ = [
     "OUTPUT_FILES",
+    "ai2thor_json",
     "check_output_dir",
     "plan_png",
     "plan_svg",
@@ -126,5 +136,7 @@ __all__ = [
     "scene_document",
     "scene_glb",
     "scene_json",
+    "to_ai2thor",
+    "validate_ai2thor",
     "write_outputs",
 ]

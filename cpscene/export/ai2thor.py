@@ -336,7 +336,14 @@ def _spanning_doors(
     return out
 
 
-def _synthesise(house: House, palettes: Mapping[str, Sequence[Colour]]) -> dict[str, Any]:
+def house_structure(house: House, palettes: Mapping[str, Sequence[Colour]] | None = None) -> dict[str, Any]:
+    """The ProcTHOR structure of a cpscene-schema ``house``, without objects: rooms (clockwise floor
+    polygons, ``roomType``, floor material), walls (one per split room edge, plus exterior walls),
+    doors (a breadth-first spanning tree of the rooms from the living room, or the largest room, over
+    shared walls long enough for ``DOOR_ASSET``, plus one exterior door there), one window per room
+    of ``WINDOW_ROOM_TYPES`` on its longest free exterior wall, ProcTHOR's lights, and materials chosen
+    from ``palettes`` (room id -> target palette; see :func:`choose_materials`)."""
+    palettes = palettes or {}
     data = thor_data()
     door_asset = next(d for d in data["doors"] if d["assetId"] == DOOR_ASSET)
     loops = _loops(house)
@@ -443,7 +450,7 @@ def _synthesise(house: House, palettes: Mapping[str, Sequence[Colour]]) -> dict[
             "reflections": [],
             "skyboxId": "Sky1",
         },
-        "metadata": {"schema": THOR_SCHEMA},
+        "metadata": {"schema": THOR_SCHEMA, "agent": _agent(hub_room, [], load_catalog())},
     }
 
 
@@ -482,6 +489,28 @@ def _agent(room: Room, objects: Sequence[Mapping[str, Any]], catalog: Catalog) -
             "standing": True}
 
 
+def _blocked(agent: Mapping[str, Any], objects: Sequence[Mapping[str, Any]], catalog: Catalog) -> bool:
+    from shapely.geometry import Point, Polygon
+
+    pos = agent.get("position")
+    if not isinstance(pos, Mapping) or not all(isinstance(pos.get(k), int | float) for k in ("x", "z")):
+        return False
+    p = Point(pos["x"], pos["z"])
+    for o in objects:
+        inst = catalog.get(o["assetId"])
+        if Polygon(footprint(o["position"]["x"], o["position"]["z"], inst.width, inst.depth,
+                             o["rotation"]["y"])).buffer(AGENT_CLEARANCE / 2).contains(p):
+            return True
+    return False
+
+
+def _room_at(house: House, agent: Mapping[str, Any]) -> Room | None:
+    from shapely.geometry import Point, Polygon
+
+    pos = agent["position"]
+    return next((r for r in house.rooms if Polygon(r.polygon).contains(Point(pos["x"], pos["z"]))), None)
+
+
 # ------------------------------------------------------------------ public API
 def to_ai2thor(house: House, result: Any, problem: Problem | None = None) -> dict[str, Any]:
     """The AI2-THOR / ProcTHOR house dict of ``result`` (a Result, its JSON, or a Scene) on ``house``.
@@ -497,19 +526,27 @@ def to_ai2thor(house: House, result: Any, problem: Problem | None = None) -> dic
     scene = result_scene(result)
     if problem is None:
         problem = getattr(result, "problem", None)
-    if problem is None and (house.thor is None or any(not r.poses for r in scene.rooms)):
+    unposed = any(not r.poses and any(p.theta > 0 and p.instance_id for p in r.placements) for r in scene.rooms)
+    if problem is None and unposed:
         from cpscene.prepare import build_problem_for_scene
 
         problem = build_problem_for_scene(house, scene, style=house.style)
-    if problem is not None and any(not r.poses for r in scene.rooms):
+    if problem is not None and unposed:
         scene = indicative_poses(problem, scene)
-    palettes = {r.room_id: r.target_palette for r in problem.rooms} if problem is not None else {}
+    if problem is not None:
+        palettes: dict[str, Sequence[Colour]] = {r.room_id: r.target_palette for r in problem.rooms}
+    elif house.thor is None and (house.style is not None or all(r.style is not None for r in house.rooms)):
+        from cpscene.style import target_palettes
+
+        palettes = {k: tuple(v) for k, v in target_palettes(house, house.style).items()}
+    else:
+        palettes = {}
     catalog, fin = load_catalog(), load_finishes()
     if house.thor is not None:
         out = copy.deepcopy(dict(house.thor))
         replaced = out.get("objects") or []
     else:
-        out = _synthesise(house, palettes)
+        out = house_structure(house, palettes)
         replaced = []
     objects: list[dict[str, Any]] = []
     per_room: dict[str, list[dict[str, Any]]] = {}
@@ -524,9 +561,16 @@ def to_ai2thor(house: House, result: Any, problem: Problem | None = None) -> dic
     if not isinstance(meta, dict):
         meta = out["metadata"] = {"schema": THOR_SCHEMA}
     meta.setdefault("schema", THOR_SCHEMA)
-    if house.thor is None or "agent" not in meta:
-        hub = max(house.rooms, key=lambda r: ("living_room" in r.labels, r.area, r.id))
+    hub = max(house.rooms, key=lambda r: ("living_room" in r.labels, r.area, r.id))
+    agent = meta.get("agent")
+    moved: Any = None
+    if house.thor is None or not isinstance(agent, dict):
         meta["agent"] = _agent(hub, per_room.get(hub.id, []), catalog)
+    elif _blocked(agent, objects, catalog):
+        # the input's start now stands in furniture: move it to free floor, keep the old one
+        moved = copy.deepcopy(agent.get("position"))
+        host = _room_at(house, agent) or hub
+        agent["position"] = _agent(host, per_room.get(host.id, []), catalog)["position"]
     from cpscene import __version__
 
     meta["cpscene"] = {
@@ -534,6 +578,7 @@ def to_ai2thor(house: House, result: Any, problem: Problem | None = None) -> dic
         "house": house.name,
         "arrangement": {rs.room_id: rs.arrangement for rs in scene.rooms},
         **({"input_objects": replaced} if replaced else {}),
+        **({"agent_moved_from": moved} if moved is not None else {}),
     }
     return out
 
@@ -612,14 +657,56 @@ def validate_ai2thor(data: Mapping[str, Any], catalog: Catalog | None = None) ->
     return problems
 
 
+def round_trip_problems(house: House, data: Mapping[str, Any]) -> list[str]:
+    """How ``data`` (an exported house) read back by cpscene's AI2-THOR reader differs from ``house``
+    in its rooms: ids and order, labels, areas (1e-9 m2) and floor polygons (as point sets: a split
+    edge adds collinear corners). Empty when the round trip holds."""
+    from shapely.geometry import Polygon
+
+    from cpscene.house import parse_house
+
+    back = parse_house(dict(data), source="exported house")
+    problems: list[str] = []
+    if [r.id for r in back.rooms] != [r.id for r in house.rooms]:
+        return [f"room ids {[r.id for r in back.rooms]} != {[r.id for r in house.rooms]}"]
+    for a, b in zip(house.rooms, back.rooms, strict=True):
+        if a.labels != b.labels:
+            problems.append(f"room {a.id!r}: labels {b.labels} != {a.labels}")
+        if abs(a.area - b.area) > 1e-9:
+            problems.append(f"room {a.id!r}: area {b.area} != {a.area}")
+        if Polygon(a.polygon).symmetric_difference(Polygon(b.polygon)).area > 1e-9:
+            problems.append(f"room {a.id!r}: the floor polygon changed")
+    return problems
+
+
+def check_export(house: House, result: Any, problem: Problem | None = None) -> tuple[dict[str, Any], list[str]]:
+    """Export ``result`` and check it: (house dict, problems). The problems name every object-count
+    mismatch with the scene's copies, asset id missing from the catalog, :func:`validate_ai2thor`
+    fault and :func:`round_trip_problems` difference; empty when the export is right."""
+    from cpscene.export.result_view import result_scene
+
+    data = to_ai2thor(house, result, problem)
+    problems = validate_ai2thor(data)
+    scene = result_scene(result)
+    copies = sum(p.theta for r in scene.rooms for p in r.placements if p.instance_id)
+    objects = _walk(data["objects"])
+    if len(objects) != copies:
+        problems.append(f"{len(objects)} objects written for {copies} copies in the scene")
+    problems.extend(round_trip_problems(house, data))
+    return data, problems
+
+
 __all__ = [
     "CEILING_HEIGHT",
     "THOR_SCHEMA",
     "RoomMaterials",
     "ai2thor_json",
+    "check_export",
     "choose_materials",
     "footprint",
+    "house_structure",
     "room_type",
+    "round_trip_problems",
     "thor_data",
     "thor_yaw",
     "to_ai2thor",
