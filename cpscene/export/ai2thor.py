@@ -538,7 +538,7 @@ def to_ai2thor(house: House, result: Any, problem: Problem | None = None) -> dic
     elif house.thor is None and (house.style is not None or all(r.style is not None for r in house.rooms)):
         from cpscene.style import target_palettes
 
-        palettes = {k: tuple(v) for k, v in target_palettes(house, house.style).items()}
+        palettes = {k: v.colours for k, v in target_palettes(house, house.style).items()}
     else:
         palettes = {}
     catalog, fin = load_catalog(), load_finishes()
