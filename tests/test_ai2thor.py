@@ -92,13 +92,14 @@ def _bedroom() -> tuple[House, Scene]:
     cat = load_catalog()
     bed, stand, tv = cat.get("Bed_1"), cat.get("TV_Stand_201_1"), cat.get("RoboTHOR_television_props_america_1_v")
     placements = (
-        Placement("bed", 1, bed.id, {"wood": "wood_cream", "fabric": "fabric_red"}),
+        # a fine category, as the solver writes it: the yaw rule is the coarse category's (bed)
+        Placement("bed_double", 1, bed.id, {"wood": "wood_cream", "fabric": "fabric_red"}),
         Placement("tv_stand", 1, stand.id, {"glass": "glass_clear", "wood": "wood_dark_walnut"}),
         Placement("television", 1, tv.id, {"plastic": "plastic_black"}),
     )
     poses = (
         # bed against the north wall, foot (front) to the south: rotation 0
-        Pose("bed", 0, bed.id, 2.0, 3.5 - bed.depth / 2, 0),
+        Pose("bed_double", 0, bed.id, 2.0, 3.5 - bed.depth / 2, 0),
         # stand against the south wall facing north: rotation 180
         Pose("tv_stand", 0, stand.id, 2.0, stand.depth / 2, 180),
         Pose("television", 0, tv.id, 2.0, stand.depth / 2, 180, "tv_stand#0", stand.height),

@@ -83,7 +83,8 @@ def thor_data() -> dict[str, Any]:
 
 
 def thor_yaw(category: str, rotation: int) -> int:
-    """The AI2-THOR yaw (degrees) of a copy of ``category`` at plan ``rotation`` (see the module doc)."""
+    """The AI2-THOR yaw (degrees) of a copy of catalog ``category`` (``bed``, not the fine ``bed_double``)
+    at plan ``rotation`` (see the module doc)."""
     front = thor_data()["front"].get(category, {}).get("local_z", 1)
     return (180 - rotation) % 360 if front >= 0 else (360 - rotation) % 360
 
@@ -189,7 +190,7 @@ def _object(
         "id": obj_id,
         "assetId": inst.id,
         "position": _v(pose.x, base_y + inst.height / 2.0, pose.y),
-        "rotation": {"x": 0, "y": thor_yaw(pose.category, pose.rotation), "z": 0},
+        "rotation": {"x": 0, "y": thor_yaw(inst.category, pose.rotation), "z": 0},
         "kinematic": kinematic,
     }
     classes = inst.classes

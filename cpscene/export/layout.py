@@ -36,8 +36,10 @@ UNKNOWN_RGB = (0.6, 0.6, 0.6)
 WALL_TOP = 1.8
 #: ``RoomScene.arrangement`` of rooms whose poses come from this display packing.
 ARRANGEMENT_INDICATIVE = "indicative"
-#: categories a television stands on, in order of preference (the first chosen one is used).
-TV_SUPPORTS = ("tv_stand", "dresser", "side_table", "shelving_unit_low")
+#: categories a television stands on, in order of preference (the first chosen copy is used; a fine
+#: category such as ``dresser_low`` counts as its coarse one). In the iTHOR scenes televisions stand
+#: on dressers and TV stands most often (their ``parentReceptacles``).
+TV_SUPPORTS = ("tv_stand", "dresser", "shelving_unit_low")
 
 
 @dataclass(frozen=True)
@@ -244,7 +246,8 @@ def indicative_poses(problem: Problem, scene: Scene) -> Scene:
         poses = {(it.category, it.copy): _item_pose(it) for it in items}
         for it in items:
             if not it.floor and it.category == "television":
-                stand = next((poses[(c, 0)] for c in TV_SUPPORTS if (c, 0) in poses), None)
+                stand = next((poses[(c, k)] for s in TV_SUPPORTS for (c, k) in sorted(poses)
+                              if k == 0 and (c == s or c.startswith(s + "_"))), None)
                 if stand is not None:
                     height = next(i.height for i in items if (i.category, i.copy) == (stand.category, 0))
                     poses[(it.category, it.copy)] = Pose(it.category, it.copy, it.instance_id, stand.x, stand.y,
