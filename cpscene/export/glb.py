@@ -29,7 +29,13 @@ import struct
 from dataclasses import dataclass
 from typing import Any
 
-from cpscene.export.layout import FinishInfo, finish_infos, hex_of, indicative_poses
+from cpscene.export.layout import (
+    FinishInfo,
+    finish_infos,
+    hex_of,
+    indicative_poses,
+    instance_option,
+)
 from cpscene.export.result_view import view
 from cpscene.problem import InstanceOption, Problem, RoomProblem
 from cpscene.scene import Pose, Scene
@@ -59,15 +65,6 @@ class _Part:
     cls: str
     finish: str
     srgb: tuple[float, float, float]
-
-
-def _instance(room: RoomProblem, category: str, instance_id: str) -> InstanceOption | None:
-    for s in room.categories:
-        if s.category == category:
-            for i in s.instances:
-                if i.id == instance_id:
-                    return i
-    return None
 
 
 def _parts(inst: InstanceOption, infos: tuple[FinishInfo, ...]) -> list[_Part]:
@@ -180,7 +177,7 @@ def _add_object(
     import numpy as np
     from trimesh.visual import TextureVisuals
 
-    inst = _instance(room, pose.category, pose.instance_id)
+    inst = instance_option(room, pose.category, pose.instance_id)
     if inst is None:
         return
     infos = finish_infos(room, inst, dict(placement.finishes)) if placement is not None else ()

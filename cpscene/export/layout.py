@@ -102,7 +102,8 @@ def _finish_lookup(room: RoomProblem) -> dict[tuple[str, str], FinishOption]:
     return out
 
 
-def _instance(room: RoomProblem, category: str, instance_id: str | None) -> InstanceOption | None:
+def instance_option(room: RoomProblem, category: str, instance_id: str | None) -> InstanceOption | None:
+    """The option of ``instance_id`` in ``room``'s slot of ``category`` (None when absent)."""
     if instance_id is None:
         return None
     for s in room.categories:
@@ -133,7 +134,7 @@ def _copies(room: RoomProblem, scene: Scene) -> list[tuple[InstanceOption, str, 
     if rs is None:
         return out
     for p in rs.placements:
-        inst = _instance(room, p.category, p.instance_id)
+        inst = instance_option(room, p.category, p.instance_id)
         if inst is None or p.theta <= 0:
             continue
         infos = finish_infos(room, inst, dict(p.finishes))
@@ -281,4 +282,5 @@ __all__ = [
     "finish_infos",
     "hex_of",
     "indicative_poses",
+    "instance_option",
 ]
