@@ -262,6 +262,8 @@ def test_glb_passes_the_khronos_validator(tmp_path: Path, request: pytest.Fixtur
     import os
     import subprocess
 
+    if getattr(request.config, "cache", None) is None:
+        pytest.skip("pytest's cache is disabled (-p no:cacheprovider): nowhere to install gltf-validator")
     cache = Path(request.config.cache.mkdir("gltf-validator"))
     cmd = _gltf_validator(cache)
     if cmd is None:
