@@ -179,6 +179,58 @@ def test_layout_is_inside_the_room_without_overlaps(seed: int) -> None:
     assert arrange(p, scene)[room.room_id] == layout  # deterministic
 
 
+def test_hang_on_wall_puts_the_back_on_the_nearest_wall_and_faces_into_the_room() -> None:
+    from cpscene.export.layout import WALL_GAP, hang_on_wall
+
+    sq = ((0.0, 0.0), (4.0, 0.0), (4.0, 3.0), (0.0, 3.0))
+    off = 0.05 / 2 + WALL_GAP
+    # the pose's front faces -y at rotation 0 and turns counter-clockwise
+    assert hang_on_wall(sq, 2.0, 0.5, 1.0, 0.05) == (2.0, pytest.approx(off), 180)  # south wall, faces north
+    assert hang_on_wall(sq, 3.8, 1.5, 1.0, 0.05) == (pytest.approx(4 - off), 1.5, 270)  # east wall, faces west
+    assert hang_on_wall(sq, 0.2, 1.5, 1.0, 0.05) == (pytest.approx(off), 1.5, 90)
+    assert hang_on_wall(sq, 2.0, 2.9, 1.0, 0.05) == (2.0, pytest.approx(3 - off), 0)
+    assert hang_on_wall(sq, 3.9, 0.1, 1.0, 0.05)[0] == pytest.approx(3.5)  # kept on its wall (width 1 m)
+    assert hang_on_wall(sq, 1.0, 1.0, 5.0, 0.05) is None  # no wall is long enough
+    tri = ((0.0, 0.0), (4.0, 0.0), (0.0, 3.0))
+    assert hang_on_wall(tri, 2.0, 1.4, 1.0, 0.05)[2] in (90, 180)  # the oblique edge is skipped
+
+
+@pytest.mark.parametrize("seed", [3, 4, 6])  # answers with televisions (on a dresser, hung) and wall art
+def test_indicative_poses_give_every_copy_a_pose_and_keep_solved_rooms(seed: int) -> None:
+    from shapely.geometry import Point, Polygon
+
+    from cpscene.export.layout import ARRANGEMENT_INDICATIVE, indicative_poses
+    from cpscene.scene import Pose, RoomScene
+
+    p, scene, _ = solved(seed)
+    off_floor = 0
+    posed = indicative_poses(p, scene)
+    layouts = arrange(p, scene)
+    for rs, room in zip(posed.rooms, p.rooms, strict=True):
+        items = {(it.category, it.copy): it for it in layouts[room.room_id].items}
+        assert len(rs.poses) == len(items) == sum(pl.theta for pl in rs.placements if pl.instance_id)
+        assert rs.arrangement == ARRANGEMENT_INDICATIVE
+        for q in rs.poses:
+            it = items[(q.category, q.copy)]
+            if it.floor:
+                assert (q.x, q.y, q.rotation, q.support) == (it.x, it.y, 90 if it.rotated else 0, "floor")
+            elif q.support == "wall":  # hung: its centre depth / 2 + gap from the room's boundary
+                d = Polygon(room.polygon).exterior.distance(Point(q.x, q.y))
+                assert d == pytest.approx(it.depth / 2 + 0.01, abs=1e-3)
+                off_floor += 1
+            else:  # a television on its support, at the support's centre and height
+                stand = next(s for s in rs.poses if f"{s.category}#{s.copy}" == q.support)
+                assert (q.x, q.y, q.rotation) == (stand.x, stand.y, stand.rotation)
+                assert q.elevation == pytest.approx(items[(stand.category, stand.copy)].height)
+                off_floor += 1
+    assert off_floor
+    # a room that has poses is left as it is
+    first = scene.rooms[0]
+    mine = RoomScene(first.room_id, first.list_id, first.placements, (Pose("x", 0, "y", 1.0, 1.0),), "solved")
+    again = indicative_poses(p, Scene((mine, *scene.rooms[1:])))
+    assert again.rooms[0] is mine
+
+
 # ----------------------------------------------------------------------------- GLB
 def test_glb_loads_back_with_one_slab_per_part_class() -> None:
     p, scene, result = solved()

@@ -232,7 +232,9 @@ def indicative_poses(problem: Problem, scene: Scene) -> Scene:
     footprint), and the room's ``arrangement`` is ``"indicative"``. Non-floor objects get a support:
     a television stands on the first chosen :data:`TV_SUPPORTS` copy (at its centre, turned with it,
     ``elevation`` = the support's height), else it hangs, like wall art, with its top at
-    :data:`WALL_TOP` (``support = "wall"``). Rooms that already have poses are returned unchanged.
+    :data:`WALL_TOP` (``support = "wall"``) on the axis-parallel wall nearest to its packing spot, its
+    back against the wall and its front facing into the room (:func:`hang_on_wall`). Rooms that already
+    have poses are returned unchanged.
     """
     rooms: list[RoomScene] = []
     layouts: dict[str, RoomLayout] | None = None
@@ -244,7 +246,8 @@ def indicative_poses(problem: Problem, scene: Scene) -> Scene:
             layouts = arrange(problem, scene)
         layout = layouts.get(rs.room_id)
         items = layout.items if layout is not None else ()
-        poses = {(it.category, it.copy): _item_pose(it) for it in items}
+        polygon = next((r.polygon for r in problem.rooms if r.room_id == rs.room_id), ())
+        poses = {(it.category, it.copy): _item_pose(it, polygon) for it in items}
         for it in items:
             if not it.floor and it.category == "television":
                 stand = next((poses[(c, k)] for s in TV_SUPPORTS for (c, k) in sorted(poses)
@@ -259,11 +262,45 @@ def indicative_poses(problem: Problem, scene: Scene) -> Scene:
     return Scene(tuple(rooms))
 
 
-def _item_pose(it: Item) -> Pose:
+def _item_pose(it: Item, polygon: tuple[tuple[float, float], ...]) -> Pose:
     rotation = 90 if it.rotated else 0
     if it.floor:
         return Pose(it.category, it.copy, it.instance_id, it.x, it.y, rotation)
-    return Pose(it.category, it.copy, it.instance_id, it.x, it.y, rotation, "wall", max(0.0, WALL_TOP - it.height))
+    x, y, rotation = hang_on_wall(polygon, it.x, it.y, it.width, it.depth) or (it.x, it.y, rotation)
+    return Pose(it.category, it.copy, it.instance_id, x, y, rotation, "wall", max(0.0, WALL_TOP - it.height))
+
+
+#: pose rotation whose front faces the inward normal (x, y) of a wall.
+_FACING = {(0, -1): 0, (1, 0): 90, (0, 1): 180, (-1, 0): 270}
+#: gap (m) between a hung object's back and its wall.
+WALL_GAP = 0.01
+
+
+def hang_on_wall(
+    polygon: tuple[tuple[float, float], ...], x: float, y: float, width: float, depth: float
+) -> tuple[float, float, int] | None:
+    """(x, y, rotation) of a ``width`` x ``depth`` object hung on the axis-parallel edge of the
+    counter-clockwise ``polygon`` nearest to (x, y) that is at least ``width`` long: its centre
+    ``depth / 2 + WALL_GAP`` from the wall, its width along it, its front facing into the room. None
+    when no edge qualifies."""
+    import math
+
+    best: tuple[float, int, float, float, int] | None = None
+    n = len(polygon)
+    for i in range(n):
+        (x0, y0), (x1, y1) = polygon[i], polygon[(i + 1) % n]
+        length = math.hypot(x1 - x0, y1 - y0)
+        if length < width or (abs(x1 - x0) > 1e-9 and abs(y1 - y0) > 1e-9):
+            continue
+        ux, uy = (x1 - x0) / length, (y1 - y0) / length
+        nx, ny = -uy, ux  # inward: the interior is on the left of a counter-clockwise edge
+        t = min(max((x - x0) * ux + (y - y0) * uy, width / 2), length - width / 2)
+        px, py = x0 + ux * t, y0 + uy * t
+        off = depth / 2 + WALL_GAP
+        cand = (math.hypot(x - px, y - py), i, px + nx * off, py + ny * off, _FACING[(round(nx), round(ny))])
+        if best is None or cand[:2] < best[:2]:
+            best = cand
+    return None if best is None else (round(best[2], 4), round(best[3], 4), best[4])
 
 
 def hex_of(rgb: tuple[float, float, float]) -> str:
@@ -280,6 +317,7 @@ __all__ = [
     "RoomLayout",
     "arrange",
     "finish_infos",
+    "hang_on_wall",
     "hex_of",
     "indicative_poses",
     "instance_option",
