@@ -195,6 +195,23 @@ def test_hang_on_wall_puts_the_back_on_the_nearest_wall_and_faces_into_the_room(
     assert hang_on_wall(tri, 2.0, 1.4, 1.0, 0.05)[2] in (90, 180)  # the oblique edge is skipped
 
 
+def test_back_to_wall_turns_a_copy_whose_front_faces_the_nearer_wall() -> None:
+    from cpscene.export.layout import Item, back_to_wall
+
+    room = ((0.0, 0.0), (4.0, 0.0), (4.0, 3.0), (0.0, 3.0))
+
+    def item(x: float, y: float, rotated: bool) -> Item:
+        return Item("r", "sofa", 0, "s", 2.0, 0.8, 0.8, True, (), x, y, rotated, True)
+
+    assert back_to_wall(room, item(2.0, 0.45, False), 0) == 180  # against the south wall: face north
+    assert back_to_wall(room, item(2.0, 2.55, False), 0) == 0  # against the north wall: face south
+    assert back_to_wall(room, item(0.45, 1.5, True), 90) == 90  # against the west wall: face east
+    assert back_to_wall(room, item(3.55, 1.5, True), 90) == 270  # against the east wall: face west
+    assert back_to_wall(room, item(2.0, 1.5, False), 0) == 0  # in the middle: as packed
+    assert back_to_wall(room, item(3.55, 1.05, True), 90) == 270  # in the south-east corner: the east wall
+    # is behind it, the south wall beside it
+
+
 @pytest.mark.parametrize("seed", [3, 4, 6])  # answers with televisions (on a dresser, hung) and wall art
 def test_indicative_poses_give_every_copy_a_pose_and_keep_solved_rooms(seed: int) -> None:
     from shapely.geometry import Point, Polygon
@@ -212,8 +229,9 @@ def test_indicative_poses_give_every_copy_a_pose_and_keep_solved_rooms(seed: int
         assert rs.arrangement == ARRANGEMENT_INDICATIVE
         for q in rs.poses:
             it = items[(q.category, q.copy)]
-            if it.floor:
-                assert (q.x, q.y, q.rotation, q.support) == (it.x, it.y, 90 if it.rotated else 0, "floor")
+            if it.floor:  # the packing's spot; turned by 180 at most (the same footprint)
+                assert (q.x, q.y, q.support) == (it.x, it.y, "floor")
+                assert q.rotation in ((90, 270) if it.rotated else (0, 180))
             elif q.support == "wall":  # hung: its centre depth / 2 + gap from the room's boundary
                 d = Polygon(room.polygon).exterior.distance(Point(q.x, q.y))
                 assert d == pytest.approx(it.depth / 2 + 0.01, abs=1e-3)

@@ -17,6 +17,7 @@ The *main finish* of an object is the finish of the first part class of its inst
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -229,7 +230,8 @@ def indicative_poses(problem: Problem, scene: Scene) -> Scene:
 
     This is the permanent fallback for rooms without a solved layout: the copies of the display
     packing (:func:`arrange`) become poses (``rotation`` 0, or 90 where the packing turned the
-    footprint), and the room's ``arrangement`` is ``"indicative"``. Non-floor objects get a support:
+    footprint, plus 180 when that puts the copy's back to the nearer wall: :func:`back_to_wall`),
+    and the room's ``arrangement`` is ``"indicative"``. Non-floor objects get a support:
     a television stands on the first chosen :data:`TV_SUPPORTS` copy (at its centre, turned with it,
     ``elevation`` = the support's height), else it hangs, like wall art, with its top at
     :data:`WALL_TOP` (``support = "wall"``) on the axis-parallel wall nearest to its packing spot, its
@@ -265,9 +267,36 @@ def indicative_poses(problem: Problem, scene: Scene) -> Scene:
 def _item_pose(it: Item, polygon: tuple[tuple[float, float], ...]) -> Pose:
     rotation = 90 if it.rotated else 0
     if it.floor:
-        return Pose(it.category, it.copy, it.instance_id, it.x, it.y, rotation)
+        return Pose(it.category, it.copy, it.instance_id, it.x, it.y, back_to_wall(polygon, it, rotation))
     x, y, rotation = hang_on_wall(polygon, it.x, it.y, it.width, it.depth) or (it.x, it.y, rotation)
     return Pose(it.category, it.copy, it.instance_id, x, y, rotation, "wall", max(0.0, WALL_TOP - it.height))
+
+
+def back_to_wall(polygon: tuple[tuple[float, float], ...], it: Item, rotation: int) -> int:
+    """``rotation`` or ``rotation + 180`` (the same footprint), whichever puts the copy's back (the side
+    opposite its front, which faces -y at rotation 0) towards the nearer wall straight behind it: the
+    nearest axis-parallel room edge facing that side and overlapping the footprint's extent along it.
+    Ties, and sides with no such wall, keep ``rotation``."""
+    ex, ey = it.extent
+    x0, x1, y0, y1 = it.x - ex / 2, it.x + ex / 2, it.y - ey / 2, it.y + ey / 2
+    n = len(polygon)
+    gaps = {"+x": math.inf, "-x": math.inf, "+y": math.inf, "-y": math.inf}
+    for i in range(n):
+        (ax, ay), (bx, by) = polygon[i], polygon[(i + 1) % n]
+        if abs(ay - by) <= 1e-9 and min(ax, bx) < x1 and max(ax, bx) > x0:  # horizontal, spans the copy
+            if ay >= y1 - 1e-9:
+                gaps["+y"] = min(gaps["+y"], ay - y1)
+            if ay <= y0 + 1e-9:
+                gaps["-y"] = min(gaps["-y"], y0 - ay)
+        if abs(ax - bx) <= 1e-9 and min(ay, by) < y1 and max(ay, by) > y0:  # vertical
+            if ax >= x1 - 1e-9:
+                gaps["+x"] = min(gaps["+x"], ax - x1)
+            if ax <= x0 + 1e-9:
+                gaps["-x"] = min(gaps["-x"], x0 - ax)
+    back, turned = ("+y", "-y") if rotation % 180 == 0 else ("-x", "+x")
+    if rotation in (180, 270):
+        back, turned = turned, back
+    return (rotation + 180) % 360 if gaps[turned] < gaps[back] - 1e-9 else rotation
 
 
 #: pose rotation whose front faces the inward normal (x, y) of a wall.
@@ -283,8 +312,6 @@ def hang_on_wall(
     counter-clockwise ``polygon`` nearest to (x, y) that is at least ``width`` long: its centre
     ``depth / 2 + WALL_GAP`` from the wall, its width along it, its front facing into the room. None
     when no edge qualifies."""
-    import math
-
     best: tuple[float, int, float, float, int] | None = None
     n = len(polygon)
     for i in range(n):
@@ -316,6 +343,7 @@ __all__ = [
     "Item",
     "RoomLayout",
     "arrange",
+    "back_to_wall",
     "finish_infos",
     "hang_on_wall",
     "hex_of",
