@@ -240,6 +240,18 @@ def test_generated_ai2thor_houses_keep_their_input_and_round_trip(seed: int) -> 
     assert out["objects"]
 
 
+def test_the_procthor_sample_house_is_kept_and_furnished() -> None:
+    src = json.loads((ROOT / "tests" / "data" / "procthor_house.json").read_text(encoding="utf-8"))
+    house, result = _solved(str(ROOT / "tests" / "data" / "procthor_house.json"))
+    out, problems = check_export(house, result)
+    assert problems == []
+    for key in ("rooms", "walls", "doors", "windows", "proceduralParameters"):
+        assert out[key] == src[key], key
+    assert {k: v for k, v in out["metadata"].items() if k not in ("cpscene", "agent")} == src["metadata"]
+    assert out["metadata"]["cpscene"]["input_objects"] == src["objects"]
+    assert {o["id"].split("|")[0] for o in out["objects"]} <= {"2", "3", "4"}  # ProcTHOR's <room number>|<k>
+
+
 def test_an_input_with_objects_and_unknown_keys_keeps_them() -> None:
     data, house, result = _solved_thor(thor_houses.BASE)
     mine = copy.deepcopy(data)
