@@ -162,6 +162,25 @@ def test_floor_polygons_and_walls_wind_clockwise_like_procthor() -> None:
         assert w["polygon"] == list(reversed(twin["polygon"]))
 
 
+def test_an_input_agent_standing_in_new_furniture_is_moved_to_free_floor() -> None:
+    from shapely.geometry import Point, Polygon
+
+    native, scene = _bedroom()
+    data = house_structure(native)
+    bed = next(q for q in scene.rooms[0].poses if q.category == "bed_double")
+    data["metadata"]["agent"]["position"] = {"x": bed.x, "y": 0.95, "z": bed.y}  # where the bed will stand
+    house = parse_house(copy.deepcopy(data))
+    out = to_ai2thor(house, scene)
+    assert out["metadata"]["cpscene"]["agent_moved_from"] == {"x": bed.x, "y": 0.95, "z": bed.y}
+    pos = out["metadata"]["agent"]["position"]
+    cat = load_catalog()
+    for o in out["objects"]:
+        inst = cat.get(o["assetId"])
+        fp = Polygon(footprint(o["position"]["x"], o["position"]["z"], inst.width, inst.depth, o["rotation"]["y"]))
+        assert not fp.contains(Point(pos["x"], pos["z"]))
+    assert Polygon(native.room("bed").polygon).contains(Point(pos["x"], pos["z"]))  # still in its room
+
+
 # ----------------------------------------------------------------------------- validation
 def test_validation_names_every_fault() -> None:
     house, scene = _bedroom()

@@ -424,6 +424,16 @@ def test_write_outputs_creates_all_files(tmp_path: Path) -> None:
     assert (out / "notes.txt").read_text() == "mine"
 
 
+def test_write_outputs_writes_extra_files_and_refuses_bad_names(tmp_path: Path) -> None:
+    p, _, result = solved()
+    paths = write_outputs(p, result, tmp_path / "run", extra={"house.json": b"{}\n"})
+    assert (tmp_path / "run" / "house.json").read_bytes() == b"{}\n" and "house.json" in paths
+    for bad in ("scene.json", "../house.json", "sub/house.json", ""):
+        with pytest.raises(InputError, match="extra output"):
+            write_outputs(p, result, tmp_path / "other", extra={bad: b"x"})
+    assert not (tmp_path / "other").exists()
+
+
 def test_write_outputs_leaves_nothing_on_failure(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     import cpscene.export as export
 
