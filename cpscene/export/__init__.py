@@ -90,11 +90,11 @@ def write_outputs(
     is removed and ``outdir`` is left as it was. Returns name -> final path.
     """
     out = check_output_dir(outdir)
-    blobs = render_outputs(problem, result, params=params, style=style)
     for name in extra or {}:
-        if name in blobs or os.path.basename(name) != name or name in ("", ".", ".."):
+        if name in OUTPUT_FILES or os.path.basename(name) != name or name in ("", ".", ".."):
             raise InputError(f"extra output {name!r} must be a plain file name other than {', '.join(OUTPUT_FILES)}",
                              "extra")
+    blobs = render_outputs(problem, result, params=params, style=style)
     blobs.update(extra or {})
     try:
         stage = Path(tempfile.mkdtemp(prefix=f".{out.name}-", dir=out.parent))
