@@ -10,6 +10,7 @@ import xml.etree.ElementTree as ET
 from functools import lru_cache
 from pathlib import Path
 
+import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -22,9 +23,17 @@ from cpscene.export import (
     plan_png,
     plan_svg,
     scene_glb,
+    scene_json,
     write_outputs,
 )
-from cpscene.export.glb import FLOOR_THICKNESS, build_scene, floor_mesh, load_glb
+from cpscene.export.glb import (
+    FLOOR_THICKNESS,
+    build_scene,
+    floor_mesh,
+    glb_json,
+    load_glb,
+    srgb_to_linear,
+)
 from cpscene.export.layout import arrange
 from cpscene.export.scene_json import load_schema, scene_document
 from cpscene.export.schema_check import validation_errors
@@ -170,29 +179,173 @@ def test_layout_is_inside_the_room_without_overlaps(seed: int) -> None:
     assert arrange(p, scene)[room.room_id] == layout  # deterministic
 
 
+def test_hang_on_wall_puts_the_back_on_the_nearest_wall_and_faces_into_the_room() -> None:
+    from cpscene.export.layout import WALL_GAP, hang_on_wall
+
+    sq = ((0.0, 0.0), (4.0, 0.0), (4.0, 3.0), (0.0, 3.0))
+    off = 0.05 / 2 + WALL_GAP
+    # the pose's front faces -y at rotation 0 and turns counter-clockwise
+    assert hang_on_wall(sq, 2.0, 0.5, 1.0, 0.05) == (2.0, pytest.approx(off), 180)  # south wall, faces north
+    assert hang_on_wall(sq, 3.8, 1.5, 1.0, 0.05) == (pytest.approx(4 - off), 1.5, 270)  # east wall, faces west
+    assert hang_on_wall(sq, 0.2, 1.5, 1.0, 0.05) == (pytest.approx(off), 1.5, 90)
+    assert hang_on_wall(sq, 2.0, 2.9, 1.0, 0.05) == (2.0, pytest.approx(3 - off), 0)
+    assert hang_on_wall(sq, 3.9, 0.1, 1.0, 0.05)[0] == pytest.approx(3.5)  # kept on its wall (width 1 m)
+    assert hang_on_wall(sq, 1.0, 1.0, 5.0, 0.05) is None  # no wall is long enough
+    tri = ((0.0, 0.0), (4.0, 0.0), (0.0, 3.0))
+    assert hang_on_wall(tri, 2.0, 1.4, 1.0, 0.05)[2] in (90, 180)  # the oblique edge is skipped
+
+
+def test_back_to_wall_turns_a_copy_whose_front_faces_the_nearer_wall() -> None:
+    from cpscene.export.layout import Item, back_to_wall
+
+    room = ((0.0, 0.0), (4.0, 0.0), (4.0, 3.0), (0.0, 3.0))
+
+    def item(x: float, y: float, rotated: bool) -> Item:
+        return Item("r", "sofa", 0, "s", 2.0, 0.8, 0.8, True, (), x, y, rotated, True)
+
+    assert back_to_wall(room, item(2.0, 0.45, False), 0) == 180  # against the south wall: face north
+    assert back_to_wall(room, item(2.0, 2.55, False), 0) == 0  # against the north wall: face south
+    assert back_to_wall(room, item(0.45, 1.5, True), 90) == 90  # against the west wall: face east
+    assert back_to_wall(room, item(3.55, 1.5, True), 90) == 270  # against the east wall: face west
+    assert back_to_wall(room, item(2.0, 1.5, False), 0) == 0  # in the middle: as packed
+    assert back_to_wall(room, item(3.55, 1.05, True), 90) == 270  # in the south-east corner: the east wall
+    # is behind it, the south wall beside it
+
+
+@pytest.mark.parametrize("seed", [3, 4, 6])  # answers with televisions (on a dresser, hung) and wall art
+def test_indicative_poses_give_every_copy_a_pose_and_keep_solved_rooms(seed: int) -> None:
+    from shapely.geometry import Point, Polygon
+
+    from cpscene.export.layout import ARRANGEMENT_INDICATIVE, indicative_poses
+    from cpscene.scene import Pose, RoomScene
+
+    p, scene, _ = solved(seed)
+    off_floor = 0
+    posed = indicative_poses(p, scene)
+    layouts = arrange(p, scene)
+    for rs, room in zip(posed.rooms, p.rooms, strict=True):
+        items = {(it.category, it.copy): it for it in layouts[room.room_id].items}
+        assert len(rs.poses) == len(items) == sum(pl.theta for pl in rs.placements if pl.instance_id)
+        assert rs.arrangement == ARRANGEMENT_INDICATIVE
+        for q in rs.poses:
+            it = items[(q.category, q.copy)]
+            if it.floor:  # the packing's spot; turned by 180 at most (the same footprint)
+                assert (q.x, q.y, q.support) == (it.x, it.y, "floor")
+                assert q.rotation in ((90, 270) if it.rotated else (0, 180))
+            elif q.support == "wall":  # hung: its centre depth / 2 + gap from the room's boundary
+                d = Polygon(room.polygon).exterior.distance(Point(q.x, q.y))
+                assert d == pytest.approx(it.depth / 2 + 0.01, abs=1e-3)
+                off_floor += 1
+            else:  # a television on its support, at the support's centre and height
+                stand = next(s for s in rs.poses if f"{s.category}#{s.copy}" == q.support)
+                assert (q.x, q.y, q.rotation) == (stand.x, stand.y, stand.rotation)
+                assert q.elevation == pytest.approx(items[(stand.category, stand.copy)].height)
+                off_floor += 1
+    assert off_floor
+    # a room that has poses is left as it is
+    first = scene.rooms[0]
+    mine = RoomScene(first.room_id, first.list_id, first.placements, (Pose("x", 0, "y", 1.0, 1.0),), "solved")
+    again = indicative_poses(p, Scene((mine, *scene.rooms[1:])))
+    assert again.rooms[0] is mine
+
+
 # ----------------------------------------------------------------------------- GLB
-def test_glb_loads_back_with_one_box_per_copy() -> None:
+def test_glb_loads_back_with_one_slab_per_part_class() -> None:
     p, scene, result = solved()
     data = scene_glb(p, result)
     assert data[:4] == b"glTF"
     loaded = load_glb(data)
-    nodes = sorted(loaded.graph.nodes_geometry)
-    objs = [n for n in nodes if n.startswith("obj:")]
-    floors = [n for n in nodes if n.startswith("floor:")]
-    assert len(objs) == copies(scene)
+    floors = [n for n in loaded.graph.nodes_geometry if n.startswith("floor:")]
     assert sorted(floors) == sorted(f"floor:{r.room_id}" for r in p.rooms)
-    dims = {}
-    for r in p.rooms:
-        for s in r.categories:
-            for i in s.instances:
-                dims[i.id] = sorted((i.width, i.depth, i.height))
+    insts = {i.id: i for r in p.rooms for s in r.categories for i in s.instances}
+    doc = glb_json(data)
+    objects = {n["name"]: n for n in doc["nodes"] if n.get("name", "").count(":") == 3}
+    assert len(objects) == copies(scene)
     for rs in scene.rooms:
         for pl in rs.placements:
             for k in range(pl.theta):
-                _, geom = loaded.graph[f"obj:{rs.room_id}:{pl.category}:{k}"]
-                mesh = loaded.geometry[geom]
-                assert len(mesh.vertices) == 8  # a box
-                assert sorted(mesh.extents) == pytest.approx(dims[pl.instance_id], abs=1e-4)
+                node = f"obj:{rs.room_id}:{pl.category}:{k}"
+                inst = insts[pl.instance_id]
+                extras = objects[node]["extras"]
+                assert extras["instance_id"] == pl.instance_id
+                assert extras["finishes"] == {c: pl.finishes[c] for c in inst.classes}
+                slabs = [f"{node}:{c}" for c in inst.classes]
+                meshes = [loaded.geometry[loaded.graph[s][1]] for s in slabs]
+                assert all(len(m.vertices) == 8 for m in meshes)  # boxes
+                lo = np.min([m.bounds[0] for m in meshes], axis=0)
+                hi = np.max([m.bounds[1] for m in meshes], axis=0)
+                assert sorted(hi - lo) == pytest.approx(sorted((inst.width, inst.depth, inst.height)), abs=1e-4)
+    assert doc["asset"]["generator"].startswith("cpscene ")
+
+
+def test_srgb_to_linear_reference_values() -> None:
+    # IEC 61966-2-1: linear below 0.04045, else ((c + 0.055) / 1.055) ** 2.4
+    got = srgb_to_linear((0.0, 0.02, 0.5))
+    assert got == pytest.approx((0.0, 0.02 / 12.92, ((0.5 + 0.055) / 1.055) ** 2.4), abs=1e-9)
+    assert srgb_to_linear((1.0, 1.0, 1.0)) == pytest.approx((1.0, 1.0, 1.0), abs=1e-12)
+    assert srgb_to_linear((0x93 / 255,) * 3)[0] == pytest.approx(0.2918, abs=1e-4)  # fabric_grey, not 0.5765
+
+
+def test_glb_base_colour_is_the_linear_scene_json_colour() -> None:
+    p, scene, result = solved()
+    doc = glb_json(scene_glb(p, result))
+    nodes = {n["name"]: n for n in doc["nodes"] if "name" in n}
+    checked = 0
+    for room in json.loads(scene_json(p, result))["rooms"]:
+        for pl in room["placements"]:
+            for part in pl.get("parts", []):
+                for k in range(pl["theta"]):
+                    node = nodes[f"obj:{room['room_id']}:{pl['category']}:{k}:{part['class']}"]
+                    material = doc["materials"][doc["meshes"][node["mesh"]]["primitives"][0]["material"]]
+                    factor = material["pbrMetallicRoughness"]["baseColorFactor"]
+                    expected = [c / 12.92 if c <= 0.04045 else ((c + 0.055) / 1.055) ** 2.4 for c in part["rgb"]]
+                    assert factor[:3] == pytest.approx(expected, abs=1e-6)
+                    assert factor[3] == 1.0
+                    assert material["extras"]["finish"] == part["finish"]
+                    checked += 1
+    assert checked == sum(len(inst.classes) * pl.theta for rs in scene.rooms for pl in rs.placements
+                          for r in p.rooms if r.room_id == rs.room_id for s in r.categories
+                          if s.category == pl.category for inst in s.instances if inst.id == pl.instance_id)
+
+
+def _gltf_validator(cache: Path) -> list[str] | None:
+    """The command running the Khronos glTF validator (npm ``gltf-validator``), or None."""
+    import shutil
+    import subprocess
+
+    node = shutil.which("node")
+    if node is None:
+        return None
+    script = str(Path(__file__).parent / "tools" / "gltf_validate.cjs")
+    if not (cache / "node_modules" / "gltf-validator").is_dir():
+        npm = shutil.which("npm")
+        if npm is None:
+            return None
+        proc = subprocess.run([npm, "install", "--no-save", "--prefer-offline", "--no-audit", "--no-fund",
+                               "--prefix", str(cache), "gltf-validator"], capture_output=True, timeout=180)
+        if proc.returncode != 0:
+            return None
+    return [node, script]
+
+
+def test_glb_passes_the_khronos_validator(tmp_path: Path, request: pytest.FixtureRequest) -> None:
+    import os
+    import subprocess
+
+    if getattr(request.config, "cache", None) is None:
+        pytest.skip("pytest's cache is disabled (-p no:cacheprovider): nowhere to install gltf-validator")
+    cache = Path(request.config.cache.mkdir("gltf-validator"))
+    cmd = _gltf_validator(cache)
+    if cmd is None:
+        pytest.skip("node/npm or the npm package gltf-validator is unavailable (npm install gltf-validator)")
+    p, _, result = solved()
+    f = tmp_path / "scene.glb"
+    f.write_bytes(scene_glb(p, result))
+    env = {**os.environ, "NODE_PATH": str(cache / "node_modules")}
+    proc = subprocess.run([*cmd, str(f)], capture_output=True, text=True, timeout=120, env=env, check=True)
+    issues = json.loads(proc.stdout)["issues"]
+    assert issues["numErrors"] == 0, issues["messages"][:5]
+    assert issues["numWarnings"] == 0, issues["messages"][:5]
 
 
 def test_glb_is_y_up_and_objects_stand_on_the_floor() -> None:
@@ -233,6 +386,28 @@ def test_plan_png_and_svg() -> None:
         assert r.room_id in text
     assert "INDICATIVE ARRANGEMENT" in text
     assert plan_svg(p, result) == svg  # deterministic
+    # text stays text (svg.fonttype none): the room ids are <text> elements, not glyph paths
+    texts = " ".join("".join(e.itertext()) for e in root.iter() if e.tag.endswith("text"))
+    for r in p.rooms:
+        assert r.room_id in texts
+    assert not any(e.tag.endswith("use") for e in root.iter())  # no glyph references
+
+
+def test_plan_leaves_the_matplotlib_backend_and_pyplot_alone() -> None:
+    import matplotlib
+    import matplotlib.pyplot as plt
+
+    p, _, result = solved()
+    before = matplotlib.get_backend()
+    try:
+        matplotlib.use("pdf")  # what a user's notebook might have chosen
+        figures = plt.get_fignums()
+        plan_png(p, result)
+        plan_svg(p, result)
+        assert matplotlib.get_backend() == "pdf"
+        assert plt.get_fignums() == figures  # no pyplot figure created or left open
+    finally:
+        matplotlib.use(before)
 
 
 # ----------------------------------------------------------------------------- writing
@@ -247,6 +422,16 @@ def test_write_outputs_creates_all_files(tmp_path: Path) -> None:
     (out / "notes.txt").write_text("mine")
     write_outputs(p, result, out)
     assert (out / "notes.txt").read_text() == "mine"
+
+
+def test_write_outputs_writes_extra_files_and_refuses_bad_names(tmp_path: Path) -> None:
+    p, _, result = solved()
+    paths = write_outputs(p, result, tmp_path / "run", extra={"house.json": b"{}\n"})
+    assert (tmp_path / "run" / "house.json").read_bytes() == b"{}\n" and "house.json" in paths
+    for bad in ("scene.json", "../house.json", "sub/house.json", ""):
+        with pytest.raises(InputError, match="extra output"):
+            write_outputs(p, result, tmp_path / "other", extra={bad: b"x"})
+    assert not (tmp_path / "other").exists()
 
 
 def test_write_outputs_leaves_nothing_on_failure(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:

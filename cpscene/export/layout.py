@@ -17,11 +17,12 @@ The *main finish* of an object is the finish of the first part class of its inst
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
 from cpscene.problem import Colour, FinishOption, InstanceOption, Problem, RoomProblem
-from cpscene.scene import Scene
+from cpscene.scene import Pose, RoomScene, Scene
 
 #: distance kept from the walls (m).
 WALL_MARGIN = 0.05
@@ -31,6 +32,15 @@ GAP = 0.05
 GRID = 0.25
 #: grey used for an object whose main finish cannot be resolved.
 UNKNOWN_RGB = (0.6, 0.6, 0.6)
+#: height (m) of the top of a wall-mounted object in the indicative poses (wall art, a television
+#: without a stand).
+WALL_TOP = 1.8
+#: ``RoomScene.arrangement`` of rooms whose poses come from this display packing.
+ARRANGEMENT_INDICATIVE = "indicative"
+#: categories a television stands on, in order of preference (the first chosen copy is used; a fine
+#: category such as ``dresser_low`` counts as its coarse one). In the iTHOR scenes televisions stand
+#: on dressers and TV stands most often (their ``parentReceptacles``).
+TV_SUPPORTS = ("tv_stand", "dresser", "shelving_unit_low")
 
 
 @dataclass(frozen=True)
@@ -93,7 +103,8 @@ def _finish_lookup(room: RoomProblem) -> dict[tuple[str, str], FinishOption]:
     return out
 
 
-def _instance(room: RoomProblem, category: str, instance_id: str | None) -> InstanceOption | None:
+def instance_option(room: RoomProblem, category: str, instance_id: str | None) -> InstanceOption | None:
+    """The option of ``instance_id`` in ``room``'s slot of ``category`` (None when absent)."""
     if instance_id is None:
         return None
     for s in room.categories:
@@ -124,7 +135,7 @@ def _copies(room: RoomProblem, scene: Scene) -> list[tuple[InstanceOption, str, 
     if rs is None:
         return out
     for p in rs.placements:
-        inst = _instance(room, p.category, p.instance_id)
+        inst = instance_option(room, p.category, p.instance_id)
         if inst is None or p.theta <= 0:
             continue
         infos = finish_infos(room, inst, dict(p.finishes))
@@ -214,9 +225,128 @@ def arrange(problem: Problem, scene: Scene) -> dict[str, RoomLayout]:
     return {room.room_id: _pack_room(room, scene) for room in problem.rooms}
 
 
+def indicative_poses(problem: Problem, scene: Scene) -> Scene:
+    """``scene`` with a :class:`~cpscene.scene.Pose` for every copy of the rooms that have none.
+
+    This is the permanent fallback for rooms without a solved layout: the copies of the display
+    packing (:func:`arrange`) become poses (``rotation`` 0, or 90 where the packing turned the
+    footprint, plus 180 when that puts the copy's back to the nearer wall: :func:`back_to_wall`),
+    and the room's ``arrangement`` is ``"indicative"``. Non-floor objects get a support:
+    a television stands on the first chosen :data:`TV_SUPPORTS` copy (at its centre, turned with it,
+    ``elevation`` = the support's height), else it hangs, like wall art, with its top at
+    :data:`WALL_TOP` (``support = "wall"``) on the axis-parallel wall nearest to its packing spot, its
+    back against the wall and its front facing into the room (:func:`hang_on_wall`). Rooms that already
+    have poses are returned unchanged.
+    """
+    rooms: list[RoomScene] = []
+    layouts: dict[str, RoomLayout] | None = None
+    for rs in scene.rooms:
+        if rs.poses:
+            rooms.append(rs)
+            continue
+        if layouts is None:
+            layouts = arrange(problem, scene)
+        layout = layouts.get(rs.room_id)
+        items = layout.items if layout is not None else ()
+        polygon = next((r.polygon for r in problem.rooms if r.room_id == rs.room_id), ())
+        poses = {(it.category, it.copy): _item_pose(it, polygon) for it in items}
+        for it in items:
+            if not it.floor and it.category == "television":
+                stand = next((poses[(c, k)] for s in TV_SUPPORTS for (c, k) in sorted(poses)
+                              if k == 0 and (c == s or c.startswith(s + "_"))), None)
+                if stand is not None:
+                    height = next(i.height for i in items if (i.category, i.copy) == (stand.category, 0))
+                    poses[(it.category, it.copy)] = Pose(it.category, it.copy, it.instance_id, stand.x, stand.y,
+                                                         stand.rotation, f"{stand.category}#0", height)
+        ordered = tuple(poses[(it.category, it.copy)] for it in items)
+        rooms.append(RoomScene(rs.room_id, rs.list_id, rs.placements, ordered,
+                               ARRANGEMENT_INDICATIVE if ordered else rs.arrangement))
+    return Scene(tuple(rooms))
+
+
+def _item_pose(it: Item, polygon: tuple[tuple[float, float], ...]) -> Pose:
+    rotation = 90 if it.rotated else 0
+    if it.floor:
+        return Pose(it.category, it.copy, it.instance_id, it.x, it.y, back_to_wall(polygon, it, rotation))
+    x, y, rotation = hang_on_wall(polygon, it.x, it.y, it.width, it.depth) or (it.x, it.y, rotation)
+    return Pose(it.category, it.copy, it.instance_id, x, y, rotation, "wall", max(0.0, WALL_TOP - it.height))
+
+
+def back_to_wall(polygon: tuple[tuple[float, float], ...], it: Item, rotation: int) -> int:
+    """``rotation`` or ``rotation + 180`` (the same footprint), whichever puts the copy's back (the side
+    opposite its front, which faces -y at rotation 0) towards the nearer wall straight behind it: the
+    nearest axis-parallel room edge facing that side and overlapping the footprint's extent along it.
+    Ties, and sides with no such wall, keep ``rotation``."""
+    ex, ey = it.extent
+    x0, x1, y0, y1 = it.x - ex / 2, it.x + ex / 2, it.y - ey / 2, it.y + ey / 2
+    n = len(polygon)
+    gaps = {"+x": math.inf, "-x": math.inf, "+y": math.inf, "-y": math.inf}
+    for i in range(n):
+        (ax, ay), (bx, by) = polygon[i], polygon[(i + 1) % n]
+        if abs(ay - by) <= 1e-9 and min(ax, bx) < x1 and max(ax, bx) > x0:  # horizontal, spans the copy
+            if ay >= y1 - 1e-9:
+                gaps["+y"] = min(gaps["+y"], ay - y1)
+            if ay <= y0 + 1e-9:
+                gaps["-y"] = min(gaps["-y"], y0 - ay)
+        if abs(ax - bx) <= 1e-9 and min(ay, by) < y1 and max(ay, by) > y0:  # vertical
+            if ax >= x1 - 1e-9:
+                gaps["+x"] = min(gaps["+x"], ax - x1)
+            if ax <= x0 + 1e-9:
+                gaps["-x"] = min(gaps["-x"], x0 - ax)
+    back, turned = ("+y", "-y") if rotation % 180 == 0 else ("-x", "+x")
+    if rotation in (180, 270):
+        back, turned = turned, back
+    return (rotation + 180) % 360 if gaps[turned] < gaps[back] - 1e-9 else rotation
+
+
+#: pose rotation whose front faces the inward normal (x, y) of a wall.
+_FACING = {(0, -1): 0, (1, 0): 90, (0, 1): 180, (-1, 0): 270}
+#: gap (m) between a hung object's back and its wall.
+WALL_GAP = 0.01
+
+
+def hang_on_wall(
+    polygon: tuple[tuple[float, float], ...], x: float, y: float, width: float, depth: float
+) -> tuple[float, float, int] | None:
+    """(x, y, rotation) of a ``width`` x ``depth`` object hung on the axis-parallel edge of the
+    counter-clockwise ``polygon`` nearest to (x, y) that is at least ``width`` long: its centre
+    ``depth / 2 + WALL_GAP`` from the wall, its width along it, its front facing into the room. None
+    when no edge qualifies."""
+    best: tuple[float, int, float, float, int] | None = None
+    n = len(polygon)
+    for i in range(n):
+        (x0, y0), (x1, y1) = polygon[i], polygon[(i + 1) % n]
+        length = math.hypot(x1 - x0, y1 - y0)
+        if length < width or (abs(x1 - x0) > 1e-9 and abs(y1 - y0) > 1e-9):
+            continue
+        ux, uy = (x1 - x0) / length, (y1 - y0) / length
+        nx, ny = -uy, ux  # inward: the interior is on the left of a counter-clockwise edge
+        t = min(max((x - x0) * ux + (y - y0) * uy, width / 2), length - width / 2)
+        px, py = x0 + ux * t, y0 + uy * t
+        off = depth / 2 + WALL_GAP
+        cand = (math.hypot(x - px, y - py), i, px + nx * off, py + ny * off, _FACING[(round(nx), round(ny))])
+        if best is None or cand[:2] < best[:2]:
+            best = cand
+    return None if best is None else (round(best[2], 4), round(best[3], 4), best[4])
+
+
 def hex_of(rgb: tuple[float, float, float]) -> str:
     r, g, b = (max(0, min(255, int(round(c * 255)))) for c in rgb)
     return f"#{r:02x}{g:02x}{b:02x}"
 
 
-__all__ = ["FinishInfo", "Item", "RoomLayout", "arrange", "finish_infos", "hex_of"]
+__all__ = [
+    "ARRANGEMENT_INDICATIVE",
+    "TV_SUPPORTS",
+    "WALL_TOP",
+    "FinishInfo",
+    "Item",
+    "RoomLayout",
+    "arrange",
+    "back_to_wall",
+    "finish_infos",
+    "hang_on_wall",
+    "hex_of",
+    "indicative_poses",
+    "instance_option",
+]
