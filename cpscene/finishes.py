@@ -12,13 +12,18 @@ File format::
                                     "rule": "keyword:dark"}, ...}}
 
 ``rgb`` is sRGB in [0, 1]; ``hsv`` has h, s, v in [0, 1]; ``lab`` is CIELAB (D65).
+
+An imported catalog carries its own ``finishes`` in the same format, with ``"shared": false``
+and a ``source`` (``base_colour``, ``vertex_colour``, ``texture``, ``alternative``): measured
+colours belong to the parts that name them in their ``options``, never to the shared library
+of their class (:meth:`Finishes.by_class` skips them).
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterator
-from dataclasses import dataclass
-from functools import lru_cache
+from dataclasses import dataclass, field
+from functools import cached_property, lru_cache
 
 from cpscene.data import load_json
 from cpscene.problem import Colour
@@ -31,6 +36,10 @@ class Finish:
     tone: str
     munsell: str
     colour: Colour
+    #: False for a part's measured colour (only that part offers it).
+    shared: bool = True
+    #: how the colour was obtained (imported finishes): base_colour, texture, alternative, ...
+    source: str = ""
 
 
 @dataclass(frozen=True)
@@ -43,7 +52,7 @@ class MaterialMapping:
 @dataclass(frozen=True)
 class Finishes:
     finishes: tuple[Finish, ...]
-    material_map: dict[str, MaterialMapping]
+    material_map: dict[str, MaterialMapping] = field(hash=False)
 
     def __iter__(self) -> Iterator[Finish]:
         return iter(self.finishes)
@@ -52,16 +61,33 @@ class Finishes:
         return len(self.finishes)
 
     def by_class(self, cls: str) -> tuple[Finish, ...]:
-        return tuple(f for f in self.finishes if f.cls == cls)
+        """The shared library of a class (part-specific measured finishes excluded)."""
+        return tuple(f for f in self.finishes if f.cls == cls and f.shared)
 
     def classes(self) -> tuple[str, ...]:
         return tuple(sorted({f.cls for f in self.finishes}))
 
     def get(self, name: str) -> Finish:
+        hit = self._by_name.get(name)
+        if hit is None:
+            raise KeyError(name)
+        return hit
+
+    @cached_property
+    def _by_name(self) -> dict[str, Finish]:
+        out: dict[str, Finish] = {}
         for f in self.finishes:
-            if f.name == name:
-                return f
-        raise KeyError(name)
+            out.setdefault(f.name, f)
+        return out
+
+    def merged(self, other: Finishes) -> Finishes:
+        """This library plus ``other``'s finishes and material names (a name in both keeps
+        this library's finish)."""
+        names = {f.name for f in self.finishes}
+        return Finishes(
+            self.finishes + tuple(f for f in other.finishes if f.name not in names),
+            {**other.material_map, **self.material_map},
+        )
 
     def for_material(self, thor_name: str) -> MaterialMapping | None:
         return self.material_map.get(thor_name)
@@ -76,6 +102,8 @@ def finishes_from_json(data: dict) -> Finishes:  # type: ignore[type-arg]
                 tone=f["tone"],
                 munsell=f.get("munsell", ""),
                 colour=Colour(tuple(f["rgb"]), tuple(f["hsv"]), tuple(f["lab"])),  # type: ignore[arg-type]
+                shared=bool(f.get("shared", True)),
+                source=str(f.get("source", "")),
             )
             for f in data["finishes"]
         ),

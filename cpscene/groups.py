@@ -579,16 +579,7 @@ def g2_values(cat_a: str, cat_b: str, cls_a: str, cls_b: str, finishes_a: Sequen
     ``s`` = same tone (level tone) or same finish (level finish); counts are smoothed by
     adding ``params.smoothing`` to every (m1', m2') of the domain.
     """
-    if stats is None:
-        stats = material_stats(level=params.level)
-    if stats.level != params.level:
-        raise InputError(f"material statistics are at level {stats.level!r}, params ask {params.level!r}", "g2.level")
-    counts, _ = stats.counts(cat_a, cat_b, cls_a, cls_b)
-    dom_a = set(stats.domain.get(cls_a, ())) | {_key(f, params.level) for f in finishes_a}
-    dom_b = set(stats.domain.get(cls_b, ())) | {_key(f, params.level) for f in finishes_b}
-    dom_a |= {m for m, _ in counts}
-    dom_b |= {m for _, m in counts}
-    total = sum(counts.values()) + params.smoothing * len(dom_a) * len(dom_b)
+    counts, total = _smoothed_counts(cat_a, cat_b, cls_a, cls_b, finishes_a, finishes_b, params, stats)
     out: dict[tuple[str, str], float] = {}
     for fa in finishes_a:
         for fb in finishes_b:
@@ -596,6 +587,26 @@ def g2_values(cat_a: str, cat_b: str, cls_a: str, cls_b: str, finishes_a: Sequen
             num = counts.get((ka, kb), 0) + params.smoothing
             out[(fa.name, fb.name)] = num / total if total > 0 else 0.0
     return out
+
+
+def _smoothed_counts(cat_a: str, cat_b: str, cls_a: str, cls_b: str, finishes_a: Sequence[FinishLike],
+                     finishes_b: Sequence[FinishLike], params: G2Params, stats: MaterialStats | None
+                     ) -> tuple[dict[tuple[str, str], int], float]:
+    """The count table of a class pair and its smoothed total. Part-specific finish slots
+    (``"<class>:<instance>:<part>"``, imported catalogs) count as their material class."""
+    from cpscene.catalog import material_class
+
+    if stats is None:
+        stats = material_stats(level=params.level)
+    if stats.level != params.level:
+        raise InputError(f"material statistics are at level {stats.level!r}, params ask {params.level!r}", "g2.level")
+    base_a, base_b = material_class(cls_a), material_class(cls_b)
+    counts, _ = stats.counts(cat_a, cat_b, base_a, base_b)
+    dom_a = set(stats.domain.get(base_a, ())) | {_key(f, params.level) for f in finishes_a}
+    dom_b = set(stats.domain.get(base_b, ())) | {_key(f, params.level) for f in finishes_b}
+    dom_a |= {m for m, _ in counts}
+    dom_b |= {m for _, m in counts}
+    return counts, sum(counts.values()) + params.smoothing * len(dom_a) * len(dom_b)
 
 
 def _normalise(g2: Mapping[tuple[str, str], float], xi: float) -> dict[tuple[str, str], float]:
@@ -615,15 +626,28 @@ def g2_cost_table(cat_a: str, cat_b: str, cls_a: str, cls_b: str, finishes_a: Se
     than the grouped object in its best material. For ``variant = "magic_decorator"`` the
     binary rule: g2 = 1 for the same finish (same class only), else 0, normalised the same
     way (same finish 0, different ``log((1 + xi) / xi)``); different classes give ``{}``.
+    A part-specific finish slot of an imported catalog (:func:`cpscene.catalog.part_slot`) is
+    counted as its material class, and its costs are relative to the best pair of the class
+    pair's domain instead of the table's own best pair (the table holds only the measured
+    finishes, so its own best would always cost 0).
     """
     if params.variant == "magic_decorator":
         if cls_a != cls_b:
             return {}
         g2 = {(fa.name, fb.name): 1.0 if fa.name == fb.name else 0.0 for fa in finishes_a for fb in finishes_b}
         return _normalise(g2, params.xi)
-    return _normalise(
-        g2_values(cat_a, cat_b, cls_a, cls_b, finishes_a, finishes_b, params, stats=stats), params.xi
-    )
+    from cpscene.catalog import material_class
+
+    g2 = g2_values(cat_a, cat_b, cls_a, cls_b, finishes_a, finishes_b, params, stats=stats)
+    if material_class(cls_a) == cls_a and material_class(cls_b) == cls_b:
+        return _normalise(g2, params.xi)
+    # A part-specific slot offers only the part's own finishes (its measured colour): the
+    # costs are relative to the best material pair of the class pair's whole domain, so a
+    # measured pair that the corpus rarely shows costs more than a frequent one.
+    counts, total = _smoothed_counts(cat_a, cat_b, cls_a, cls_b, finishes_a, finishes_b, params, stats)
+    best = (max(counts.values(), default=0) + params.smoothing) / total if total > 0 else 0.0
+    low = -math.log(best + params.xi)
+    return {k: max(0.0, -math.log(v + params.xi) - low) for k, v in g2.items()}
 
 
 def group_pairs_for_room(categories: Sequence[str], classes_of: Mapping[str, Sequence[str]],

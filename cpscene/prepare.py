@@ -8,19 +8,20 @@
 - :func:`build_room_options` - every option of every room as a `RoomProblem` (joint mode).
 
 Everything is deterministic; the expensive parts (topic model, CSR tests, material statistics)
-are cached by their modules.
+are cached by their modules. Every builder takes ``data``, a :class:`DataBundle` (default: the
+packaged data, :func:`packaged_data`): an imported catalog and corpus plug in there.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
 from functools import lru_cache
 from typing import Any
 
-from cpscene.catalog import Catalog, Instance, load_catalog
+from cpscene.catalog import Catalog, Instance
+from cpscene.data.bundle import DataBundle, packaged_data
 from cpscene.errors import InputError
-from cpscene.finishes import Finishes, load_finishes
+from cpscene.finishes import Finishes
 from cpscene.formulation import Formulation, load_formulation
 from cpscene.geometry import rectangle_fits
 from cpscene.house import House, Room
@@ -41,20 +42,43 @@ from cpscene.problem import (
 from cpscene.scene import Scene
 
 
-@dataclass(frozen=True)
-class DataBundle:
-    """The packaged data the preparation reads (replaceable for tests and ablations)."""
+def category_model_for(formulation: Formulation, data: DataBundle | None = None) -> CategoryModel:
+    """The category model of ``data``: the packaged one (cached by ``cpscene.lists``) for the
+    packaged corpus, else one trained on the bundle's corpus (cached per bundle); lists keep
+    only the tokens the bundle's catalog has instances for."""
+    if data is None or data.is_packaged:
+        return category_model(formulation)
+    return _user_model(data, formulation.lists, formulation.h)
 
-    catalog: Catalog
-    finishes: Finishes
-    occupation: Mapping[str, Mapping[str, Any]]
 
+@lru_cache(maxsize=8)
+def _user_model(data: DataBundle, lists: Any, h: Any) -> CategoryModel:
+    import dataclasses
 
-@lru_cache(maxsize=1)
-def packaged_data() -> DataBundle:
-    from cpscene.corpus import occupation_stats
+    from cpscene.lists import FINE_LISTS, build_category_model
+    from cpscene.topics import load_annotations
 
-    return DataBundle(load_catalog(), load_finishes(), occupation_stats())
+    if data.corpus is None:
+        model = category_model(Formulation(lists=lists, h=h))
+    else:
+        model = build_category_model(data.corpus, load_annotations(), lists, h, FINE_LISTS)
+    if data.packaged_catalog:
+        return model
+    have = {i.fine_category for i in data.catalog} | {i.category for i in data.catalog}
+
+    def keep(token: str) -> bool:
+        return token in have or model.coarse.get(token, token) in have
+
+    lists_: dict[str, tuple[tuple[str, ...], ...]] = {}
+    for rt, variants in model.lists.items():
+        out: list[tuple[str, ...]] = []
+        for v in variants:
+            kept = tuple(t for t in v if keep(t))
+            if kept and kept not in out:
+                out.append(kept)
+        if out:
+            lists_[rt] = tuple(out)
+    return dataclasses.replace(model, lists=lists_)
 
 
 def resolve_formulation(formulation: Formulation | str | None) -> Formulation:
@@ -104,8 +128,12 @@ def _instance_option(inst: Instance) -> InstanceOption:
     return InstanceOption(inst.id, inst.width, inst.depth, inst.height, inst.floor, inst.classes)
 
 
-def _finish_options(finishes: Finishes, cls: str) -> tuple[FinishOption, ...]:
-    return tuple(FinishOption(f.name, f.cls, f.tone, f.colour) for f in finishes.by_class(cls))
+def _finish_options(finishes: Finishes, cls: str, catalog: Catalog | None = None) -> tuple[FinishOption, ...]:
+    """The finishes of a finish class: a part-specific slot's own finishes (imported catalogs:
+    its measured colour and alternatives), else the shared library of the class."""
+    own = catalog.slot_options(cls) if catalog is not None else ()
+    fs = tuple(finishes.get(n) for n in own) if own else finishes.by_class(cls)
+    return tuple(FinishOption(f.name, f.cls, f.tone, f.colour) for f in fs)
 
 
 def _group_pairs(
@@ -114,25 +142,31 @@ def _group_pairs(
     finishes_by_class: Mapping[str, Sequence[FinishOption]],
     model: CategoryModel,
     formulation: Formulation,
+    data: DataBundle | None = None,
 ) -> tuple[GroupPair, ...]:
     """Group pairs over list tokens: the CSR pairs are coarse categories; a token pair is a
     group pair when its coarse pair passes. Components, weights and tables follow
-    :func:`cpscene.groups.group_pairs_for_room` on the tokens."""
-    from cpscene.groups import group_pairs_for_room, grouped_pairs
+    :func:`cpscene.groups.group_pairs_for_room` on the tokens. A bundle with its own corpus
+    supplies the spatial groups and material statistics."""
+    from cpscene.groups import group_pairs_for_room, grouped_pairs, material_stats
 
     params = formulation.g2
+    corpus = data.corpus if data is not None else None
+    stats = None
+    if data is not None and not data.is_packaged:
+        stats = material_stats(corpus, data.finishes, level=params.level)
     coarse = {t: model.coarse.get(t, t) for t in tokens}
     if params.variant == "magic_decorator":
         pairs: frozenset[tuple[str, str]] | None = None
     else:
-        passing = grouped_pairs()
+        passing = grouped_pairs(corpus)
         pairs = frozenset(
             (a, b) if a < b else (b, a)
             for i, a in enumerate(tokens)
             for b in tokens[i + 1:]
             if coarse[a] != coarse[b] and tuple(sorted((coarse[a], coarse[b]))) in passing
         )
-    by_token = group_pairs_for_room(tokens, classes_of, finishes_by_class, params, pairs=pairs)
+    by_token = group_pairs_for_room(tokens, classes_of, finishes_by_class, params, pairs=pairs, stats=stats)
     if all(coarse[t] == t for t in tokens):
         return by_token
     # cost tables are looked up by the coarse categories the statistics are counted over
@@ -144,7 +178,7 @@ def _group_pairs(
         tables = {
             cls_pair: g2_cost_table(
                 ca, cb, cls_pair[0], cls_pair[1],
-                finishes_by_class[cls_pair[0]], finishes_by_class[cls_pair[1]], params,
+                finishes_by_class[cls_pair[0]], finishes_by_class[cls_pair[1]], params, stats=stats,
             )
             for cls_pair in gp.cost
         }
@@ -162,7 +196,7 @@ def build_room_problem(
 ) -> RoomProblem:
     """The instance-stage problem of one room for one of its list options."""
     d = data or packaged_data()
-    m = model or category_model(formulation)
+    m = model or category_model_for(formulation, d)
     delta, sigma, ceiling = occupation_target(room.labels, formulation, d)
     tmins = {t: m.theta_min(t, room.labels, option.categories) for t in option.categories}
     for req in room.required:
@@ -191,8 +225,8 @@ def build_room_problem(
                     seen.append(c)
         classes_of[token] = seen
     classes = sorted({c for cs in classes_of.values() for c in cs})
-    finishes_by_class = {c: _finish_options(d.finishes, c) for c in classes}
-    groups = _group_pairs(list(option.categories), classes_of, finishes_by_class, m, formulation)
+    finishes_by_class = {c: _finish_options(d.finishes, c, d.catalog) for c in classes}
+    groups = _group_pairs(list(option.categories), classes_of, finishes_by_class, m, formulation, d)
     return RoomProblem(
         room_id=room.id,
         labels=tuple(room.labels),
@@ -212,9 +246,11 @@ def build_room_problem(
 
 
 # ------------------------------------------------------------------ the public builders
-def build_list_problem(house: House, formulation: Formulation | str | None = None) -> ListProblem:
+def build_list_problem(
+    house: House, formulation: Formulation | str | None = None, *, data: DataBundle | None = None
+) -> ListProblem:
     f = resolve_formulation(formulation)
-    return _build_list_problem(house, f, category_model(f))
+    return _build_list_problem(house, f, category_model_for(f, data))
 
 
 def _palettes(house: House, palettes: Mapping[str, Any] | None, style: Any) -> dict[str, tuple[Colour, ...]]:
@@ -250,14 +286,15 @@ def build_problem(
     *,
     style: Any = None,
     list_problem: ListProblem | None = None,
+    data: DataBundle | None = None,
 ) -> Problem:
     """The instance-stage Problem for ``choice`` (room id -> list option id)."""
     f = resolve_formulation(formulation)
-    lp = list_problem or build_list_problem(house, f)
+    lp = list_problem or build_list_problem(house, f, data=data)
     pals = _palettes(house, palettes, style)
-    m = category_model(f)
+    m = category_model_for(f, data)
     rooms = tuple(
-        build_room_problem(r, _option(lp, r.id, choice[r.id]), f, pals[r.id], m) for r in house.rooms
+        build_room_problem(r, _option(lp, r.id, choice[r.id]), f, pals[r.id], m, data) for r in house.rooms
     )
     logger.debug("prepared %s: %d rooms", house.name, len(rooms))
     return Problem(name=house.name, rooms=rooms, formulation=f)
@@ -270,16 +307,17 @@ def build_room_options(
     *,
     style: Any = None,
     list_problem: ListProblem | None = None,
+    data: DataBundle | None = None,
 ) -> tuple[ListProblem, dict[str, dict[str, RoomProblem]]]:
     """Every list option of every room as a RoomProblem (for the joint mode)."""
     f = resolve_formulation(formulation)
-    lp = list_problem or build_list_problem(house, f)
+    lp = list_problem or build_list_problem(house, f, data=data)
     pals = _palettes(house, palettes, style)
-    m = category_model(f)
+    m = category_model_for(f, data)
     out: dict[str, dict[str, RoomProblem]] = {}
     for lr in lp.rooms:
         room = house.room(lr.room_id)
-        out[lr.room_id] = {o.id: build_room_problem(room, o, f, pals[room.id], m) for o in lr.options}
+        out[lr.room_id] = {o.id: build_room_problem(room, o, f, pals[room.id], m, data) for o in lr.options}
     return lp, out
 
 
@@ -289,6 +327,8 @@ def build_problem_for_scene(
     formulation: Formulation | str | None = None,
     style: Any = None,
     palettes: Mapping[str, Any] | None = None,
+    *,
+    data: DataBundle | None = None,
 ) -> Problem:
     """The Problem a scene answers: its rooms' list ids pick the options."""
     choice: dict[str, str] = {}
@@ -297,7 +337,7 @@ def build_problem_for_scene(
         if rs is None:
             raise InputError(f"the scene has no room {r.id!r}", "$.rooms")
         choice[r.id] = rs.list_id
-    return build_problem(house, choice, formulation, palettes, style=style)
+    return build_problem(house, choice, formulation, palettes, style=style, data=data)
 
 
 __all__ = [
@@ -307,6 +347,7 @@ __all__ = [
     "build_problem_for_scene",
     "build_room_options",
     "build_room_problem",
+    "category_model_for",
     "instances_for",
     "occupation_target",
     "packaged_data",

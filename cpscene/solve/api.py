@@ -49,8 +49,12 @@ def solve(
     *,
     on_incumbent: Callable[[Incumbent], None] | None = None,
     stop_event: threading.Event | None = None,
+    data: Any = None,
 ) -> Result:
-    """Solve a House (or a path to one), a prepared Problem or a JointProblem."""
+    """Solve a House (or a path to one), a prepared Problem or a JointProblem.
+
+    ``data`` is the :class:`cpscene.data.bundle.DataBundle` a house is prepared with (default:
+    the packaged data); a prepared Problem already holds its data."""
     from cpscene.models.joint import JointProblem
 
     params = params or SolveParams()
@@ -70,14 +74,14 @@ def solve(
 
     form = prepare.resolve_formulation(formulation)
     t0 = time.perf_counter()
-    lp = prepare.build_list_problem(house, form)
+    lp = prepare.build_list_problem(house, form, data=data)
     if params.mode == "joint":
         if hasattr(prepare, "build_joint_problem"):
-            jp = prepare.build_joint_problem(house, form, style=style, list_problem=lp)
+            jp = prepare.build_joint_problem(house, form, style=style, list_problem=lp, data=data)
         else:
             from cpscene.models.joint import joint_problem_from_options
 
-            lp2, options = prepare.build_room_options(house, form, style=style, list_problem=lp)
+            lp2, options = prepare.build_room_options(house, form, style=style, list_problem=lp, data=data)
             jp = joint_problem_from_options(lp2, options, form, name=getattr(house, "name", None))
         remaining = max(0.1, params.time_limit_s - (time.perf_counter() - t0))
         res = solve_joint(jp, params, on_incumbent=on_incumbent, stop_event=stop_event,
@@ -96,7 +100,7 @@ def solve(
         return Result(status="proven_optimal" if ls.optimal else "feasible", lists=lists, mode="lists",
                       time_s=time.perf_counter() - t0, seed=params.seed, workers=params.workers,
                       deterministic=params.deterministic)
-    problem = prepare.build_problem(house, ls.choice, form, None, style=style, list_problem=lp)
+    problem = prepare.build_problem(house, ls.choice, form, None, style=style, list_problem=lp, data=data)
     remaining = max(0.1, params.time_limit_s - (time.perf_counter() - t0))
     res = solve_problem(problem, params, on_incumbent=on_incumbent, stop_event=stop_event,
                         time_limit=remaining if not params.deterministic else params.time_limit_s)
