@@ -26,6 +26,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "topics",
     "palette",
     "data",
+    "catalog",
     "bench",
     "serve",
 )

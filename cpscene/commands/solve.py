@@ -63,6 +63,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("house", metavar="HOUSE.json", help="floor plan in the cpscene house schema (docs/house.md) "
                    "or an AI2-THOR / ProcTHOR house JSON; - reads it from standard input")
     add_solve_options(p)
+    add_data_options(p)
     p.add_argument("-o", "--output", metavar="OUTDIR", default=None,
                    help="output folder (default: ./<house file name>-scene)")
     p.add_argument("--export", action="append", choices=EXPORTS, default=[], metavar="FORMAT",
@@ -96,6 +97,17 @@ def add_solve_options(p: argparse.ArgumentParser, *, style: bool = True, time_li
                        help="sequential: lists first, then instances (default); joint: both in one model")
     p.add_argument("--log", action="store_true", help="stream CP-SAT's search log to stderr")
     p.add_argument("--json", action="store_true", help="print the solver result as JSON on stdout")
+
+
+def add_data_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--catalog", metavar="CATALOG", default=None,
+                   help="an imported catalog (cpscene catalog import, cpscene data import-3dfuture) used "
+                   "instead of the packaged one (with --merge: in addition to it)")
+    p.add_argument("--corpus", metavar="CORPUS", default=None,
+                   help="an imported corpus (cpscene data import-3dfront) for the category lists, counts, "
+                   "occupation and spatial groups, instead of the packaged one (with --merge: added to it)")
+    p.add_argument("--merge", action="store_true",
+                   help="merge --catalog / --corpus with the packaged data instead of replacing it")
 
 
 # ------------------------------------------------------------------- progress
@@ -232,6 +244,9 @@ def run_pipeline(
     json_out: bool = False,
     progress: Progress | None = None,
     exports: tuple[str, ...] | list[str] = (),
+    catalog: str | None = None,
+    corpus: str | None = None,
+    merge: bool = False,
 ) -> int:
     """Validate everything, solve, export atomically; returns the exit code (raises CpsceneError)."""
     from cpscene.export import check_output_dir, write_outputs
@@ -245,6 +260,9 @@ def run_pipeline(
     form = load_formulation(formulation)
     logger.info("house %s: %d rooms; formulation %s; style %s", house.name, len(house.rooms), form.name,
                 style if style is not None else house.style)
+    from cpscene.data.bundle import load_bundle
+
+    bundle = load_bundle(catalog, corpus, merge=merge)
 
     from cpscene.solve import SolveParams, solve
 
@@ -261,7 +279,8 @@ def run_pipeline(
     # the best answer so far" (the outputs are then written as usual); during preparation Ctrl-C
     # raises KeyboardInterrupt (exit 130, nothing written).
     try:
-        result = solve(house, style=style, formulation=form, params=params, on_incumbent=prog.incumbent)
+        result = solve(house, style=style, formulation=form, params=params, on_incumbent=prog.incumbent,
+                       data=bundle)
     finally:
         prog.stop()
     logger.info("%s: status %s, G %s, certified lower bound %s, %.1f s", house.name, result.status,
@@ -284,14 +303,15 @@ def run_pipeline(
     if problem is None:
         from cpscene.prepare import build_problem_for_scene
 
-        problem = build_problem_for_scene(house, result.scene, form, style=style)
+        problem = build_problem_for_scene(house, result.scene, form, style=style, data=bundle)
     extra: dict[str, bytes] = {}
     if "ai2thor" in exports:
         from cpscene.export import ai2thor_json
 
         extra["house.json"] = ai2thor_json(house, result, problem)
     outputs = write_outputs(problem, result, out, params=params.to_dict(),
-                            style=style if style is not None else house.style, extra=extra)
+                            style=style if style is not None else house.style, extra=extra,
+                            data=bundle.provenance())
     if json_out:
         data["outputs"] = {k: str(v) for k, v in outputs.items()}
         print(json.dumps(data, indent=2, sort_keys=True))
@@ -329,4 +349,7 @@ def run(args: argparse.Namespace) -> int:
         json_out=args.json,
         progress=progress_for(args),
         exports=args.export,
+        catalog=args.catalog,
+        corpus=args.corpus,
+        merge=args.merge,
     )

@@ -60,11 +60,13 @@ def check_output_dir(outdir: str | os.PathLike[str]) -> Path:
 
 
 def render_outputs(
-    problem: Problem, result: Any, *, params: dict[str, Any] | None = None, style: str | None = None
+    problem: Problem, result: Any, *, params: dict[str, Any] | None = None, style: str | None = None,
+    data: dict[str, Any] | None = None,
 ) -> dict[str, bytes]:
-    """File name -> bytes of every output (nothing is written)."""
+    """File name -> bytes of every output (nothing is written); ``data`` is the provenance
+    recorded in ``scene.json`` (:meth:`cpscene.data.bundle.DataBundle.provenance`)."""
     makers: dict[str, Callable[[], bytes]] = {
-        "scene.json": lambda: scene_json(problem, result, params=params, style=style),
+        "scene.json": lambda: scene_json(problem, result, params=params, style=style, data=data),
         "plan.svg": lambda: plan_svg(problem, result),
         "plan.png": lambda: plan_png(problem, result),
         "scene.glb": lambda: scene_glb(problem, result),
@@ -80,6 +82,7 @@ def write_outputs(
     params: dict[str, Any] | None = None,
     style: str | None = None,
     extra: Mapping[str, bytes] | None = None,
+    data: dict[str, Any] | None = None,
 ) -> dict[str, Path]:
     """Write ``scene.json``, ``plan.svg``, ``plan.png`` and ``scene.glb`` into ``outdir``, plus the
     already rendered ``extra`` files (name -> bytes, e.g. ``house.json`` of :func:`ai2thor_json`).
@@ -94,7 +97,7 @@ def write_outputs(
         if name in OUTPUT_FILES or os.path.basename(name) != name or name in ("", ".", ".."):
             raise InputError(f"extra output {name!r} must be a plain file name other than {', '.join(OUTPUT_FILES)}",
                              "extra")
-    blobs = render_outputs(problem, result, params=params, style=style)
+    blobs = render_outputs(problem, result, params=params, style=style, data=data)
     blobs.update(extra or {})
     try:
         stage = Path(tempfile.mkdtemp(prefix=f".{out.name}-", dir=out.parent))

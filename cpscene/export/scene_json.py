@@ -6,6 +6,7 @@ The document follows ``cpscene/export/scene.schema.json`` (JSON Schema draft 202
 ``category``, ``theta``, ``instance_id``, ``finishes``), so ``cpscene verify HOUSE.json
 scene.json`` re-scores an exported file directly. All other keys add information:
 
+- ``data``: the data the answer was prepared with (packaged and user files with their sha256);
 - ``house``: exact G and its terms (recomputed by :func:`cpscene.verify.evaluate`), the
   certified lower bound, the gaps, the status, the feasibility and violations, the formulation
   (name and every value), the solver parameters and the other fields of the solver result;
@@ -131,13 +132,20 @@ def _room_json(room: RoomProblem, rv: ResultView, layout: RoomLayout) -> dict[st
 
 
 def scene_document(
-    problem: Problem, result: Any, *, params: dict[str, Any] | None = None, style: str | None = None
+    problem: Problem, result: Any, *, params: dict[str, Any] | None = None, style: str | None = None,
+    data: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """The ``scene.json`` document of ``result`` (a Result, its JSON, or a Scene) on ``problem``.
 
     ``style`` is the style reference the target palettes came from (an image path or
     ``sample:NAME``), recorded for reproduction; the palettes themselves are in every room.
+    ``data`` is the provenance of the data the problem was prepared with
+    (:meth:`cpscene.data.bundle.DataBundle.provenance`; default: the packaged data's).
     """
+    if data is None:
+        from cpscene.data.bundle import packaged_data
+
+        data = packaged_data().provenance()
     rv = view(problem, result)
     layouts = arrange(problem, rv.scene)
     ev = rv.evaluation
@@ -166,15 +174,17 @@ def scene_document(
         "generator": versions(),
         "arrangement": "indicative",
         "house": house,
+        "data": data,
         "rooms": [_room_json(room, rv, layouts[room.room_id]) for room in problem.rooms],
     }
 
 
 def scene_json(
-    problem: Problem, result: Any, *, params: dict[str, Any] | None = None, style: str | None = None
+    problem: Problem, result: Any, *, params: dict[str, Any] | None = None, style: str | None = None,
+    data: dict[str, Any] | None = None,
 ) -> bytes:
     """``scene.json`` as UTF-8 bytes (indented, keys in a stable order)."""
-    doc = scene_document(problem, result, params=params, style=style)
+    doc = scene_document(problem, result, params=params, style=style, data=data)
     return (json.dumps(doc, indent=2, allow_nan=False) + "\n").encode("utf-8")
 
 
