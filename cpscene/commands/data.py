@@ -1,4 +1,5 @@
-"""``cpscene data build|stats|groups``: build and inspect the packaged data."""
+"""``cpscene data build|stats|groups|import-3dfuture|import-3dfront``: build and inspect the
+packaged data, import 3D-FUTURE models as a catalog and 3D-FRONT houses as a corpus."""
 
 from __future__ import annotations
 
@@ -20,9 +21,39 @@ def register(subparsers: Any) -> None:
     b.add_argument("--out", default=None, help="output folder (default: the package's data folder)")
     b.add_argument("--check", action="store_true", help="rebuild into a temp folder and compare")
     b.set_defaults(func=_build)
-    s = sub.add_parser("stats", help="statistics of the packaged data")
+    s = sub.add_parser("stats", help="statistics of the packaged data (or of imported data)")
     s.add_argument("--json", action="store_true", help="print JSON")
+    s.add_argument("--catalog", metavar="CATALOG", default=None, help="an imported catalog instead of the packaged one")
+    s.add_argument("--corpus", metavar="CORPUS", default=None, help="an imported corpus instead of the packaged one")
+    s.add_argument("--merge", action="store_true", help="merge --catalog / --corpus with the packaged data")
     s.set_defaults(func=_stats)
+    f = sub.add_parser(
+        "import-3dfuture", help="3D-FUTURE models -> a catalog (labels, measured meshes)",
+        description="Read 3D-FUTURE's model_info.json and MODELS_DIR/<model_id>/raw_model.obj: category, "
+        "super-category, style, theme and material labels into the catalog, each mesh measured as by "
+        "`cpscene catalog import` (docs/data.md).")
+    f.add_argument("model_info", metavar="model_info.json")
+    f.add_argument("models_dir", metavar="MODELS_DIR", help="the folder of <model_id>/raw_model.obj")
+    f.add_argument("-o", "--output", metavar="CATALOG", required=True, help="catalog file to write")
+    f.add_argument("--categories", metavar="MAP.csv", default=None,
+                   help="rows label,category for 3D-FUTURE categories cpscene does not map")
+    f.add_argument("--alternatives", metavar="ALT.csv", default=None,
+                   help="rows material,alternative (see cpscene catalog import)")
+    f.add_argument("--json", action="store_true", help="print the import report as JSON")
+    f.set_defaults(func=_import_3dfuture)
+    r = sub.add_parser(
+        "import-3dfront", help="3D-FRONT houses -> a corpus (rooms as documents)",
+        description="Read every 3D-FRONT house JSON under HOUSES_DIR: each room of a known type becomes a "
+        "corpus document with its labels, floor area and furniture (docs/data.md), for the topic model, "
+        "counts, occupation and spatial groups (`cpscene solve --corpus`).")
+    r.add_argument("houses_dir", metavar="HOUSES_DIR")
+    r.add_argument("-o", "--output", metavar="CORPUS", required=True, help="corpus file to write")
+    r.add_argument("--catalog", metavar="CATALOG", default=None,
+                   help="the imported 3D-FUTURE catalog (sizes, categories and measured materials by jid)")
+    r.add_argument("--model-info", metavar="model_info.json", default=None,
+                   help="3D-FUTURE model_info.json (categories by jid, when no --catalog has the model)")
+    r.add_argument("--json", action="store_true", help="print the import report as JSON")
+    r.set_defaults(func=_import_3dfront)
     g = sub.add_parser("groups", help="the spatial group table (cpscene.groups)")
     g.add_argument("--json", action="store_true", help="print JSON")
     g.set_defaults(func=_groups)
@@ -61,20 +92,24 @@ def _dist(counts: list[int]) -> dict[str, Any]:
     }
 
 
-def collect_stats() -> dict[str, Any]:
-    """Everything ``cpscene data stats`` reports, as a JSON-ready dict."""
-    from cpscene.catalog import load_catalog
+def collect_stats(bundle: Any = None) -> dict[str, Any]:
+    """Everything ``cpscene data stats`` reports, as a JSON-ready dict, for the packaged data
+    or a :class:`cpscene.data.bundle.DataBundle` of imported data."""
     from cpscene.corpus import load_corpus, occupation_stats
     from cpscene.data import load_json
-    from cpscene.finishes import load_finishes
+    from cpscene.data.bundle import packaged_data
     from cpscene.vocab import ROOM_TYPES
 
-    corpus = load_corpus()
-    catalog = load_catalog()
-    fins = load_finishes()
-    raw = load_json("corpus.json")
-    groups: dict[str, list[Any]] = {rt: list(corpus.by_label(rt)) for rt in ROOM_TYPES[:4]}
-    groups["robothor"] = list(corpus.weak())
+    b = bundle or packaged_data()
+    corpus = b.corpus if b.corpus is not None else load_corpus()
+    catalog = b.catalog
+    fins = b.finishes
+    raw = load_json("corpus.json") if b.corpus is None else {}
+    types = ROOM_TYPES[:4] if b.corpus is None else ROOM_TYPES
+    groups: dict[str, list[Any]] = {rt: list(corpus.by_label(rt)) for rt in types}
+    groups = {k: v for k, v in groups.items() if v}
+    if corpus.weak():
+        groups["robothor"] = list(corpus.weak())
     categories: dict[str, Any] = {}
     for key, docs in groups.items():
         cats: dict[str, Any] = {}
@@ -93,7 +128,8 @@ def collect_stats() -> dict[str, Any]:
     slot_kw = sum(1 for p in slots if p.material and mm.get(p.material) and mm[p.material].rule != "default")
     return {
         "documents": len(corpus),
-        "labelled": {rt: len(corpus.by_label(rt)) for rt in ROOM_TYPES[:4]},
+        "data": b.provenance(),
+        "labelled": {rt: len(corpus.by_label(rt)) for rt in types},
         "weak": len(corpus.weak()),
         "weak_labels": dict(sorted(Counter(lab for d in corpus.weak() for lab in d.labels).items())),
         "weak_labels_per_doc": dict(sorted(Counter(len(d.labels) for d in corpus.weak()).items())),
@@ -135,7 +171,9 @@ def _dist_f(values: list[float]) -> dict[str, float]:
 
 
 def _stats(args: argparse.Namespace) -> int:
-    st = collect_stats()
+    from cpscene.data.bundle import load_bundle
+
+    st = collect_stats(load_bundle(args.catalog, args.corpus, merge=args.merge))
     if args.json:
         print(json.dumps(st, indent=2, sort_keys=True))
         return 0
@@ -166,6 +204,36 @@ def _stats(args: argparse.Namespace) -> int:
     print("fine categories:")
     for k, v in st["fine_categories"].items():
         print(f"  {k}: {v.get('measure')} thresholds {v.get('thresholds', '-')} catalog {v.get('catalog_counts')} corpus {v.get('corpus_counts')}")
+    return 0
+
+
+def _import_3dfuture(args: argparse.Namespace) -> int:
+    from cpscene.commands.catalog import print_report, write_catalog
+    from cpscene.data.import_3dfuture import import_3dfuture
+
+    doc = import_3dfuture(args.model_info, args.models_dir, categories=args.categories,
+                          alternatives=args.alternatives)
+    write_catalog(doc, args.output)
+    print_report(doc, args.output, args.json)
+    return 0
+
+
+def _import_3dfront(args: argparse.Namespace) -> int:
+    from cpscene.data.import_3dfront import import_3dfront
+    from cpscene.io import atomic_write_text
+
+    doc = import_3dfront(args.houses_dir, catalog=args.catalog, model_info=args.model_info)
+    atomic_write_text(args.output, json.dumps(doc, indent=1, sort_keys=True) + "\n")
+    rep = doc["import"]
+    if args.json:
+        print(json.dumps({"output": args.output, **rep}, indent=2, sort_keys=True))
+        return 0
+    print(f"imported {rep['documents']} rooms ({rep['objects']} objects) into {args.output}: "
+          + ", ".join(f"{k} {v}" for k, v in rep["labels"].items()))
+    if rep["dropped"]:
+        print("dropped: " + ", ".join(f"{k} {v}" for k, v in rep["dropped"].items()))
+    for s in rep["skipped"]:
+        print(f"skipped: {s['file']}: {s['reason']}")
     return 0
 
 

@@ -169,7 +169,8 @@ def _raise(problems: list[str], what: str, path: str) -> None:
 
 
 # --------------------------------------------------------------------------- loading
-def _read(path: str | os.PathLike[str], what: str) -> tuple[dict[str, Any], str]:
+def read_json_file(path: str | os.PathLike[str], what: str) -> tuple[dict[str, Any], str]:
+    """(JSON object, sha256 of the text) of a user file; InputError when unreadable."""
     from cpscene.io import read_user_text
 
     text = read_user_text(path, what)
@@ -225,7 +226,7 @@ def load_bundle(
     cat, fins = base.catalog, base.finishes
     if catalog is not None:
         path = os.fspath(catalog)
-        data, digest = _read(path, "catalog file")
+        data, digest = read_json_file(path, "catalog file")
         user_cat, user_fins = user_catalog(data, path)
         fins = base.finishes.merged(user_fins)
         cat = base.catalog.merged(user_cat) if merge else user_cat
@@ -237,7 +238,7 @@ def load_bundle(
     occupation = base.occupation
     if corpus is not None:
         path = os.fspath(corpus)
-        data, digest = _read(path, "corpus file")
+        data, digest = read_json_file(path, "corpus file")
         user = user_corpus(data, path)
         _raise(check_corpus(user), "the corpus", path)
         corp = Corpus(load_corpus().documents + user.documents) if merge else user
@@ -257,6 +258,7 @@ __all__ = [
     "load_bundle",
     "packaged_data",
     "packaged_sources",
+    "read_json_file",
     "user_catalog",
     "user_corpus",
 ]
