@@ -30,7 +30,6 @@ from typing import Any
 
 from cpscene.data import load_json
 
-
 #: separator of a part-specific finish slot key ``"<class>:<instance id>:<part>"``.
 SLOT_SEPARATOR = ":"
 

@@ -6,8 +6,8 @@ import json
 from pathlib import Path
 
 import pytest
-
 from _user_data import furniture_parts, part, part_areas, write_mesh_library, write_obj, write_scene
+
 from cpscene.catalog import material_class
 from cpscene.data.bundle import check_catalog, user_catalog
 from cpscene.data.import_mesh import MeshOptions, import_meshes, measure_mesh, normalise_category

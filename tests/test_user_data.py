@@ -7,7 +7,6 @@ import json
 from pathlib import Path
 
 import pytest
-
 from _user_data import (
     FRONT_ROOMS,
     FUTURE_MODELS,
@@ -19,6 +18,7 @@ from _user_data import (
     write_mesh_library,
     write_structured3d,
 )
+
 from cpscene.data.bundle import DataBundle, load_bundle, packaged_data
 from cpscene.errors import InputError
 from cpscene.solve import SolveParams, solve
@@ -62,8 +62,8 @@ def _instances(result) -> set[str]:  # type: ignore[no-untyped-def]
 
 def test_solve_with_an_imported_catalog_is_certified_and_exports(mesh_catalog: Path, tmp_path: Path) -> None:
     from cpscene.export import write_outputs
-    from cpscene.export.schema_check import validation_errors
     from cpscene.export.scene_json import load_schema
+    from cpscene.export.schema_check import validation_errors
 
     bundle = load_bundle(catalog=mesh_catalog)
     ids = {i.id for i in bundle.catalog}

@@ -85,9 +85,9 @@ def yaw_of(rot: Sequence[float] | None) -> float:
 def _size(entry: Mapping[str, Any]) -> tuple[float, float, float] | None:
     for key in ("bbox", "size"):
         v = entry.get(key)
-        if isinstance(v, list | tuple) and len(v) == 3 and all(isinstance(x, int | float) for x in v):
-            if all(x > 0 for x in v):
-                return float(v[0]), float(v[1]), float(v[2])
+        if (isinstance(v, list | tuple) and len(v) == 3 and all(isinstance(x, int | float) for x in v)
+                and all(x > 0 for x in v)):
+            return float(v[0]), float(v[1]), float(v[2])
     return None
 
 

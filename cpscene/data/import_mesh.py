@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import csv
 import hashlib
-import math
 import os
 import re
 from collections.abc import Iterable, Mapping, Sequence
@@ -230,7 +229,7 @@ def measure_mesh(path: str | os.PathLike[str], options: MeshOptions | None = Non
     p = Path(path)
     where = str(p)
     try:
-        scene = trimesh.load(str(p), force="scene")
+        scene: Any = trimesh.load(str(p), force="scene")
     except Exception as exc:  # trimesh raises many types (ValueError, KeyError, json errors ...)
         raise InputError(f"cannot read the mesh ({type(exc).__name__}: {exc})", where) from exc
     meshes = [g for g in scene.dump() if isinstance(g, trimesh.Trimesh) and len(g.faces)]

@@ -104,9 +104,9 @@ def write_outputs(
     except OSError as exc:
         raise InputError(f"cannot create a temporary folder: {exc.strerror or exc}", str(out.parent)) from exc
     try:
-        for name, data in blobs.items():
+        for name, blob in blobs.items():
             with open(stage / name, "wb") as fh:
-                fh.write(data)
+                fh.write(blob)
                 fh.flush()
                 os.fsync(fh.fileno())
         if not out.exists():
