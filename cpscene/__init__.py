@@ -61,6 +61,10 @@ _LAZY: dict[str, str] = {
     "load_corpus": "cpscene.corpus",
     "load_catalog": "cpscene.catalog",
     "load_finishes": "cpscene.finishes",
+    # your own data (imported catalogs and corpora)
+    "DataBundle": "cpscene.data.bundle",
+    "load_bundle": "cpscene.data.bundle",
+    "import_meshes": "cpscene.data.import_mesh",
 }
 
 __all__ = [
@@ -90,6 +94,9 @@ def __dir__() -> list[str]:
 if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs
     from cpscene.catalog import load_catalog as load_catalog
     from cpscene.corpus import load_corpus as load_corpus
+    from cpscene.data.bundle import DataBundle as DataBundle
+    from cpscene.data.bundle import load_bundle as load_bundle
+    from cpscene.data.import_mesh import import_meshes as import_meshes
     from cpscene.finishes import load_finishes as load_finishes
     from cpscene.formulation import Formulation as Formulation
     from cpscene.formulation import load_formulation as load_formulation

@@ -21,12 +21,11 @@ from pathlib import Path
 from typing import Any
 
 from cpscene.data.import_mesh import (
-    Alternatives,
     MeshOptions,
     catalog_document,
     instance_entry,
-    load_alternatives,
-    measure_mesh,
+    load_maps,
+    measure_or_skip,
     sha256_file,
 )
 from cpscene.errors import InputError
@@ -118,12 +117,7 @@ def import_3dfuture(
     if not root.is_dir():
         raise InputError("3D-FUTURE models folder not found", str(root))
     info = read_model_info(model_info)
-    mapping: dict[str, str] = {}
-    if categories is not None:
-        from cpscene.data.import_mesh import load_category_map
-
-        mapping = load_category_map(categories)
-    alts = load_alternatives(alternatives) if alternatives is not None else Alternatives()
+    mapping, alts = load_maps(categories, alternatives)
     opts = options or MeshOptions(up="y", units="m")
     entries = []
     skipped: list[dict[str, str]] = []
@@ -138,13 +132,9 @@ def import_3dfuture(
         if not mesh.is_file():
             skipped.append({"file": mid, "reason": f"no mesh {mid}/{MESH_FILE} in the models folder"})
             continue
-        try:
-            measure = measure_mesh(mesh, opts)
-        except InputError as exc:
-            skipped.append({"file": mid, "reason": str(exc).removeprefix(f"{mesh}: ")})
+        measure = measure_or_skip(mid, mesh, opts, skipped, warnings)
+        if measure is None:
             continue
-        for w in measure.warnings:
-            warnings.append({"file": mid, "warning": w})
         labels = {
             "dataset": "3D-FUTURE",
             "super_category": m.get("super-category"),

@@ -523,6 +523,28 @@ def mesh_files(root: Path) -> list[Path]:
     )
 
 
+def load_maps(categories: str | os.PathLike[str] | None, alternatives: str | os.PathLike[str] | None
+              ) -> tuple[dict[str, str], Alternatives]:
+    """The category map and the finish alternatives of an import (empty when not given)."""
+    mapping = load_category_map(categories) if categories is not None else {}
+    return mapping, load_alternatives(alternatives) if alternatives is not None else Alternatives()
+
+
+def measure_or_skip(name: str, path: Path, options: MeshOptions, skipped: list[dict[str, str]],
+                    warnings: list[dict[str, str]]) -> MeshMeasure | None:
+    """:func:`measure_mesh`, or None with the reason appended to ``skipped``; the measure's
+    warnings are appended to ``warnings`` (both under ``name``)."""
+    try:
+        m = measure_mesh(path, options)
+    except InputError as exc:
+        skipped.append({"file": name, "reason": str(exc).removeprefix(f"{path}: ")})
+        return None
+    for w in m.warnings:
+        warnings.append({"file": name, "warning": w})
+        logger.warning("%s: %s", name, w)
+    return m
+
+
 def import_meshes(
     root: str | os.PathLike[str],
     *,
@@ -535,8 +557,7 @@ def import_meshes(
     if not base.is_dir():
         raise InputError("mesh folder not found", str(base))
     opts = options or MeshOptions()
-    mapping = load_category_map(categories) if categories is not None else {}
-    alts = load_alternatives(alternatives) if alternatives is not None else Alternatives()
+    mapping, alts = load_maps(categories, alternatives)
     files = mesh_files(base)
     if not files:
         raise InputError(f"no mesh files ({', '.join(MESH_SUFFIXES)}) in the folder", str(base))
@@ -550,14 +571,9 @@ def import_meshes(
             skipped.append({"file": rel.as_posix(), "reason": "no category: not in the category map, and "
                             "neither a folder nor the file name names a known category"})
             continue
-        try:
-            m = measure_mesh(f, opts)
-        except InputError as exc:
-            skipped.append({"file": rel.as_posix(), "reason": str(exc).removeprefix(f"{f}: ")})
+        m = measure_or_skip(rel.as_posix(), f, opts, skipped, warnings)
+        if m is None:
             continue
-        for w in m.warnings:
-            warnings.append({"file": rel.as_posix(), "warning": w})
-            logger.warning("%s: %s", rel.as_posix(), w)
         iid = _slug(rel.with_suffix("").as_posix(), keep="/")
         entries.append(instance_entry(
             iid, cat, m, alternatives=alts,
@@ -586,7 +602,9 @@ __all__ = [
     "instance_entry",
     "load_alternatives",
     "load_category_map",
+    "load_maps",
     "measure_mesh",
+    "measure_or_skip",
     "normalise_category",
     "sha256_file",
     "tone_of_colour",
