@@ -691,8 +691,29 @@ def group_pairs_for_room(categories: Sequence[str], classes_of: Mapping[str, Seq
                         tables[(ca, cb)] = g2_cost_table(
                             a, b, ca, cb, finishes_by_class[ca], finishes_by_class[cb], params, stats=stats
                         )
-            out.append(GroupPair(a, b, 2.0 / (n_k * (n_k - 1)), tables))
+            out.append(GroupPair(a, b, 2.0 / (n_k * (n_k - 1)), relative_to_available(tables)))
     return tuple(out)
+
+
+def relative_to_available(tables: Mapping[tuple[str, str], Mapping[tuple[str, str], float]]
+                          ) -> dict[tuple[str, str], dict[tuple[str, str], float]]:
+    """A group pair's tables with the part-specific slots' costs made relative to the best pair
+    available: per material-class pair, the smallest cost over every slot table of that class
+    pair is subtracted, so the best measured pair among the room's candidates costs 0 (as the
+    best library pair does), and an absent pair is never better than every present one."""
+    from cpscene.catalog import material_class
+
+    low: dict[tuple[str, str], float] = {}
+    for (ca, cb), tab in tables.items():
+        if tab and (material_class(ca) != ca or material_class(cb) != cb):
+            key = (material_class(ca), material_class(cb))
+            low[key] = min(low.get(key, math.inf), min(tab.values()))
+    out: dict[tuple[str, str], dict[tuple[str, str], float]] = {}
+    for (ca, cb), tab in tables.items():
+        m = low.get((material_class(ca), material_class(cb)), 0.0) if (
+            material_class(ca) != ca or material_class(cb) != cb) else 0.0
+        out[(ca, cb)] = {k: max(0.0, v - m) for k, v in tab.items()} if m else dict(tab)
+    return out
 
 
 __all__ = [
@@ -707,5 +728,6 @@ __all__ = [
     "grouped_pairs",
     "material_stats",
     "passes_rule",
+    "relative_to_available",
     "spatial_groups",
 ]

@@ -170,7 +170,7 @@ def _group_pairs(
     if all(coarse[t] == t for t in tokens):
         return by_token
     # cost tables are looked up by the coarse categories the statistics are counted over
-    from cpscene.groups import g2_cost_table
+    from cpscene.groups import g2_cost_table, relative_to_available
 
     out = []
     for gp in by_token:
@@ -182,7 +182,7 @@ def _group_pairs(
             )
             for cls_pair in gp.cost
         }
-        out.append(GroupPair(gp.cat_a, gp.cat_b, gp.weight, tables))
+        out.append(GroupPair(gp.cat_a, gp.cat_b, gp.weight, relative_to_available(tables)))
     return tuple(out)
 
 
