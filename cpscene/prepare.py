@@ -151,15 +151,16 @@ def _group_pairs(
     from cpscene.groups import group_pairs_for_room, grouped_pairs, material_stats
 
     params = formulation.g2
-    corpus = data.corpus if data is not None else None
+    corpus = data.group_corpus if data is not None else None
+    source = "ithor" if corpus is None else "all"
     stats = None
     if data is not None and not data.is_packaged:
-        stats = material_stats(corpus, data.finishes, level=params.level)
+        stats = material_stats(corpus, data.finishes, source=source, level=params.level)
     coarse = {t: model.coarse.get(t, t) for t in tokens}
     if params.variant == "magic_decorator":
         pairs: frozenset[tuple[str, str]] | None = None
     else:
-        passing = grouped_pairs(corpus)
+        passing = grouped_pairs(corpus, source)
         pairs = frozenset(
             (a, b) if a < b else (b, a)
             for i, a in enumerate(tokens)

@@ -254,21 +254,38 @@ def _yaw_quat(deg: float) -> list[float]:
     return [0.0, float(np.sin(t)), 0.0, float(np.cos(t))]
 
 
-#: room type -> furniture jids (model ids of FUTURE_MODELS) per generated room
-FRONT_ROOMS: dict[str, tuple[tuple[str, ...], ...]] = {
-    "MasterBedroom": (("f-bed-1", "f-night-1", "f-night-1", "f-ward-1"), ("f-bed-2", "f-night-2", "f-ward-1")),
-    "SecondBedroom": (("f-bed-2", "f-night-1"), ("f-bed-1", "f-night-2", "f-night-2")),
-    "LivingRoom": (("f-sofa-1", "f-coffee-1", "f-tv-1", "f-arm-1"), ("f-sofa-2", "f-coffee-2", "f-tv-1")),
-    "LivingDiningRoom": (("f-sofa-1", "f-coffee-2", "f-dtable-1", "f-dchair-1", "f-dchair-1", "f-tv-1"),),
-    "DiningRoom": (("f-dtable-1", "f-dchair-1", "f-dchair-1", "f-dchair-2", "f-dchair-2"),),
-    "Balcony": (("f-dchair-2",),),
+#: room type -> variants of (jid, x, z, yaw in degrees) per generated room, in a room of
+#: 4 x 3.5 m or more: nightstands beside the bed's head, the coffee table in front of the
+#: sofa, chairs around the dining table (so that the CSR tests find these groups).
+FRONT_ROOMS: dict[str, tuple[tuple[tuple[str, float, float, float], ...], ...]] = {
+    "MasterBedroom": (
+        (("f-bed-1", 2.0, 1.2, 0), ("f-night-1", 0.65, 0.3, 0), ("f-night-1", 3.35, 0.3, 0), ("f-ward-1", 3.3, 3.1, 0)),
+        (("f-bed-2", 2.0, 1.1, 0), ("f-night-2", 0.8, 0.3, 0), ("f-ward-1", 0.7, 3.1, 0)),
+    ),
+    "SecondBedroom": (
+        (("f-bed-2", 1.6, 1.1, 0), ("f-night-1", 2.8, 0.3, 0)),
+        (("f-bed-1", 2.0, 1.2, 0), ("f-night-2", 0.65, 0.3, 0), ("f-night-2", 3.35, 0.3, 0)),
+    ),
+    "LivingRoom": (
+        (("f-sofa-1", 1.8, 0.6, 0), ("f-coffee-1", 1.8, 1.6, 0), ("f-tv-1", 1.8, 3.2, 180), ("f-arm-1", 3.5, 1.6, 270)),
+        (("f-sofa-2", 1.5, 0.6, 0), ("f-coffee-2", 1.5, 1.5, 0), ("f-tv-1", 1.6, 3.2, 180)),
+    ),
+    "LivingDiningRoom": (
+        (("f-sofa-1", 1.4, 0.6, 0), ("f-coffee-2", 1.4, 1.5, 0), ("f-tv-1", 1.4, 3.2, 180),
+         ("f-dtable-1", 3.3, 1.8, 90), ("f-dchair-1", 2.75, 1.8, 90), ("f-dchair-1", 3.85, 1.8, 270)),
+    ),
+    "DiningRoom": (
+        (("f-dtable-1", 2.0, 1.75, 0), ("f-dchair-1", 1.6, 1.1, 0), ("f-dchair-1", 2.4, 1.1, 0),
+         ("f-dchair-2", 1.6, 2.4, 180), ("f-dchair-2", 2.4, 2.4, 180)),
+    ),
+    "Balcony": ((("f-dchair-2", 0.5, 0.5, 0),),),
 }
 
 
 def write_3dfront(root: Path, houses: int = 6) -> list[Path]:
     """``houses`` house JSON files under ``root`` (3D-FRONT scene format): each house has one room
     of every :data:`FRONT_ROOMS` type (variants alternate), each room a rectangular Floor mesh of
-    4 + k metres by 3.5 m and its furniture as children with position, yaw quaternion and scale.
+    4, 4.5 or 5 m by 3.5 m and its furniture as children with position, yaw quaternion and scale.
     Furniture entries reference 3D-FUTURE jids; one entry per house is ``valid: false``."""
     root.mkdir(parents=True, exist_ok=True)
     sizes = {m["model_id"]: m["size"] for m in FUTURE_MODELS}
@@ -285,14 +302,15 @@ def write_3dfront(root: Path, houses: int = 6) -> list[Path]:
             meshes.append(_floor_mesh(floor_uid, x0, 0.0, x0 + length, 3.5))
             children = [{"ref": floor_uid, "instanceid": f"mesh/{floor_uid}", "pos": [0, 0, 0],
                          "rot": [0, 0, 0, 1], "scale": [1, 1, 1]}]
-            for j, jid in enumerate(jids):
+            shift = 0.1 * (k % 3)  # the houses differ a little
+            for j, (jid, x, z, yaw) in enumerate(jids):
                 uid = f"{k}-{r}-{j}"
                 w, d, h = sizes[jid]
                 furniture.append({"uid": uid, "jid": jid, "title": jid, "size": [w, h, d],
                                   "bbox": [w, h, d], "valid": True})
                 children.append({"ref": uid, "instanceid": f"furniture/{j}",
-                                 "pos": [x0 + 0.5 + 0.8 * j, 0.0, 0.5 + 0.4 * (j % 3)],
-                                 "rot": _yaw_quat(90.0 * (j % 2)), "scale": [1, 1, 1]})
+                                 "pos": [x0 + x + shift, 0.0, z + shift / 2],
+                                 "rot": _yaw_quat(yaw), "scale": [1, 1, 1]})
             rooms.append({"type": rtype, "instanceid": f"{rtype}-{k}", "size": length * 3.5,
                           "pos": [0, 0, 0], "rot": [0, 0, 0, 1], "scale": [1, 1, 1], "children": children})
         furniture.append({"uid": f"{k}-invalid", "jid": "f-sofa-1", "title": "broken", "valid": False})

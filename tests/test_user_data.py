@@ -145,11 +145,12 @@ def test_3dfront_import_rooms_areas_and_objects(future: dict[str, Path]) -> None
     ld = docs["house-001/LivingDiningRoom-1"]
     assert ld["labels"] == ["living_room", "dining_room"]
     assert ld["area"] == pytest.approx(4.5 * 3.5)
-    assert [o["category"] for o in ld["objects"]] == ["sofa", "coffee_table", "dining_table", "chair", "chair",
-                                                        "tv_stand"]
+    assert [o["category"] for o in ld["objects"]] == ["sofa", "coffee_table", "tv_stand", "dining_table", "chair",
+                                                        "chair"]
     sofa = ld["objects"][0]
     assert sofa["footprint"] == pytest.approx([2.3, 0.95], abs=1e-3) and sofa["yaw"] == 0.0
-    assert ld["objects"][1]["yaw"] == pytest.approx(90.0)
+    assert sofa["position"] == pytest.approx([30.0 + 1.4 + 0.1, 0.6 + 0.05])  # room 3 starts at x = 30
+    assert [o["yaw"] for o in ld["objects"]] == pytest.approx([0.0, 0.0, 180.0, 90.0, 90.0, 270.0])
     assert ld["objects"][0]["materials"] and ld["objects"][0]["materials"][0][1].startswith("f-sofa-1:")
     # without a catalog the categories come from model_info.json and sizes from the entries
     from cpscene.data.import_3dfront import import_3dfront
@@ -159,7 +160,8 @@ def test_3dfront_import_rooms_areas_and_objects(future: dict[str, Path]) -> None
 
 
 def test_3dfuture_and_3dfront_drive_a_solve_end_to_end(future: dict[str, Path], tmp_path: Path,
-                                                       capsys: pytest.CaptureFixture[str]) -> None:
+                                                       capsys: pytest.CaptureFixture[str],
+                                                       caplog: pytest.LogCaptureFixture) -> None:
     from cpscene.cli import main
 
     house = small_house(tmp_path / "h.json")
@@ -174,6 +176,25 @@ def test_3dfuture_and_3dfront_drive_a_solve_end_to_end(future: dict[str, Path], 
     used = {p["instance_id"] for r in doc["rooms"] for p in r["placements"] if p["theta"] > 0}
     assert used and used <= ids
     assert [s["kind"] for s in doc["data"]["user"]] == ["catalog", "corpus"]
+    # the spatial groups come from the 3D-FRONT rooms (nightstands beside beds, ...)
+    bedroom = next(r for r in doc["rooms"] if r["room_id"] == "bedroom")
+    assert any(k.startswith("bed") and k.endswith("|side_table") for k in bedroom["objective"]["pair_costs"])
+    from cpscene.groups import grouped_pairs
+
+    groups = grouped_pairs(load_bundle(corpus=future["corpus"]).group_corpus, "all")
+    assert {("bed", "side_table"), ("coffee_table", "sofa"), ("chair", "dining_table")} <= groups
+    # verify re-scores the exported scene with the same data
+    assert main(["verify", str(house), str(out / "scene.json"), "--catalog", str(future["catalog"]),
+                 "--corpus", str(future["corpus"]), "--json"]) == 0
+    ev = json.loads(capsys.readouterr().out)
+    assert ev["g"] == pytest.approx(doc["house"]["g"], abs=1e-9) and ev["feasible"]
+    # without the data the scene is not a scene of the packaged catalog, and verify says why
+    import logging
+
+    with caplog.at_level(logging.WARNING, logger="cpscene"):
+        assert main(["verify", str(house), str(out / "scene.json"), "--json"]) == 3
+    capsys.readouterr()
+    assert "was prepared with other data (replaced)" in caplog.text and "--catalog" in caplog.text
     # the bundle's corpus supplies occupation: a room type it lacks is a clear error
     bundle = load_bundle(catalog=future["catalog"], corpus=future["corpus"])
     assert set(bundle.occupation) == {"bedroom", "living_room", "dining_room"}
@@ -222,3 +243,19 @@ def test_default_bundle_is_the_packaged_data() -> None:
     assert prov["mode"] == "packaged" and prov["user"] == []
     assert [s["path"] for s in prov["packaged"]] == [f"cpscene/data/{n}" for n in
                                                      ("corpus.json", "catalog.json", "finishes.json", "annotations.json")]
+
+
+def test_measured_g2_tables_are_relative_to_the_best_available_pair() -> None:
+    from cpscene.groups import relative_to_available
+
+    tables = {
+        ("wood:a:x", "wood:b:y"): {("a:x", "b:y"): 2.0},
+        ("wood:a:x", "wood:c:z"): {("a:x", "c:z"): 3.5},
+        ("fabric:a:s", "wood:b:y"): {("a:s", "b:y"): 0.7},
+        ("wood", "wood"): {("oak", "oak"): 0.0, ("oak", "walnut"): 1.0},
+    }
+    out = relative_to_available(tables)
+    assert out[("wood:a:x", "wood:b:y")] == {("a:x", "b:y"): 0.0}
+    assert out[("wood:a:x", "wood:c:z")] == {("a:x", "c:z"): 1.5}
+    assert out[("fabric:a:s", "wood:b:y")] == {("a:s", "b:y"): 0.0}  # its own class pair
+    assert out[("wood", "wood")] == tables[("wood", "wood")]  # library tables untouched

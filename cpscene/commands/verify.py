@@ -1,4 +1,4 @@
-"""``cpscene verify HOUSE_OR_PROBLEM.json SCENE.json [--formulation F] [--json]``.
+"""``cpscene verify HOUSE_OR_PROBLEM.json SCENE.json [--formulation F] [--catalog C] [--corpus C] [--json]``.
 
 Re-scores a scene with the exact objective of ``docs/formulation.md`` and lists every violated
 hard constraint. The first file is either a prepared Problem JSON (``Problem.to_json_dict``;
@@ -33,6 +33,9 @@ def register(subparsers: Any) -> None:
     p.add_argument("--style", default=None,
                    help="style of a house file's target palettes (image, sample:NAME); default: the style "
                         "the scene.json records, else the house's own")
+    from cpscene.commands.solve import add_data_options
+
+    add_data_options(p)
     p.add_argument("--json", action="store_true", help="print the evaluation as JSON")
     p.set_defaults(func=run)
 
@@ -49,8 +52,11 @@ def is_problem_json(data: Any) -> bool:
 
 
 def load_problem_and_scene(
-    problem_path: str, scene_path: str, formulation: str | None, style: str | None = None
+    problem_path: str, scene_path: str, formulation: str | None, style: str | None = None,
+    bundle: Any = None,
 ) -> tuple[Any, Any]:
+    """The problem and the scene; a house file is prepared with ``bundle`` (a DataBundle,
+    default the packaged data), which should be the data the scene.json records."""
     import dataclasses
 
     from cpscene.formulation import load_formulation
@@ -90,8 +96,24 @@ def load_problem_and_scene(
         # a scene.json written by `cpscene solve` records the style it was solved against
         recorded = scene_data.get("house", {}).get("style") if isinstance(scene_data, dict) else None
         style = recorded if isinstance(recorded, str) else None
-    problem = build_problem_for_scene(house, scene, load_formulation(formulation), style=style)
+    _check_recorded_data(scene_data, bundle, scene_path)
+    problem = build_problem_for_scene(house, scene, load_formulation(formulation), style=style, data=bundle)
     return problem, scene
+
+
+def _check_recorded_data(scene_data: Any, bundle: Any, scene_path: str) -> None:
+    """Warn when the scene.json records other data than the scene is verified against."""
+    from cpscene.data.bundle import packaged_data
+    from cpscene.log import logger
+
+    recorded = scene_data.get("data") if isinstance(scene_data, dict) else None
+    if not isinstance(recorded, dict) or "fingerprint" not in recorded:
+        return
+    bundle = bundle or packaged_data()
+    if recorded["fingerprint"] != bundle.fingerprint():
+        files = ", ".join(f"--{s.get('kind')} {s.get('path')}" for s in recorded.get("user", []) if isinstance(s, dict))
+        logger.warning("%s was prepared with other data (%s); verify with the same files: %s", scene_path,
+                       recorded.get("mode"), files or "the packaged data (no --catalog / --corpus)")
 
 
 def format_evaluation(ev: Any) -> str:
@@ -116,9 +138,11 @@ def format_evaluation(ev: Any) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    from cpscene.data.bundle import load_bundle
     from cpscene.verify import evaluate
 
-    problem, scene = load_problem_and_scene(args.problem, args.scene, args.formulation, args.style)
+    bundle = load_bundle(args.catalog, args.corpus, merge=args.merge)
+    problem, scene = load_problem_and_scene(args.problem, args.scene, args.formulation, args.style, bundle)
     ev = evaluate(problem, scene)
     if args.json:
         print(json.dumps(ev.to_json_dict(), indent=2, sort_keys=True))

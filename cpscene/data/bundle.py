@@ -67,6 +67,16 @@ class DataBundle:
     def is_packaged(self) -> bool:
         return not self.sources
 
+    @cached_property
+    def group_corpus(self) -> Corpus | None:
+        """The rooms of the bundle's corpus that the spatial groups and the material statistics
+        of G2 are counted over (with source ``"all"``): every room but the RoboTHOR
+        apartments, as the packaged default (source ``"ithor"``) does; None for the packaged
+        corpus."""
+        if self.corpus is None:
+            return None
+        return Corpus(tuple(d for d in self.corpus if d.source != "robothor"))
+
     def fingerprint(self) -> str:
         """sha256 of the packaged files' hashes, the user files' hashes and the merge mode."""
         return self._fingerprint
