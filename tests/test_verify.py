@@ -406,7 +406,8 @@ def test_cli_house_file_goes_through_prepare(tmp_path, monkeypatch) -> None:  # 
     assert main(["verify", str(house), str(sf)]) == 2
     calls = []
 
-    def build_problem_for_scene(house, scene, formulation, style=None):  # type: ignore[no-untyped-def]
+    def build_problem_for_scene(house, scene, formulation, style=None, data=None):  # type: ignore[no-untyped-def]
+        assert data is not None and data.is_packaged  # no --catalog / --corpus: the packaged data
         calls.append((house.name, formulation.name, style))
         return fixture_problem(formulation)
 
