@@ -164,7 +164,7 @@ def write_mesh_library(root: Path, variants: int = VARIANTS) -> list[MeshSpec]:
         for v in range(variants):
             f = 1.0 + 0.05 * v
             w, d, h = round(w0 * f, 3), round(d0 * f, 3), round(h0 * (1.0 + 0.02 * v), 3)
-            shade = 1.0 - 0.12 * v
+            shade = 1.0 - 0.12 * (v % 8)
             rgba_a: RGBA = (int(ca[0] * shade), int(ca[1] * shade), int(ca[2] * shade), 255)
             kind = ("glb", "obj", "glb_cm", "glb")[v % 4]
             name = f"{cat}/{cat}_{v}.{'obj' if kind == 'obj' else 'glb'}"

@@ -259,3 +259,29 @@ def test_measured_g2_tables_are_relative_to_the_best_available_pair() -> None:
     assert out[("wood:a:x", "wood:c:z")] == {("a:x", "c:z"): 1.5}
     assert out[("fabric:a:s", "wood:b:y")] == {("a:s", "b:y"): 0.0}  # its own class pair
     assert out[("wood", "wood")] == tables[("wood", "wood")]  # library tables untouched
+
+
+def test_merged_corpus_adds_rooms_and_keeps_every_room_type(future: dict[str, Path]) -> None:
+    from cpscene.corpus import load_corpus
+
+    merged = load_bundle(corpus=future["corpus"], merge=True)
+    assert merged.corpus is not None and len(merged.corpus) == len(load_corpus()) + 30
+    assert {"kitchen", "bathroom", "bedroom"} <= set(merged.occupation)
+    assert merged.occupation["bedroom"]["n"] == packaged_data().occupation["bedroom"]["n"] + 12
+    assert merged.group_corpus is not None
+    assert {d.source for d in merged.group_corpus} == {"ithor", "3d-front"}
+    assert merged.packaged_catalog and merged.merged
+
+
+def test_cli_lists_with_imported_data(future: dict[str, Path], tmp_path: Path,
+                                      capsys: pytest.CaptureFixture[str]) -> None:
+    from cpscene.cli import main
+
+    house = small_house(tmp_path / "h.json")
+    assert main(["lists", str(house), "--json", "--catalog", str(future["catalog"]),
+                 "--corpus", str(future["corpus"])]) == 0
+    out = json.loads(capsys.readouterr().out)
+    have = {i["fine_category"] for i in json.loads(future["catalog"].read_text())["instances"]}
+    have |= {i["category"] for i in json.loads(future["catalog"].read_text())["instances"]}
+    for r in out["rooms"]:
+        assert r["categories"] and set(r["categories"]) <= have  # lists keep what the catalog has

@@ -23,14 +23,18 @@ def register(subparsers: Any) -> None:
     p.add_argument("--formulation", help="formulation name or .toml file (default cpscene)")
     p.add_argument("--lambda", dest="lam", type=float, help="override weights.lambda")
     p.add_argument("--time-limit", type=float, default=10.0, help="CP-SAT time limit in seconds")
+    from cpscene.commands.solve import add_data_options
+
+    add_data_options(p)
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    from cpscene.data.bundle import load_bundle
     from cpscene.formulation import load_formulation
     from cpscene.house import load_house
-    from cpscene.lists import build_list_problem
     from cpscene.models.lists import solve_lists
+    from cpscene.prepare import build_list_problem
 
     if not (math.isfinite(args.time_limit) and args.time_limit > 0):
         raise InputError(f"must be a positive number of seconds, got {args.time_limit!r}", "--time-limit")
@@ -41,7 +45,7 @@ def run(args: argparse.Namespace) -> int:
         except InputError as exc:  # the formulation names its own key path; the user typed --lambda
             raise InputError(exc.message, "--lambda") from exc
     house = load_house(args.house)
-    lp = build_list_problem(house, f)
+    lp = build_list_problem(house, f, data=load_bundle(args.catalog, args.corpus, merge=args.merge))
     sol = solve_lists(lp, time_limit=args.time_limit)
     rooms: list[dict[str, Any]] = []
     for r in lp.rooms:
