@@ -82,7 +82,8 @@ def test_obj_with_mtl_and_texture(tmp_path: Path) -> None:
 
 def test_folder_import_categories_parts_and_finishes(tmp_path: Path) -> None:
     specs = write_mesh_library(tmp_path / "lib", variants=2)
-    (tmp_path / "lib" / "broken.glb").write_bytes(b"not a mesh")
+    (tmp_path / "lib" / "bed" / "broken.glb").write_bytes(b"not a mesh")
+    (tmp_path / "lib" / "unnamed.glb").write_bytes((tmp_path / "lib" / "bed" / "bed_0.glb").read_bytes())
     (tmp_path / "lib" / "misc").mkdir()
     write_scene(tmp_path / "lib" / "misc" / "thing_01.glb", [part("box", (1, 1, 1), (0, 0, 0), "x", (1, 2, 3, 255))])
     cmap = tmp_path / "map.csv"
@@ -90,8 +91,10 @@ def test_folder_import_categories_parts_and_finishes(tmp_path: Path) -> None:
     doc = import_meshes(tmp_path / "lib", categories=cmap)
     rep = doc["import"]
     assert rep["imported"] == len(specs) + 1
-    assert [s["file"] for s in rep["skipped"]] == ["broken.glb"]
-    assert "no category" in rep["skipped"][0]["reason"] or "cannot read" in rep["skipped"][0]["reason"]
+    reasons = {s["file"]: s["reason"] for s in rep["skipped"]}
+    assert set(reasons) == {"bed/broken.glb", "unnamed.glb"}
+    assert reasons["bed/broken.glb"].startswith("cannot read the mesh")
+    assert reasons["unnamed.glb"].startswith("no category")
     by_file = {i["source"]["file"]: i for i in doc["instances"]}
     assert by_file["misc/thing_01.glb"]["category"] == "stool"
     assert by_file["misc/thing_01.glb"]["source"]["category_from"] == "map"
@@ -151,3 +154,21 @@ def test_cli_catalog_import(tmp_path: Path, capsys: pytest.CaptureFixture[str]) 
     rep = json.loads(capsys.readouterr().out)
     assert rep["imported"] == 8 and rep["skipped"] == []
     assert len(json.loads(out.read_text())["instances"]) == 8
+
+
+def test_face_colours_are_averaged_over_the_face_areas(tmp_path: Path) -> None:
+    import numpy as np
+    import trimesh
+
+    m = trimesh.creation.box(extents=(2.0, 1.0, 0.5))  # Z up: faces of area 2, 1 and 0.5
+    colours = np.zeros((len(m.faces), 4), dtype=np.uint8)
+    colours[:] = (200, 0, 0, 255)
+    top = np.abs(m.face_normals[:, 2]) > 0.5  # the four triangles of top and bottom, 4 m^2
+    colours[top] = (0, 0, 200, 255)
+    m.visual.face_colors = colours
+    f = tmp_path / "ottoman.ply"
+    m.export(str(f))
+    got = measure_mesh(f)
+    assert got.parts[0].source == "vertex_colour"
+    # 4 m^2 blue, 2 * (1 + 0.5) = 3 m^2 red; 7 m^2 in all
+    assert _rgb255(got.parts[0].colours[0]) == [round(200 * 3 / 7), 0, round(200 * 4 / 7)]
