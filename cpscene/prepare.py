@@ -251,7 +251,16 @@ def build_list_problem(
     house: House, formulation: Formulation | str | None = None, *, data: DataBundle | None = None
 ) -> ListProblem:
     f = resolve_formulation(formulation)
-    return _build_list_problem(house, f, category_model_for(f, data))
+    model = category_model_for(f, data)
+    if data is not None and not data.packaged_catalog:
+        for r in house.rooms:
+            if not any(lab in model.lists for lab in r.labels):
+                raise InputError(
+                    f"the catalog has no instance of any category listed for {'/'.join(r.labels)} rooms "
+                    f"(it has {', '.join(data.catalog.categories())}); import some, or pass --merge",
+                    f"room {r.id}",
+                )
+    return _build_list_problem(house, f, model)
 
 
 def _palettes(house: House, palettes: Mapping[str, Any] | None, style: Any) -> dict[str, tuple[Colour, ...]]:

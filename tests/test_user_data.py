@@ -108,6 +108,12 @@ def test_user_data_goes_through_the_checks(mesh_catalog: Path, tmp_path: Path) -
     bad.write_text(json.dumps(doc))
     with pytest.raises(InputError, match="spaceship.*no-such-finish"):
         load_bundle(catalog=bad)
+    beds = json.loads(mesh_catalog.read_text())
+    beds["instances"] = [i for i in beds["instances"] if i["category"] == "bed"]
+    (tmp_path / "beds.json").write_text(json.dumps(beds))
+    living = small_house(tmp_path / "l.json", (("l", "living_room", 4.0, 4.0),))
+    with pytest.raises(InputError, match="room l: the catalog has no instance of any category listed for living_room"):
+        solve(str(living), style="sample:coffee", data=load_bundle(catalog=tmp_path / "beds.json"))
     (tmp_path / "x.json").write_text("[1]")
     with pytest.raises(InputError, match="must be a JSON object"):
         load_bundle(catalog=tmp_path / "x.json")
