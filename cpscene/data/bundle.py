@@ -14,7 +14,6 @@ key for anything derived from the data (caches, reports).
 from __future__ import annotations
 
 import hashlib
-import json
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -181,13 +180,10 @@ def _raise(problems: list[str], what: str, path: str) -> None:
 # --------------------------------------------------------------------------- loading
 def read_json_file(path: str | os.PathLike[str], what: str) -> tuple[dict[str, Any], str]:
     """(JSON object, sha256 of the text) of a user file; InputError when unreadable."""
-    from cpscene.io import read_user_text
+    from cpscene.io import parse_user_json, read_user_text
 
     text = read_user_text(path, what)
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise InputError(f"{what} is not valid JSON: {exc}", os.fspath(path)) from exc
+    data = parse_user_json(text, os.fspath(path))
     if not isinstance(data, dict):
         raise InputError(f"{what} must be a JSON object", os.fspath(path))
     return data, hashlib.sha256(text.encode("utf-8")).hexdigest()

@@ -14,7 +14,6 @@ with the reason and skipped.
 
 from __future__ import annotations
 
-import json
 import os
 import re
 from pathlib import Path
@@ -89,13 +88,9 @@ def future_category(label: Any, mapping: dict[str, str] | None = None) -> tuple[
 
 
 def read_model_info(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
-    from cpscene.io import read_user_text
+    from cpscene.io import read_user_json
 
-    text = read_user_text(path, "3D-FUTURE model_info.json")
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise InputError(f"not valid JSON: {exc}", os.fspath(path)) from exc
+    data = read_user_json(path, "3D-FUTURE model_info.json")
     if not isinstance(data, list):
         raise InputError("model_info.json must be a list of models", os.fspath(path))
     for i, m in enumerate(data):
