@@ -201,6 +201,9 @@ def test_3dfuture_and_3dfront_drive_a_solve_end_to_end(future: dict[str, Path], 
         assert main(["verify", str(house), str(out / "scene.json"), "--json"]) == 3
     capsys.readouterr()
     assert "was prepared with other data (replaced)" in caplog.text and "--catalog" in caplog.text
+    assert main(["solve", str(house), "--style", "sample:coffee", "--catalog", str(future["catalog"]),
+                 "--export", "ai2thor", "-o", str(tmp_path / "thor")]) == 2
+    assert "--export ai2thor needs AI2-THOR assets" in capsys.readouterr().err
     # the bundle's corpus supplies occupation: a room type it lacks is a clear error
     bundle = load_bundle(catalog=future["catalog"], corpus=future["corpus"])
     assert set(bundle.occupation) == {"bedroom", "living_room", "dining_room"}
@@ -247,8 +250,10 @@ def test_default_bundle_is_the_packaged_data() -> None:
     assert isinstance(b, DataBundle) and b.is_packaged and b.corpus is None
     prov = b.provenance()
     assert prov["mode"] == "packaged" and prov["user"] == []
-    assert [s["path"] for s in prov["packaged"]] == [f"cpscene/data/{n}" for n in
-                                                     ("corpus.json", "catalog.json", "finishes.json", "annotations.json")]
+    from cpscene.data import DATA_FILES
+
+    assert "catalog.json" in DATA_FILES
+    assert [s["path"] for s in prov["packaged"]] == [f"cpscene/data/{n}" for n in DATA_FILES]
 
 
 def test_measured_g2_tables_are_relative_to_the_best_available_pair() -> None:

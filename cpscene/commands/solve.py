@@ -263,6 +263,9 @@ def run_pipeline(
     from cpscene.data.bundle import load_bundle
 
     bundle = load_bundle(catalog, corpus, merge=merge)
+    if "ai2thor" in exports and not bundle.packaged_catalog:
+        raise InputError("--export ai2thor needs AI2-THOR assets: the packaged catalog, or --merge with it "
+                         "(the imported instances are not AI2-THOR assets)", "--export")
 
     from cpscene.solve import SolveParams, solve
 
