@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import itertools
 from collections import defaultdict
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from functools import lru_cache
 from typing import Any
@@ -36,6 +36,7 @@ from cpscene.errors import InfeasibleError, InputError
 from cpscene.formulation import Formulation, HParams, ListParams
 from cpscene.house import House
 from cpscene.problem import ListOption, ListProblem, ListRoom
+from cpscene.rules import Rules, derive_rules
 from cpscene.topics import (
     TopicTable,
     count_priors,
@@ -65,6 +66,10 @@ GLOVE_SEED = 7
 #: coarse category) only, since on 195 rooms PPMI-SVD also rates rare tokens (4 rooms) as
 #: near-identical to unrelated ones.
 FALLBACK = True
+
+#: One size variant per coarse category per room unless the corpus shows the pair together
+#: (:mod:`cpscene.rules`): the lists are split at those pairs, the count caps bound theta_max.
+VARIANT_RULE = True
 
 #: A category enters a room type's list only with knowledge score >= this (2 is midway
 #: between "never" (1) and "possible" (3)).
@@ -210,9 +215,12 @@ def substitutes(
     return [], "none"
 
 
-def split_list(categories: Sequence[str], subs: Sequence[Substitute]) -> list[tuple[str, ...]]:
-    """Iterated pairwise substitutional checks: variants with no substitute pair inside."""
-    pairs = [(s.a, s.b) for s in subs]
+def split_list(
+    categories: Sequence[str], subs: Sequence[Substitute | tuple[str, str]]
+) -> list[tuple[str, ...]]:
+    """Iterated pairwise substitutional checks: variants with no substitute pair inside
+    (``subs``: Substitute records or plain pairs of tokens)."""
+    pairs = [(s.a, s.b) if isinstance(s, Substitute) else (s[0], s[1]) for s in subs]
     variants: list[tuple[str, ...]] = [tuple(categories)]
     done: list[tuple[str, ...]] = []
     while variants:
@@ -252,6 +260,13 @@ class CategoryModel:
     similarity_method: str = "glove"
     #: similarity figures of every pair of recommendable tokens (for reports).
     pairs: tuple[Substitute, ...] = ()
+    #: the corpus rules (size variants that may share a room, count caps); None: no rules.
+    rules: Rules | None = None
+
+    def conflicts(self, tokens: Iterable[str]) -> list[tuple[str, str]]:
+        """Pairs of ``tokens`` that may not share a room (size variants the corpus does not
+        show together)."""
+        return self.rules.conflicts(tokens) if self.rules is not None else []
 
     def score(self, category: str, label: str) -> float:
         return float(self.scores.get(label, {}).get(category, 1.0))
@@ -273,10 +288,34 @@ class CategoryModel:
         rep = max(pool, key=lambda c: (sum(self.prob(c, lab) for lab in labels), c))
         return int(rep == category)
 
-    def theta_max(self, category: str, labels: Sequence[str]) -> int:
-        """The largest count prior over the room's labels (at least 1)."""
-        n = max((int(self.count_max.get(lab, {}).get(category, 0)) for lab in labels), default=0)
-        return max(1, n, self.theta_min(category, labels))
+    def theta_max(
+        self, category: str, labels: Sequence[str], categories: Sequence[str] | None = None,
+        area: float | None = None,
+    ) -> int:
+        """The largest count prior over the room's labels (at least 1), within the corpus cap
+        of its coarse category (:meth:`cpscene.rules.Rules.cap` for the labels and ``area``).
+        Variants of one coarse category in ``categories`` (the list) share the cap: in
+        representative order (:meth:`theta_min`'s), each takes what its prior asks, leaving
+        the later ones their theta_min."""
+        tmin = self.theta_min(category, labels, categories)
+        n = max(1, max((int(self.count_max.get(lab, {}).get(category, 0)) for lab in labels), default=0), tmin)
+        if self.rules is None:
+            return n
+        base = self.coarse.get(category, category)
+        cap = self.rules.cap(base, labels, area)
+        pool = [c for c in (categories if categories is not None else [category]) if self.coarse.get(c, c) == base]
+        if category not in pool:
+            pool.append(category)
+        pool.sort(key=lambda c: (-sum(self.prob(c, lab) for lab in labels), c))
+        left = cap
+        for k, c in enumerate(pool):
+            reserve = sum(self.theta_min(d, labels, categories) for d in pool[k + 1:])
+            prior = max(1, max((int(self.count_max.get(lab, {}).get(c, 0)) for lab in labels), default=0))
+            mine = max(self.theta_min(c, labels, categories), min(prior, left - reserve))
+            if c == category:
+                return max(tmin, mine)
+            left -= mine
+        return n
 
     def expectation(self, categories: Sequence[str], labels: Sequence[str]) -> float:
         """E(L, R) = sum_c sum_l p(c | l) s(c, l); divided by |labels| when normalised."""
@@ -343,16 +382,18 @@ def build_category_model(
     rec = [t for t in tokens if t in co.tokens]
     all_pairs = similarities(co, rec)
     subs, method = substitutes(all_pairs, params, coarse)
+    rules = derive_rules(corpus, params.max_cooccurrence) if VARIANT_RULE else None
+    split_by: list[Substitute | tuple[str, str]] = [*subs, *(rules.incompatible_pairs() if rules else [])]
     lists: dict[str, tuple[tuple[str, ...], ...]] = {}
     for t in ROOM_TYPES:
         if t not in table.p:
             continue
         base = candidate_list(table, scores, coarse, t, params)
-        lists[t] = tuple(split_list(base, subs))
+        lists[t] = tuple(split_list(base, split_by))
     return CategoryModel(
         fine=fine, p=table.p, scores=scores, count_max=counts, lists=lists, coarse=coarse,
         substitutes=tuple(subs), score_threshold=h.score_threshold, multilabel=h.multilabel,
-        similarity_method=method, pairs=tuple(all_pairs),
+        similarity_method=method, pairs=tuple(all_pairs), rules=rules,
     )
 
 
@@ -394,12 +435,21 @@ def room_options(
             toks = [t for t in model.tokens_of(r) if t not in banned] or [r]
             best = max(toks, key=lambda t: (sum(model.prob(t, lab) for lab in labs), t))
             cats.append(best)
-        key = frozenset(cats)
         oid = "+".join(f"{lab}.{k}" for lab, k in zip(labs, combo_idx, strict=True))
-        contrib = tuple((c, model.expectation([c], labs)) for c in cats)
-        opt = ListOption(id=oid, categories=tuple(cats), score=model.expectation(cats, labs), contributions=contrib)
-        if key not in opts:
-            opts[key] = opt
+        # the labels' variants may bring two size variants of one category together (a living
+        # room's dining_table_small with a dining room's dining_table_large): split again
+        variants = split_list(cats, model.conflicts(cats)) if len(labs) > 1 else [tuple(cats)]
+        variants = [
+            v for v in variants
+            if all(any(c == r or model.coarse.get(c, c) == r for c in v) for r in required)
+        ] or variants
+        for j, v in enumerate(variants):
+            key = frozenset(v)
+            vid = oid if len(variants) == 1 else f"{oid}.{chr(ord('a') + j)}"
+            contrib = tuple((c, model.expectation([c], labs)) for c in v)
+            opt = ListOption(id=vid, categories=tuple(v), score=model.expectation(v, labs), contributions=contrib)
+            if key not in opts:
+                opts[key] = opt
     return tuple(opts.values())
 
 
@@ -416,7 +466,8 @@ def build_list_problem(
         except InputError as exc:
             raise InputError(str(exc), f"room {r.id}") from exc
         rooms.append(ListRoom(room_id=r.id, labels=tuple(r.labels), options=opts))
-    return ListProblem(name=house.name, rooms=tuple(rooms), formulation=f)
+    conflicts = tuple(m.rules.incompatible_pairs()) if m.rules is not None else ()
+    return ListProblem(name=house.name, rooms=tuple(rooms), formulation=f, conflicts=conflicts)
 
 
 # --------------------------------------------------------------------------- evaluation
@@ -518,12 +569,17 @@ def integer_objective(lp: ListProblem, choice: Mapping[str, str]) -> int:
 
 
 def enumerate_lists(lp: ListProblem) -> tuple[dict[str, str], int]:
-    """Exhaustive optimum of the integer objective (ties: first in enumeration order)."""
+    """Exhaustive optimum of the integer objective over the options without conflicting size
+    variants (ties: first in enumeration order)."""
     for r in lp.rooms:
         if not r.options:
             raise InfeasibleError("no list option", [f"room {r.room_id} has no candidate list"])
+    allowed = [tuple(o for o in r.options if not lp.option_conflicts(o)) for r in lp.rooms]
+    for r, opts in zip(lp.rooms, allowed, strict=True):
+        if not opts:
+            raise InfeasibleError("no list option", [f"room {r.room_id}: every option holds conflicting size variants"])
     best: tuple[dict[str, str], int] | None = None
-    for combo in itertools.product(*(r.options for r in lp.rooms)):
+    for combo in itertools.product(*allowed):
         choice = {r.room_id: o.id for r, o in zip(lp.rooms, combo, strict=True)}
         val = integer_objective(lp, choice)
         if best is None or val > best[1]:

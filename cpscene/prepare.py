@@ -217,7 +217,7 @@ def build_room_problem(
         cands = instances_for(token, d.catalog, m)
         fitting = tuple(_instance_option(i) for i in cands if rectangle_fits(room.polygon, i.width, i.depth))
         tmin = tmins[token]
-        tmax = max(m.theta_max(token, room.labels), tmin)
+        tmax = max(m.theta_max(token, room.labels, option.categories, room.area), tmin)
         slots.append(CategorySlot(token, tmin, tmax, fitting, catalog_count=len(cands)))
         seen: list[str] = []
         for inst in fitting:
@@ -243,6 +243,7 @@ def build_room_problem(
         list_id=option.id,
         required=required,
         forbidden=tuple(room.forbidden),
+        exclusive=tuple(m.conflicts(option.categories)),
     )
 
 

@@ -113,6 +113,10 @@ class RoomProblem:
     #: categories the user required (theta_min >= 1 already) and forbade (absent from the list).
     required: tuple[str, ...] = ()
     forbidden: tuple[str, ...] = ()
+    #: pairs of slot categories of which at most one may be placed (size variants of one
+    #: coarse category that the corpus does not show in one room; empty for cpscene's lists,
+    #: which never hold such a pair).
+    exclusive: tuple[tuple[str, str], ...] = ()
 
     def slot(self, category: str) -> CategorySlot:
         for s in self.categories:
@@ -231,6 +235,7 @@ def _room_from_json(r: Mapping[str, Any]) -> RoomProblem:
         list_id=r.get("list_id", ""),
         required=tuple(r.get("required", ())),
         forbidden=tuple(r.get("forbidden", ())),
+        exclusive=tuple((str(a), str(b)) for a, b in r.get("exclusive", ())),
     )
 
 
@@ -279,6 +284,14 @@ class ListProblem:
     name: str
     rooms: tuple[ListRoom, ...]
     formulation: Formulation = field(default_factory=Formulation)
+    #: pairs of categories that no chosen option may hold together (size variants of one
+    #: coarse category that the corpus does not show in one room, ``cpscene.rules``).
+    conflicts: tuple[tuple[str, str], ...] = ()
+
+    def option_conflicts(self, option: ListOption) -> list[tuple[str, str]]:
+        """The conflict pairs that ``option`` holds."""
+        cats = set(option.categories)
+        return [(a, b) for a, b in self.conflicts if a in cats and b in cats]
 
 
 def usable_instances(room: RoomProblem, slot: CategorySlot) -> list[InstanceOption]:

@@ -50,6 +50,7 @@ VIOLATION_CODES: tuple[str, ...] = (
     "footprint",  # the instance's footprint does not fit inside the room polygon
     "required_absent",  # a required category has theta == 0
     "forbidden_present",  # a forbidden category is placed
+    "variant_conflict",  # two categories of an exclusive pair (size variants) are both placed
 )
 
 
@@ -305,6 +306,7 @@ def evaluate_room(room: RoomProblem, scene: RoomScene | None, form: Formulation)
                 used[src.name] = src.colour
         chosen[c] = (theta, inst, p.finishes)
 
+    vio.extend(exclusive_violations(room, {c: t for c, (t, _, _) in chosen.items()}))
     for c in room.required:
         t = chosen.get(c, (placements[c].theta if c in placements else 0, None, {}))[0]
         if t < 1:
@@ -337,6 +339,17 @@ def evaluate_room(room: RoomProblem, scene: RoomScene | None, form: Formulation)
     d, total = palette_distances(room.target_palette, colours, form)
     hsv = tuple(c.hsv for c in colours)
     return RoomParts(occupation, sq, g2, pair_costs, d, total, names, hsv, tuple(vio))
+
+
+def exclusive_violations(room: RoomProblem, theta: Mapping[str, int]) -> list[Violation]:
+    """The list rule as a hard constraint: of every exclusive pair of the room (two size
+    variants the corpus does not show in one room) at most one is placed."""
+    return [
+        Violation(room.room_id, "variant_conflict",
+                  f"{a!r} and {b!r} are both placed (theta {theta[a]} and {theta[b]}); the room may hold one of them")
+        for a, b in room.exclusive
+        if theta.get(a, 0) >= 1 and theta.get(b, 0) >= 1
+    ]
 
 
 def combine(problem: Problem, parts: list[RoomParts], extra: tuple[Violation, ...] = ()) -> Evaluation:
@@ -412,6 +425,7 @@ __all__ = [
     "combine",
     "evaluate",
     "evaluate_room",
+    "exclusive_violations",
     "g1_square",
     "g3_combine",
     "max_colour_distance",

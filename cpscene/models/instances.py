@@ -257,6 +257,10 @@ class Builder:
             for v in (theta, present, *x, *[yy for d in y.values() for yy in d.values()]):
                 self.track(v)
             slots.append(SlotVars(s, cands, present, theta, x, n, y, groups))
+        present_of = {sv.slot.category: sv.present for sv in slots}
+        for a, b in room.exclusive:  # size variants the corpus does not show in one room
+            if a in present_of and b in present_of:
+                m.add(present_of[a] + present_of[b] <= 1)
         block = RoomBlock(room, active, slots)
         self._ceiling(block)
         self._g1(block)

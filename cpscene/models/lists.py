@@ -46,6 +46,15 @@ class ListSolution:
         return self.status == "OPTIMAL"
 
 
+def interchangeable_rooms(lp: ListProblem) -> list[list[int]]:
+    """Groups (two or more) of room indices with equal label sets and equal option lists."""
+    groups: dict[tuple[object, ...], list[int]] = {}
+    for i, r in enumerate(lp.rooms):
+        key = (tuple(sorted(r.labels)), tuple((o.id, o.categories, o.score, o.contributions) for o in r.options))
+        groups.setdefault(key, []).append(i)
+    return [g for g in groups.values() if len(g) > 1]
+
+
 def solve_lists(lp: ListProblem, time_limit: float = 10.0, workers: int = 1, seed: int = 0,
                 log: bool = False) -> ListSolution:
     """Choose one option per room maximising H1 + lambda * H2 (``log``: CP-SAT's search log on stderr)."""
@@ -58,8 +67,17 @@ def solve_lists(lp: ListProblem, time_limit: float = 10.0, workers: int = 1, see
     unary, pairwise = integer_coefficients(lp)
     m = cp_model.CpModel()
     x = [[m.new_bool_var(f"x[{r.room_id},{o.id}]") for o in r.options] for r in lp.rooms]
-    for row in x:
+    for r, row in zip(lp.rooms, x, strict=True):
         m.add_exactly_one(row)
+        for o, v in zip(r.options, row, strict=True):
+            if lp.option_conflicts(o):
+                m.add(v == 0)  # two size variants the corpus does not show together
+    # rooms with the same labels and the same options are interchangeable in H (their pairs
+    # with every other room are alike): order their choices (option index non-decreasing)
+    for group in interchangeable_rooms(lp):
+        idx = [sum(k * v for k, v in enumerate(x[i])) for i in group]
+        for a, b in zip(idx, idx[1:], strict=False):
+            m.add(a <= b)
     terms: list[cp_model.LinearExprT] = []
     for k, row in enumerate(x):
         terms.extend(c * v for c, v in zip(unary[k], row, strict=True) if c != 0)
@@ -114,4 +132,4 @@ def solve_lists(lp: ListProblem, time_limit: float = 10.0, workers: int = 1, see
     )
 
 
-__all__ = ["ListSolution", "solve_lists"]
+__all__ = ["ListSolution", "interchangeable_rooms", "solve_lists"]
