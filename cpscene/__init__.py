@@ -57,6 +57,7 @@ _LAZY: dict[str, str] = {
     "Evaluation": "cpscene.verify",
     "evaluate": "cpscene.verify",
     "evaluate_lists": "cpscene.lists",
+    "evaluate_scene": "cpscene.evaluate",
     # packaged data
     "load_corpus": "cpscene.corpus",
     "load_catalog": "cpscene.catalog",
@@ -97,6 +98,7 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs
     from cpscene.data.bundle import DataBundle as DataBundle
     from cpscene.data.bundle import load_bundle as load_bundle
     from cpscene.data.import_mesh import import_meshes as import_meshes
+    from cpscene.evaluate import evaluate_scene as evaluate_scene
     from cpscene.finishes import load_finishes as load_finishes
     from cpscene.formulation import Formulation as Formulation
     from cpscene.formulation import load_formulation as load_formulation

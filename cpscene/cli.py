@@ -23,6 +23,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "solve",
     "lists",
     "verify",
+    "evaluate",
     "topics",
     "palette",
     "data",

@@ -66,7 +66,7 @@ def _rooms_from_house(house: Any, style: Any, palettes: Mapping[str, Any] | None
         palettes = target_palettes(house, style)
     out = {}
     for r in house.rooms:
-        pal = palettes.get(r.id)
+        pal: Any = palettes.get(r.id)
         cols = tuple(pal.colours) if hasattr(pal, "colours") else tuple(pal or ())
         out[r.id] = RoomInfo(r.id, tuple(r.labels), float(r.area), tuple(tuple(c.lab) for c in cols))
     return out
@@ -116,8 +116,8 @@ def _occupation_target(labels: Sequence[str]) -> tuple[float, float] | None:
     rows = [_occupation()[lab] for lab in labels if lab in _occupation()]
     if not rows:
         return None
-    delta = sum(float(s["delta"]) for s in rows) / len(rows)  # type: ignore[arg-type]
-    sigma = sum(float(s["sigma"]) for s in rows) / len(rows)  # type: ignore[arg-type]
+    delta = sum(float(s["delta"]) for s in rows) / len(rows)  # type: ignore[arg-type,misc]
+    sigma = sum(float(s["sigma"]) for s in rows) / len(rows)  # type: ignore[arg-type,misc]
     return delta, max(sigma, 1e-6)
 
 

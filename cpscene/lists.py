@@ -536,39 +536,58 @@ def evaluate_lists(lp: ListProblem, choice: Mapping[str, str]) -> dict[str, floa
     return {"H1": h1, "H2": h2, "H": h1 + lam * h2, "lambda": lam}
 
 
-def integer_coefficients(
-    lp: ListProblem,
-) -> tuple[list[list[int]], dict[tuple[int, int], list[list[int]]]]:
-    """Objective coefficients in integer units (``h.resolution`` per 1.0 of H): per room and
-    option, and per label-sharing room pair and option pair. CP-SAT and the enumerator use
-    exactly these."""
-    res = lp.formulation.h.resolution
+def exact_coefficients(lp: ListProblem) -> tuple[list[list[float]], dict[tuple[int, int], list[list[float]]]]:
+    """The objective's coefficients as floats (units of H): per room and option, and per
+    label-sharing room pair and option pair; H of a choice is the sum of its coefficients."""
     lam = lp.formulation.weights.lam
     paper = lp.formulation.h.h2 == "paper"
     rep = repeated_rooms(lp)
-    unary = [
-        [round(res * (lam if paper and k in rep else 1.0) * o.score) for o in r.options]
-        for k, r in enumerate(lp.rooms)
-    ]
-    pairwise: dict[tuple[int, int], list[list[int]]] = {}
+    unary = [[(lam if paper and k in rep else 1.0) * o.score for o in r.options] for k, r in enumerate(lp.rooms)]
+    pairwise: dict[tuple[int, int], list[list[float]]] = {}
     if not paper:
         for i, j in label_pairs(lp):
             pairwise[(i, j)] = [
-                [round(res * lam * pair_distance(a, b, lp.formulation.h.h2)) for b in lp.rooms[j].options]
+                [lam * pair_distance(a, b, lp.formulation.h.h2) for b in lp.rooms[j].options]
                 for a in lp.rooms[i].options
             ]
     return unary, pairwise
 
 
-def integer_objective(lp: ListProblem, choice: Mapping[str, str]) -> int:
-    unary, pairwise = integer_coefficients(lp)
+def rounding_error(lp: ListProblem, resolution: int | None = None) -> float:
+    """A bound on |H(choice) - integer_objective(choice) / resolution| over every choice: the
+    sum over rooms and room pairs of the largest rounding error of their coefficients."""
+    res = resolution or lp.formulation.h.resolution
+    unary, pairwise = exact_coefficients(lp)
+
+    def worst(values: Iterable[float]) -> float:
+        return max((abs(res * v - round(res * v)) for v in values), default=0.0) / res
+
+    return sum(worst(row) for row in unary) + sum(worst(v for r in t for v in r) for t in pairwise.values())
+
+
+def integer_coefficients(
+    lp: ListProblem, resolution: int | None = None,
+) -> tuple[list[list[int]], dict[tuple[int, int], list[list[int]]]]:
+    """Objective coefficients in integer units (``resolution``, default ``h.resolution``, per
+    1.0 of H): per room and option, and per label-sharing room pair and option pair. CP-SAT
+    and the enumerator use exactly these."""
+    res = resolution or lp.formulation.h.resolution
+    unary, pairwise = exact_coefficients(lp)
+    return (
+        [[round(res * v) for v in row] for row in unary],
+        {key: [[round(res * v) for v in row] for row in table] for key, table in pairwise.items()},
+    )
+
+
+def integer_objective(lp: ListProblem, choice: Mapping[str, str], resolution: int | None = None) -> int:
+    unary, pairwise = integer_coefficients(lp, resolution)
     idx = [[o.id for o in r.options].index(choice[r.room_id]) for r in lp.rooms]
     total = sum(unary[k][idx[k]] for k in range(len(lp.rooms)))
     total += sum(tab[idx[i]][idx[j]] for (i, j), tab in pairwise.items())
     return total
 
 
-def enumerate_lists(lp: ListProblem) -> tuple[dict[str, str], int]:
+def enumerate_lists(lp: ListProblem, resolution: int | None = None) -> tuple[dict[str, str], int]:
     """Exhaustive optimum of the integer objective over the options without conflicting size
     variants (ties: first in enumeration order)."""
     for r in lp.rooms:
@@ -581,7 +600,7 @@ def enumerate_lists(lp: ListProblem) -> tuple[dict[str, str], int]:
     best: tuple[dict[str, str], int] | None = None
     for combo in itertools.product(*allowed):
         choice = {r.room_id: o.id for r, o in zip(lp.rooms, combo, strict=True)}
-        val = integer_objective(lp, choice)
+        val = integer_objective(lp, choice, resolution)
         if best is None or val > best[1]:
             best = (choice, val)
     assert best is not None
@@ -624,6 +643,7 @@ __all__ = [
     "cosine_matrix",
     "enumerate_lists",
     "evaluate_lists",
+    "exact_coefficients",
     "glove",
     "integer_coefficients",
     "integer_objective",
@@ -631,6 +651,7 @@ __all__ = [
     "label_pairs",
     "ppmi_svd",
     "room_options",
+    "rounding_error",
     "similarities",
     "split_list",
     "split_report",

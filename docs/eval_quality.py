@@ -125,7 +125,7 @@ def score_folder(folder: Path) -> dict[str, Any]:
 
     index = json.loads((folder / "index.json").read_text())
     per_group: dict[str, dict[str, float]] = {}
-    for name, entry in sorted(index.items()):
+    for _name, entry in sorted(index.items()):
         if "scene" not in entry:
             continue
         house_path = Path(entry["house"])

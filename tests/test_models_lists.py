@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import random
 
 import pytest
@@ -11,7 +12,12 @@ from hypothesis import strategies as st
 from cpscene import lists
 from cpscene.formulation import Formulation
 from cpscene.house import House, Room
-from cpscene.models.lists import solve_lists
+from cpscene.models.lists import (
+    LIST_TOLERANCE,
+    certifying_resolution,
+    list_certificate,
+    solve_lists,
+)
 from cpscene.problem import ListOption, ListProblem, ListRoom
 
 SQUARE = ((0.0, 0.0), (4.0, 0.0), (4.0, 4.0), (0.0, 4.0))
@@ -30,7 +36,14 @@ def random_problem(seed: int, lam: float, h2: str) -> ListProblem:
             opts.append(ListOption(f"o{o}", cats, round(rng.uniform(0.0, 3.0), 3)))
         rooms.append(ListRoom(f"r{k}", labels, tuple(opts)))
     f = Formulation().replace(**{"weights.lambda": lam, "h.h2": h2})
-    return ListProblem(f"rand{seed}", tuple(rooms), f)
+    # the variant rule: some pairs of the pool may not share a room (every room keeps an option
+    # without them, as cpscene's lists always do)
+    conflicts = (("a", "b"),) if rng.random() < 0.5 else (("a", "b"), ("c", "d"))
+    rooms = [
+        ListRoom(r.room_id, r.labels, r.options + (ListOption("plain", ("e",), round(rng.uniform(0.0, 1.0), 3)),))
+        for r in rooms
+    ]
+    return ListProblem(f"rand{seed}", tuple(rooms), f, conflicts=conflicts)
 
 
 @settings(max_examples=25, deadline=None)
@@ -39,12 +52,59 @@ def random_problem(seed: int, lam: float, h2: str) -> ListProblem:
 def test_cpsat_equals_enumeration(seed: int, lam: float, h2: str) -> None:
     lp = random_problem(seed, lam, h2)
     sol = solve_lists(lp)
-    _, best = lists.enumerate_lists(lp)
+    choice, best = lists.enumerate_lists(lp, sol.resolution)
     assert sol.optimal
-    assert sol.objective_units == best == lists.integer_objective(lp, sol.choice)
+    assert sol.objective_units == best == lists.integer_objective(lp, sol.choice, sol.resolution)
     assert sol.bound_units == best
     ev = lists.evaluate_lists(lp, sol.choice)
     assert sol.objective == pytest.approx(ev["H"]) and ev["H1"] == sol.H1 and ev["H2"] == sol.H2
+    # the new constraints: no chosen option holds a conflicting pair
+    for r in lp.rooms:
+        assert not lp.option_conflicts(next(o for o in r.options if o.id == sol.choice[r.room_id]))
+    # the certificate is on the exact H: the exhaustive exact optimum lies under the certified
+    # bound, and the answer is within the tolerance of it
+    exact_best = max(
+        lists.evaluate_lists(lp, {r.room_id: o.id for r, o in zip(lp.rooms, combo, strict=True)})["H"]
+        for combo in itertools.product(*([o for o in r.options if not lp.option_conflicts(o)] for r in lp.rooms))
+    )
+    assert ev["H"] <= exact_best + 1e-12 <= sol.certified_bound + 1e-9
+    assert sol.gap_abs == pytest.approx(sol.certified_bound - ev["H"], abs=1e-12)
+    assert exact_best - ev["H"] <= LIST_TOLERANCE * abs(ev["H"]) + 1e-12
+
+
+def test_certificate_bounds_the_exact_h_from_the_rounding_error() -> None:
+    """At a coarse resolution the rounding error is visible: the certified bound is the
+    integer bound plus the summed worst rounding error, and it still lies above the exact H."""
+    lp = random_problem(3, 1.0, "expectation")
+    err = lists.rounding_error(lp, 10)
+    assert err > 0
+    cert = list_certificate(5.0, 52, 10, err)
+    assert cert["certified_bound"] == pytest.approx(5.2 + err)
+    assert cert["gap_rel"] == pytest.approx((0.2 + err) / 5.0)
+    assert certifying_resolution(lp) >= lp.formulation.h.resolution
+    res = certifying_resolution(lp)
+    assert lists.rounding_error(lp, res) <= lists.rounding_error(lp, lp.formulation.h.resolution)
+
+
+def test_conflicting_options_are_never_chosen() -> None:
+    f = Formulation()
+    both = ListOption("both", ("desk_compact", "desk_large", "bed_double"), 5.0)
+    one = ListOption("one", ("desk_large", "bed_double"), 1.0)
+    lp = ListProblem("c", (ListRoom("b", ("bedroom",), (both, one)),), f, conflicts=(("desk_compact", "desk_large"),))
+    assert solve_lists(lp).choice == {"b": "one"}
+    assert lists.enumerate_lists(lp)[0] == {"b": "one"}
+
+
+def test_packaged_lists_hold_one_variant_per_category() -> None:
+    """Every option of every room type and label pair respects the corpus rule."""
+    from cpscene.rules import packaged_rules
+
+    model = lists.category_model()
+    rules = packaged_rules()
+    for labels in [(t,) for t in model.lists] + [("living_room", "dining_room"), ("kitchen", "dining_room"),
+                                                 ("study", "bedroom"), ("living_room", "bedroom")]:
+        for o in lists.room_options(model, labels):
+            assert not rules.conflicts(o.categories), (labels, o.id)
 
 
 def _two_bedrooms(lam: float, h2: str = "jaccard") -> ListProblem:

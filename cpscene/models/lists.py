@@ -16,12 +16,13 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
+from typing import Any
 
 from ortools.sat.python import cp_model
 
 from cpscene.errors import InfeasibleError, InputError
 from cpscene.limits import check_seed
-from cpscene.lists import evaluate_lists, integer_coefficients
+from cpscene.lists import evaluate_lists, integer_coefficients, integer_objective, rounding_error
 from cpscene.problem import ListProblem
 
 
@@ -40,10 +41,63 @@ class ListSolution:
     status: str
     wall_time: float
     categories: dict[str, tuple[str, ...]] = field(default_factory=dict)
+    #: integer units per 1.0 of H the model used (:func:`certifying_resolution`).
+    resolution: int = 0
+    #: the certificate on the exact H (:func:`list_certificate`).
+    rounding_error: float = 0.0
+    certified_bound: float = math.inf
+    gap_abs: float = math.inf
+    gap_rel: float = math.inf
 
     @property
     def optimal(self) -> bool:
-        return self.status == "OPTIMAL"
+        """Proven optimal on the exact H: within :data:`LIST_TOLERANCE` of the certified bound."""
+        return self.gap_rel <= LIST_TOLERANCE
+
+    @property
+    def certified_status(self) -> str:
+        """``proven_optimal`` (certified on the exact H) or ``feasible``."""
+        return "proven_optimal" if self.optimal else "feasible"
+
+    def summary(self) -> dict[str, Any]:
+        """The list stage as reported in ``Result.lists``."""
+        return {"H1": self.H1, "H2": self.H2, "H": self.objective, "choice": dict(self.choice),
+                "status": self.status, "certified_status": self.certified_status, "bound": self.bound,
+                "certified_bound": self.certified_bound, "gap_abs": self.gap_abs, "gap_rel": self.gap_rel,
+                "rounding_error": self.rounding_error, "resolution": self.resolution}
+
+
+#: the list stage is proven optimal when gap_abs / |H| is at most this.
+LIST_TOLERANCE = 1e-4
+#: the model's resolution is h.resolution times the smallest power of ten (at most 10**3) that
+#: keeps the rounding error within this share of the tolerance.
+ROUNDING_SHARE = 0.1
+
+
+def certifying_resolution(lp: ListProblem) -> int:
+    """The smallest ``h.resolution * 10**k`` (k <= 3) whose rounding error
+    (:func:`cpscene.lists.rounding_error`) is at most ``ROUNDING_SHARE * LIST_TOLERANCE * |H|``
+    of the best-score choice (a lower bound on the optimum's H for lambda >= 0)."""
+    base = lp.formulation.h.resolution
+    ref = abs(evaluate_lists(lp, {r.room_id: max(r.options, key=lambda o: o.score).id for r in lp.rooms})["H"])
+    res = base
+    for k in range(4):
+        res = base * 10**k
+        if rounding_error(lp, res) <= ROUNDING_SHARE * LIST_TOLERANCE * ref:
+            break
+    return res
+
+
+def list_certificate(h_exact: float, bound_units: int, resolution: int, error: float) -> dict[str, float]:
+    """The certificate of a list-stage answer on the exact H (maximised).
+
+    Every choice's exact H is within ``error`` of its integer objective / ``resolution``, so
+    ``certified_bound = bound_units / resolution + error`` bounds the exact optimum from above;
+    ``gap_abs = certified_bound - h_exact`` (>= 0), ``gap_rel = gap_abs / |h_exact|``."""
+    bound = bound_units / resolution + error
+    gap_abs = max(0.0, bound - h_exact)
+    gap_rel = gap_abs / abs(h_exact) if h_exact != 0 else (0.0 if gap_abs == 0 else math.inf)
+    return {"certified_bound": bound, "gap_abs": gap_abs, "gap_rel": gap_rel, "rounding_error": error}
 
 
 def interchangeable_rooms(lp: ListProblem) -> list[list[int]]:
@@ -64,20 +118,28 @@ def solve_lists(lp: ListProblem, time_limit: float = 10.0, workers: int = 1, see
     for r in lp.rooms:
         if not r.options:
             raise InfeasibleError("no list option", [f"room {r.room_id} has no candidate list"])
-    unary, pairwise = integer_coefficients(lp)
+    res = certifying_resolution(lp)
+    unary, pairwise = integer_coefficients(lp, res)
     m = cp_model.CpModel()
     x = [[m.new_bool_var(f"x[{r.room_id},{o.id}]") for o in r.options] for r in lp.rooms]
-    for r, row in zip(lp.rooms, x, strict=True):
+    hinted: list[int] = []
+    for k, (r, row) in enumerate(zip(lp.rooms, x, strict=True)):
         m.add_exactly_one(row)
         for o, v in zip(r.options, row, strict=True):
             if lp.option_conflicts(o):
                 m.add(v == 0)  # two size variants the corpus does not show together
+        # hint: the best-scoring allowed option (interchangeable rooms agree, so the hint
+        # satisfies their ordering), so that a short limit still ends with an answer
+        allowed = [i for i, o in enumerate(r.options) if not lp.option_conflicts(o)] or list(range(len(row)))
+        hinted.append(max(allowed, key=lambda i: (unary[k][i], -i)))
+        for i, v in enumerate(row):
+            m.add_hint(v, int(i == hinted[k]))
     # rooms with the same labels and the same options are interchangeable in H (their pairs
     # with every other room are alike): order their choices (option index non-decreasing)
     for group in interchangeable_rooms(lp):
         idx = [sum(k * v for k, v in enumerate(x[i])) for i in group]
-        for a, b in zip(idx, idx[1:], strict=False):
-            m.add(a <= b)
+        for lo, hi in zip(idx, idx[1:], strict=False):
+            m.add(lo <= hi)
     terms: list[cp_model.LinearExprT] = []
     for k, row in enumerate(x):
         terms.extend(c * v for c, v in zip(unary[k], row, strict=True) if c != 0)
@@ -90,6 +152,7 @@ def solve_lists(lp: ListProblem, time_limit: float = 10.0, workers: int = 1, see
             m.add(sum(y[i][j] for i in range(na)) == x[b][j])
         for i in range(na):
             for j in range(nb):
+                m.add_hint(y[i][j], int(i == hinted[a] and j == hinted[b]))
                 if table[i][j] != 0:
                     terms.append(table[i][j] * y[i][j])
     m.maximize(sum(terms))
@@ -108,28 +171,42 @@ def solve_lists(lp: ListProblem, time_limit: float = 10.0, workers: int = 1, see
     status = solver.solve(m)
     wall = time.perf_counter() - t0
     name = solver.status_name(status)
-    if status not in (cp_model.OPTIMAL, cp_model.FEASIBLE):
+    if status == cp_model.INFEASIBLE or status == cp_model.MODEL_INVALID:
         raise InfeasibleError(f"list model: {name}", [f"house {lp.name}"])
+    found = status in (cp_model.OPTIMAL, cp_model.FEASIBLE)
     choice = {}
     cats = {}
-    for r, row in zip(lp.rooms, x, strict=True):
-        k = next(i for i, v in enumerate(row) if solver.value(v))
-        choice[r.room_id] = r.options[k].id
-        cats[r.room_id] = r.options[k].categories
+    for k, (r, row) in enumerate(zip(lp.rooms, x, strict=True)):
+        # no answer within the limit (a very large house): the hinted best-score choice
+        i = next(i for i, v in enumerate(row) if solver.value(v)) if found else hinted[k]
+        choice[r.room_id] = r.options[i].id
+        cats[r.room_id] = r.options[i].categories
     ev = evaluate_lists(lp, choice)
-    res = lp.formulation.h.resolution
+    raw_bound = solver.best_objective_bound
+    bound_units = int(round(raw_bound)) if math.isfinite(raw_bound) else sum(max(row) for row in unary) + sum(
+        max(max(r) for r in t) for t in pairwise.values())
+    cert = list_certificate(ev["H"], bound_units, res, rounding_error(lp, res))
     return ListSolution(
         choice=choice,
         H1=ev["H1"],
         H2=ev["H2"],
         objective=ev["H"],
-        objective_units=int(round(solver.objective_value)),
-        bound_units=int(round(solver.best_objective_bound)),
-        bound=solver.best_objective_bound / res,
+        objective_units=int(round(solver.objective_value)) if found else integer_objective(lp, choice, res),
+        bound_units=bound_units,
+        bound=bound_units / res,
         status=name,
         wall_time=wall,
         categories=cats,
+        resolution=res,
+        **cert,
     )
 
 
-__all__ = ["ListSolution", "interchangeable_rooms", "solve_lists"]
+__all__ = [
+    "LIST_TOLERANCE",
+    "ListSolution",
+    "certifying_resolution",
+    "interchangeable_rooms",
+    "list_certificate",
+    "solve_lists",
+]

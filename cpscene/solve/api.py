@@ -94,10 +94,9 @@ def solve(
     except InfeasibleError as exc:
         return Result(status="infeasible", explanation=tuple(exc.reasons) or (str(exc),), mode=params.mode,
                       seed=params.seed, workers=params.workers, deterministic=params.deterministic)
-    lists = {"H1": ls.H1, "H2": ls.H2, "H": ls.objective, "choice": dict(ls.choice), "status": ls.status,
-             "bound": ls.bound}
+    lists = ls.summary()
     if params.mode == "lists":
-        return Result(status="proven_optimal" if ls.optimal else "feasible", lists=lists, mode="lists",
+        return Result(status=ls.certified_status, lists=lists, mode="lists",
                       time_s=time.perf_counter() - t0, seed=params.seed, workers=params.workers,
                       deterministic=params.deterministic)
     problem = prepare.build_problem(house, ls.choice, form, None, style=style, list_problem=lp, data=data)
