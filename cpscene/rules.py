@@ -3,8 +3,8 @@ of a coarse category a room may hold.
 
 Both rules are counted over the **strongly labelled** corpus rooms (the 120 iTHOR rooms: one
 room each; a RoboTHOR apartment is a whole flat, so two variants in one apartment say nothing
-about one room). ``docs/evaluation.md`` lists the counts (``cpscene lists --rules`` prints
-them).
+about one room). ``docs/evaluation.md`` lists the counts (this prints
+them: ``python -c "import json; from cpscene.rules import packaged_rules, rules_report; print(json.dumps(rules_report(packaged_rules()), indent=1))"``).
 
 - **Size variants.** Two fine categories of one coarse category (``desk_compact`` and
   ``desk_large``) are *compatible* when at least :data:`MIN_ROOMS` strong rooms hold both and
