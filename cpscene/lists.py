@@ -554,9 +554,15 @@ def exact_coefficients(lp: ListProblem) -> tuple[list[list[float]], dict[tuple[i
 
 
 def rounding_error(lp: ListProblem, resolution: int | None = None) -> float:
-    """A bound on |H(choice) - integer_objective(choice) / resolution| over every choice: the
-    sum over rooms and room pairs of the largest rounding error of their coefficients."""
+    """A bound on |H(choice) - integer_objective(choice) / resolution| over every choice: for
+    the pairwise form the sum over rooms and room pairs of the largest rounding error of their
+    coefficients (:func:`cpscene.listform.form_rounding_error` for the category form)."""
     res = resolution or lp.formulation.h.resolution
+    from cpscene.listform import category_form, form_rounding_error
+
+    form = category_form(lp)
+    if form is not None:
+        return form_rounding_error(form, res)
     unary, pairwise = exact_coefficients(lp)
 
     def worst(values: Iterable[float]) -> float:
@@ -580,8 +586,15 @@ def integer_coefficients(
 
 
 def integer_objective(lp: ListProblem, choice: Mapping[str, str], resolution: int | None = None) -> int:
-    unary, pairwise = integer_coefficients(lp, resolution)
+    """The objective the list model maximises, in integer units: the category form
+    (:mod:`cpscene.listform`) when it applies, else the pairwise coefficients."""
+    from cpscene.listform import category_form, form_objective
+
     idx = [[o.id for o in r.options].index(choice[r.room_id]) for r in lp.rooms]
+    form = category_form(lp)
+    if form is not None:
+        return int(form_objective(lp, form, idx, resolution or lp.formulation.h.resolution))
+    unary, pairwise = integer_coefficients(lp, resolution)
     total = sum(unary[k][idx[k]] for k in range(len(lp.rooms)))
     total += sum(tab[idx[i]][idx[j]] for (i, j), tab in pairwise.items())
     return total

@@ -12,6 +12,7 @@ from hypothesis import strategies as st
 from cpscene import lists
 from cpscene.formulation import Formulation
 from cpscene.house import House, Room
+from cpscene.listform import category_form, form_objective
 from cpscene.models.lists import (
     LIST_TOLERANCE,
     certifying_resolution,
@@ -25,32 +26,43 @@ POOL = ("a", "b", "c", "d", "e", "f")
 LABELS = ("bedroom", "kitchen", "bathroom")
 
 
-def random_problem(seed: int, lam: float, h2: str) -> ListProblem:
+def random_problem(seed: int, lam: float, h2: str, contributions: bool = False) -> ListProblem:
+    """1-4 rooms (some repeated: equal labels and options), 1-3 options each. With
+    ``contributions`` every category has a per-room value and an option's score is their sum
+    (as cpscene's lists): the category form of the list model applies to ``expectation``."""
     rng = random.Random(seed)
     rooms = []
     for k in range(rng.randint(1, 4)):
+        if rooms and rng.random() < 0.3:
+            rooms.append(ListRoom(f"r{k}", rooms[-1].labels, rooms[-1].options))
+            continue
         labels = tuple(sorted(rng.sample(LABELS, rng.randint(1, 2))))
+        value = {c: round(rng.uniform(-0.3, 1.0), 3) for c in POOL}  # negative: the exact-product branches
         opts = []
         for o in range(rng.randint(1, 3)):
             cats = tuple(sorted(rng.sample(POOL, rng.randint(1, 4))))
-            opts.append(ListOption(f"o{o}", cats, round(rng.uniform(0.0, 3.0), 3)))
+            if contributions:
+                contrib = tuple((c, value[c]) for c in cats)
+                opts.append(ListOption(f"o{o}", cats, sum(v for _, v in contrib), contrib))
+            else:
+                opts.append(ListOption(f"o{o}", cats, round(rng.uniform(0.0, 3.0), 3)))
         rooms.append(ListRoom(f"r{k}", labels, tuple(opts)))
     f = Formulation().replace(**{"weights.lambda": lam, "h.h2": h2})
     # the variant rule: some pairs of the pool may not share a room (every room keeps an option
     # without them, as cpscene's lists always do)
     conflicts = (("a", "b"),) if rng.random() < 0.5 else (("a", "b"), ("c", "d"))
     rooms = [
-        ListRoom(r.room_id, r.labels, r.options + (ListOption("plain", ("e",), round(rng.uniform(0.0, 1.0), 3)),))
+        ListRoom(r.room_id, r.labels, r.options + (ListOption("plain", ("z",), 0.25, (("z", 0.25),)),))
         for r in rooms
     ]
     return ListProblem(f"rand{seed}", tuple(rooms), f, conflicts=conflicts)
 
 
-@settings(max_examples=25, deadline=None)
+@settings(max_examples=40, deadline=None)
 @given(seed=st.integers(0, 10_000), lam=st.sampled_from([0.0, 0.5, 1.0, 3.0]),
-       h2=st.sampled_from(["expectation", "jaccard", "paper"]))
-def test_cpsat_equals_enumeration(seed: int, lam: float, h2: str) -> None:
-    lp = random_problem(seed, lam, h2)
+       h2=st.sampled_from(["expectation", "jaccard", "paper"]), contributions=st.booleans())
+def test_cpsat_equals_enumeration(seed: int, lam: float, h2: str, contributions: bool) -> None:
+    lp = random_problem(seed, lam, h2, contributions)
     sol = solve_lists(lp)
     choice, best = lists.enumerate_lists(lp, sol.resolution)
     assert sol.optimal
@@ -70,6 +82,22 @@ def test_cpsat_equals_enumeration(seed: int, lam: float, h2: str) -> None:
     assert ev["H"] <= exact_best + 1e-12 <= sol.certified_bound + 1e-9
     assert sol.gap_abs == pytest.approx(sol.certified_bound - ev["H"], abs=1e-12)
     assert exact_best - ev["H"] <= LIST_TOLERANCE * abs(ev["H"]) + 1e-12
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 10_000), lam=st.sampled_from([0.0, 1.0, 3.0]))
+def test_category_form_is_h(seed: int, lam: float) -> None:
+    """The category form's exact value is H of every choice, and applies exactly when the
+    options carry contributions that sum to their scores."""
+    lp = random_problem(seed, lam, "expectation", contributions=True)
+    form = category_form(lp)
+    assert form is not None
+    assert category_form(random_problem(seed, lam, "jaccard", contributions=True)) is None
+    for combo in itertools.islice(itertools.product(*(range(len(r.options)) for r in lp.rooms)), 50):
+        choice = {r.room_id: r.options[i].id for r, i in zip(lp.rooms, combo, strict=True)}
+        assert form_objective(lp, form, combo, None) == pytest.approx(lists.evaluate_lists(lp, choice)["H"], abs=1e-9)
+        units = lists.integer_objective(lp, choice, 1000)
+        assert abs(units / 1000 - lists.evaluate_lists(lp, choice)["H"]) <= lists.rounding_error(lp, 1000) + 1e-12
 
 
 def test_certificate_bounds_the_exact_h_from_the_rounding_error() -> None:

@@ -1,20 +1,29 @@
 """CP-SAT model of the house-level list recommendation (paper 5.2.2).
 
-Variables: ``x[r, o]`` (room r takes option o), exactly one per room.
-For ``h2 = "expectation"`` (default) or ``"jaccard"`` every room pair (a, b) that shares a label gets ``y[a, b, i, j]`` with the
-aggregated transportation constraints ``sum_j y[i, j] = x[a, i]`` and ``sum_i y[i, j] =
-x[b, j]``; with Booleans this forces ``y[i, j] = x[a, i] * x[b, j]`` exactly, whatever the
-sign of lambda. The objective maximises the integer form of ``H1 + lambda * H2`` built by
-:func:`cpscene.lists.integer_coefficients` (``h.resolution`` units per 1.0), which the
-exhaustive enumerator uses too. ``h2 = "paper"`` is the paper-literal form: H1 sums the
-match expectations of rooms whose labels occur once in the house, H2 those of rooms whose
-labels occur more than once (no pair variables).
+Two exact forms of H = H1 + lambda * H2, both maximised in integer units:
+
+- the **category form** (default ``h2 = "expectation"``, :mod:`cpscene.listform`): per group of
+  interchangeable rooms (equal labels and options) the number of rooms taking each option, per
+  category the number of the group's lists holding it, and H2 through C(n, 2) inside a group and
+  n_g * n_h between groups that share a label. Its size grows with categories, not with pairs of
+  options, and identical rooms carry no symmetry;
+- the **pairwise form** (``jaccard``, ``paper`` and options without per-category contributions):
+  ``x[r, o]`` per room and option, and for every label-sharing room pair ``y[a, b, i, j]`` with the
+  aggregated transportation constraints ``sum_j y[i, j] = x[a, i]``, ``sum_i y[i, j] = x[b, j]``
+  (with Booleans ``y[i, j] = x[a, i] * x[b, j]`` exactly, whatever the sign of lambda), the
+  coefficients of :func:`cpscene.lists.integer_coefficients`; ``h2 = "paper"`` has no pairs.
+
+Options holding a conflict pair of ``ListProblem.conflicts`` are fixed to 0. The exhaustive
+enumerator evaluates the same integers (:func:`cpscene.lists.integer_objective`). The resolution
+is refined until the rounding error is small against the tolerance, and the answer's status is
+certified on the exact H (:func:`list_certificate`).
 """
 
 from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -22,6 +31,7 @@ from ortools.sat.python import cp_model
 
 from cpscene.errors import InfeasibleError, InputError
 from cpscene.limits import check_seed
+from cpscene.listform import CategoryForm, category_form, interchangeable_rooms
 from cpscene.lists import evaluate_lists, integer_coefficients, integer_objective, rounding_error
 from cpscene.problem import ListProblem
 
@@ -100,42 +110,26 @@ def list_certificate(h_exact: float, bound_units: int, resolution: int, error: f
     return {"certified_bound": bound, "gap_abs": gap_abs, "gap_rel": gap_rel, "rounding_error": error}
 
 
-def interchangeable_rooms(lp: ListProblem) -> list[list[int]]:
-    """Groups (two or more) of room indices with equal label sets and equal option lists."""
-    groups: dict[tuple[object, ...], list[int]] = {}
-    for i, r in enumerate(lp.rooms):
-        key = (tuple(sorted(r.labels)), tuple((o.id, o.categories, o.score, o.contributions) for o in r.options))
-        groups.setdefault(key, []).append(i)
-    return [g for g in groups.values() if len(g) > 1]
+def _hint_index(lp: ListProblem, k: int) -> int:
+    """The best-scoring option of room k without a conflict pair (the hint and the fallback)."""
+    r = lp.rooms[k]
+    allowed = [i for i, o in enumerate(r.options) if not lp.option_conflicts(o)] or list(range(len(r.options)))
+    return max(allowed, key=lambda i: (r.options[i].score, -i))
 
 
-def solve_lists(lp: ListProblem, time_limit: float = 10.0, workers: int = 1, seed: int = 0,
-                log: bool = False) -> ListSolution:
-    """Choose one option per room maximising H1 + lambda * H2 (``log``: CP-SAT's search log on stderr)."""
-    if not (math.isfinite(time_limit) and time_limit > 0):
-        raise InputError(f"the time limit must be a positive number of seconds, got {time_limit!r}", "time_limit")
-    check_seed(seed, "seed")
-    for r in lp.rooms:
-        if not r.options:
-            raise InfeasibleError("no list option", [f"room {r.room_id} has no candidate list"])
-    res = certifying_resolution(lp)
+def _pairwise_model(m: cp_model.CpModel, lp: ListProblem, res: int) -> Callable[[Callable[[Any], int]], list[int]]:
+    """Per-room option Booleans, per label-sharing pair the product Booleans y[i, j] with the
+    aggregated transportation constraints (exact for any sign of lambda); rooms with equal
+    labels and options ordered (they are interchangeable in H). Returns the decoder."""
     unary, pairwise = integer_coefficients(lp, res)
-    m = cp_model.CpModel()
     x = [[m.new_bool_var(f"x[{r.room_id},{o.id}]") for o in r.options] for r in lp.rooms]
-    hinted: list[int] = []
+    hinted = [_hint_index(lp, k) for k in range(len(lp.rooms))]
     for k, (r, row) in enumerate(zip(lp.rooms, x, strict=True)):
         m.add_exactly_one(row)
         for o, v in zip(r.options, row, strict=True):
             if lp.option_conflicts(o):
                 m.add(v == 0)  # two size variants the corpus does not show together
-        # hint: the best-scoring allowed option (interchangeable rooms agree, so the hint
-        # satisfies their ordering), so that a short limit still ends with an answer
-        allowed = [i for i, o in enumerate(r.options) if not lp.option_conflicts(o)] or list(range(len(row)))
-        hinted.append(max(allowed, key=lambda i: (unary[k][i], -i)))
-        for i, v in enumerate(row):
-            m.add_hint(v, int(i == hinted[k]))
-    # rooms with the same labels and the same options are interchangeable in H (their pairs
-    # with every other room are alike): order their choices (option index non-decreasing)
+            m.add_hint(v, int(v is row[hinted[k]]))
     for group in interchangeable_rooms(lp):
         idx = [sum(k * v for k, v in enumerate(x[i])) for i in group]
         for lo, hi in zip(idx, idx[1:], strict=False):
@@ -156,6 +150,112 @@ def solve_lists(lp: ListProblem, time_limit: float = 10.0, workers: int = 1, see
                 if table[i][j] != 0:
                     terms.append(table[i][j] * y[i][j])
     m.maximize(sum(terms))
+
+    def decode(value: Callable[[Any], int]) -> list[int]:
+        return [next(i for i, v in enumerate(row) if value(v)) for row in x]
+
+    return decode
+
+
+def _category_model(
+    m: cp_model.CpModel, lp: ListProblem, form: CategoryForm, res: int
+) -> Callable[[Callable[[Any], int]], list[int]]:
+    """The category form (:mod:`cpscene.listform`): per group of interchangeable rooms the
+    number of rooms taking each option, per category its count n_gc; C(n, 2) of a group by its
+    tangents at the integers (exact, the coefficient is >= 0 for lambda >= 0) or by a product,
+    n_gc n_hc of two groups by a product (an AND of Booleans for single rooms). Returns the
+    decoder (rooms of a group take the group's options in option order)."""
+    terms: list[cp_model.LinearExprT] = []
+    counts: list[list[Any]] = []
+    n: dict[tuple[int, str], Any] = {}
+    for g, rooms in enumerate(form.groups):
+        k = len(rooms)
+        room = lp.rooms[rooms[0]]
+        hint = _hint_index(lp, rooms[0])
+        row = []
+        for o_idx, o in enumerate(room.options):
+            v = m.new_bool_var(f"m[{g},{o.id}]") if k == 1 else m.new_int_var(0, k, f"m[{g},{o.id}]")
+            if lp.option_conflicts(o):
+                m.add(v == 0)  # two size variants the corpus does not show together
+            m.add_hint(v, k if o_idx == hint else 0)
+            row.append(v)
+            coef = round(res * form.unary[g][o_idx])
+            if coef:
+                terms.append(coef * v)
+        m.add(sum(row) == k)
+        counts.append(row)
+        for c in sorted({c for o in room.options for c in o.categories}):
+            expr = sum(v for v, o in zip(row, room.options, strict=True) if c in o.categories)
+            if k == 1:
+                n[(g, c)] = expr
+            else:
+                nv = m.new_int_var(0, k, f"n[{g},{c}]")
+                m.add(nv == expr)
+                n[(g, c)] = nv
+    for (g, c), w in form.within.items():
+        coef = round(res * w)
+        k = form.size(g)
+        if coef == 0 or k < 2:
+            continue
+        t = m.new_int_var(0, math.comb(k, 2), f"t[{g},{c}]")
+        if coef > 0:  # minimised: the tangents of C(n, 2) at the integers give it exactly
+            for q in range(k):
+                m.add(t >= math.comb(q, 2) + q * (n[(g, c)] - q))
+        else:
+            sq = m.new_int_var(0, k * k, f"sq[{g},{c}]")
+            m.add_multiplication_equality(sq, [n[(g, c)], n[(g, c)]])
+            m.add(2 * t == sq - n[(g, c)])
+        terms.append(-coef * t)
+    for (g, h, c), w in form.cross.items():
+        coef = round(res * w)
+        if coef == 0:
+            continue
+        kg, kh = form.size(g), form.size(h)
+        p = m.new_int_var(0, kg * kh, f"p[{g},{h},{c}]")
+        if kg == 1 and kh == 1 and coef > 0:  # minimised AND of two Booleans
+            m.add(p >= n[(g, c)] + n[(h, c)] - 1)
+        else:
+            ng, nh = n[(g, c)], n[(h, c)]
+            if kg == 1:
+                ng = _as_var(m, ng, 1, f"b[{g},{c}]")
+            if kh == 1:
+                nh = _as_var(m, nh, 1, f"b[{h},{c}]")
+            m.add_multiplication_equality(p, [ng, nh])
+        terms.append(-coef * p)
+    m.maximize(sum(terms))
+
+    def decode(value: Callable[[Any], int]) -> list[int]:
+        out = [0] * len(lp.rooms)
+        for g, rooms in enumerate(form.groups):
+            taken = [o for o, v in enumerate(counts[g]) for _ in range(value(v))]
+            for i, o in zip(rooms, taken, strict=True):
+                out[i] = o
+        return out
+
+    return decode
+
+
+def _as_var(m: cp_model.CpModel, expr: Any, ub: int, name: str) -> Any:
+    v = m.new_int_var(0, ub, name)
+    m.add(v == expr)
+    return v
+
+
+def solve_lists(lp: ListProblem, time_limit: float = 10.0, workers: int = 1, seed: int = 0,
+                log: bool = False) -> ListSolution:
+    """Choose one option per room maximising H1 + lambda * H2 (the category form when it
+    applies, else the pairwise form); the answer is certified on the exact H. ``log``: CP-SAT's
+    search log on stderr."""
+    if not (math.isfinite(time_limit) and time_limit > 0):
+        raise InputError(f"the time limit must be a positive number of seconds, got {time_limit!r}", "time_limit")
+    check_seed(seed, "seed")
+    for r in lp.rooms:
+        if not r.options:
+            raise InfeasibleError("no list option", [f"room {r.room_id} has no candidate list"])
+    res = certifying_resolution(lp)
+    form = category_form(lp)
+    m = cp_model.CpModel()
+    decode = _pairwise_model(m, lp, res) if form is None else _category_model(m, lp, form, res)
     solver = cp_model.CpSolver()
     solver.parameters.max_time_in_seconds = float(time_limit)
     solver.parameters.num_workers = int(workers)
@@ -171,29 +271,29 @@ def solve_lists(lp: ListProblem, time_limit: float = 10.0, workers: int = 1, see
     status = solver.solve(m)
     wall = time.perf_counter() - t0
     name = solver.status_name(status)
-    if status == cp_model.INFEASIBLE or status == cp_model.MODEL_INVALID:
+    if status in (cp_model.INFEASIBLE, cp_model.MODEL_INVALID):
         raise InfeasibleError(f"list model: {name}", [f"house {lp.name}"])
     found = status in (cp_model.OPTIMAL, cp_model.FEASIBLE)
-    choice = {}
-    cats = {}
-    for k, (r, row) in enumerate(zip(lp.rooms, x, strict=True)):
-        # no answer within the limit (a very large house): the hinted best-score choice
-        i = next(i for i, v in enumerate(row) if solver.value(v)) if found else hinted[k]
-        choice[r.room_id] = r.options[i].id
-        cats[r.room_id] = r.options[i].categories
+    # no answer within the limit (a very large house): the hinted best-score choice
+    index = decode(solver.value) if found else [_hint_index(lp, k) for k in range(len(lp.rooms))]
+    choice = {r.room_id: r.options[i].id for r, i in zip(lp.rooms, index, strict=True)}
+    cats = {r.room_id: r.options[i].categories for r, i in zip(lp.rooms, index, strict=True)}
     ev = evaluate_lists(lp, choice)
+    units = integer_objective(lp, choice, res)
     raw_bound = solver.best_objective_bound
-    bound_units = int(round(raw_bound)) if math.isfinite(raw_bound) else sum(max(row) for row in unary) + sum(
-        max(max(r) for r in t) for t in pairwise.values())
-    cert = list_certificate(ev["H"], bound_units, res, rounding_error(lp, res))
+    # without a finite bound nothing is certified (gap infinite)
+    bound_units = int(round(raw_bound)) if found and math.isfinite(raw_bound) else None
+    err = rounding_error(lp, res)
+    cert = (list_certificate(ev["H"], bound_units, res, err) if bound_units is not None else
+            {"certified_bound": math.inf, "gap_abs": math.inf, "gap_rel": math.inf, "rounding_error": err})
     return ListSolution(
         choice=choice,
         H1=ev["H1"],
         H2=ev["H2"],
         objective=ev["H"],
-        objective_units=int(round(solver.objective_value)) if found else integer_objective(lp, choice, res),
-        bound_units=bound_units,
-        bound=bound_units / res,
+        objective_units=units,
+        bound_units=bound_units if bound_units is not None else units,
+        bound=(bound_units if bound_units is not None else math.inf) / res,
         status=name,
         wall_time=wall,
         categories=cats,
