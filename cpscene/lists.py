@@ -71,6 +71,15 @@ FALLBACK = True
 #: (:mod:`cpscene.rules`): the lists are split at those pairs, the count caps bound theta_max.
 VARIANT_RULE = True
 
+#: A room type's variants also come without their least valuable non-typical category
+#: (:func:`reduced_variants`), so that rooms of one type can differ where the type has a single
+#: variant (a bathroom: toilet, side table, tall dresser). With the expectation H2 at lambda = 1
+#: a reduced list pays only from three rooms of a type on (it loses E(c) of H1 and wins
+#: lambda * E(c) / 2 per partner that keeps c).
+SUBLISTS = True
+#: the knowledge score of a typical category (never dropped by :func:`reduced_variants`).
+TYPICAL_SCORE = 5.0
+
 #: A category enters a room type's list only with knowledge score >= this (2 is midway
 #: between "never" (1) and "possible" (3)).
 MIN_LIST_SCORE = 2.0
@@ -365,6 +374,32 @@ def candidate_list(
     return [t for _, t in cands[: params.max_categories]]
 
 
+def reduced_variants(
+    variants: Sequence[tuple[str, ...]], p: Mapping[str, float], scores: Mapping[str, float],
+    coarse: Mapping[str, str], grouped: frozenset[tuple[str, str]],
+) -> list[tuple[str, ...]]:
+    """Per variant, the variant without its least valuable (smallest p * s) category among those
+    that are not typical of the type (knowledge score < 5) and not in a spatial group
+    (``grouped``: sorted coarse pairs, :func:`cpscene.groups.grouped_pairs`) with another
+    category of the variant (the desk's chair, the sofa's coffee table stay), when that is not a
+    variant already."""
+
+    def in_group(c: str, v: Sequence[str]) -> bool:
+        a = coarse.get(c, c)
+        return any(tuple(sorted((a, coarse.get(d, d)))) in grouped for d in v if d != c)
+
+    out: list[tuple[str, ...]] = []
+    for v in variants:
+        optional = [c for c in v if scores.get(c, 1.0) < TYPICAL_SCORE and not in_group(c, v)]
+        if len(v) < 2 or not optional:
+            continue
+        drop = min(optional, key=lambda c: (p.get(c, 0.0) * scores.get(c, 1.0), c))
+        w = tuple(c for c in v if c != drop)
+        if w not in variants and w not in out:
+            out.append(w)
+    return out
+
+
 def build_category_model(
     corpus: Corpus, annotations: Mapping[str, Mapping[str, Any]], params: ListParams | None = None,
     h: HParams | None = None, fine: bool = FINE_LISTS, table: TopicTable | None = None,
@@ -385,11 +420,19 @@ def build_category_model(
     rules = derive_rules(corpus, params.max_cooccurrence) if VARIANT_RULE else None
     split_by: list[Substitute | tuple[str, str]] = [*subs, *(rules.incompatible_pairs() if rules else [])]
     lists: dict[str, tuple[tuple[str, ...], ...]] = {}
+    grouped: frozenset[tuple[str, str]] | None = None
     for t in ROOM_TYPES:
         if t not in table.p:
             continue
         base = candidate_list(table, scores, coarse, t, params)
-        lists[t] = tuple(split_list(base, split_by))
+        variants = split_list(base, split_by)
+        if SUBLISTS:
+            if grouped is None:
+                from cpscene.groups import grouped_pairs
+
+                grouped = grouped_pairs(corpus)
+            variants += reduced_variants(variants, table.p.get(t, {}), scores.get(t, {}), coarse, grouped)
+        lists[t] = tuple(variants)
     return CategoryModel(
         fine=fine, p=table.p, scores=scores, count_max=counts, lists=lists, coarse=coarse,
         substitutes=tuple(subs), score_threshold=h.score_threshold, multilabel=h.multilabel,
@@ -663,6 +706,7 @@ __all__ = [
     "jaccard_distance",
     "label_pairs",
     "ppmi_svd",
+    "reduced_variants",
     "room_options",
     "rounding_error",
     "similarities",
