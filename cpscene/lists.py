@@ -376,10 +376,11 @@ def candidate_list(
 
 def reduced_variants(
     variants: Sequence[tuple[str, ...]], p: Mapping[str, float], scores: Mapping[str, float],
-    coarse: Mapping[str, str], grouped: frozenset[tuple[str, str]],
+    coarse: Mapping[str, str], grouped: frozenset[tuple[str, str]], score_threshold: float,
 ) -> list[tuple[str, ...]]:
     """Per variant, the variant without its least valuable (smallest p * s) category among those
-    that are not typical of the type (knowledge score < 5) and not in a spatial group
+    that are not typical of the type (knowledge score < 5) but required once listed (score above
+    ``score_threshold``, so the two lists really differ in what is placed) and not in a spatial group
     (``grouped``: sorted coarse pairs, :func:`cpscene.groups.grouped_pairs`) with another
     category of the variant (the desk's chair, the sofa's coffee table stay), when that is not a
     variant already."""
@@ -390,7 +391,7 @@ def reduced_variants(
 
     out: list[tuple[str, ...]] = []
     for v in variants:
-        optional = [c for c in v if scores.get(c, 1.0) < TYPICAL_SCORE and not in_group(c, v)]
+        optional = [c for c in v if score_threshold < scores.get(c, 1.0) < TYPICAL_SCORE and not in_group(c, v)]
         if len(v) < 2 or not optional:
             continue
         drop = min(optional, key=lambda c: (p.get(c, 0.0) * scores.get(c, 1.0), c))
@@ -431,7 +432,8 @@ def build_category_model(
                 from cpscene.groups import grouped_pairs
 
                 grouped = grouped_pairs(corpus)
-            variants += reduced_variants(variants, table.p.get(t, {}), scores.get(t, {}), coarse, grouped)
+            variants += reduced_variants(variants, table.p.get(t, {}), scores.get(t, {}), coarse, grouped,
+                                         h.score_threshold)
         lists[t] = tuple(variants)
     return CategoryModel(
         fine=fine, p=table.p, scores=scores, count_max=counts, lists=lists, coarse=coarse,

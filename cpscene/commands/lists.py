@@ -69,6 +69,10 @@ def run(args: argparse.Namespace) -> int:
         "objective": sol.objective,
         "bound": sol.bound,
         "status": sol.status,
+        "certified_status": sol.certified_status,
+        "certified_bound": sol.certified_bound,
+        "gap_abs": sol.gap_abs,
+        "gap_rel": sol.gap_rel,
     }
     if args.json:
         print(json.dumps(out, indent=2))
@@ -77,5 +81,6 @@ def run(args: argparse.Namespace) -> int:
         print(f"{entry['room_id']} [{'+'.join(entry['labels'])}] {entry['list_id']} (E {entry['score']:.3f}, "
               f"{entry['options']} options): {', '.join(entry['categories'])}")
     print(f"H1 {sol.H1:.4f}  H2 {sol.H2:.4f}  H = H1 + {f.weights.lam:g} * H2 = {sol.objective:.4f}  "
-          f"({sol.status}, bound {sol.bound:.4f})")
+          f"({sol.certified_status}: certified bound on the exact H {sol.certified_bound:.6f}, "
+          f"gap {sol.gap_rel:.1e}; CP-SAT {sol.status})")
     return 0
