@@ -206,3 +206,30 @@ def test_interchangeable_instances_keep_the_optimum_and_the_certificate(seed: in
         im = build_instance_model(p)
         sizes[merge] = sum(len(sv.x) for b in im.blocks for sv in b.slots)
     assert sizes[True] < sizes[False]  # the twins were merged
+
+
+@pytest.mark.parametrize("seed", [5, 6, 7, 8])
+def test_exclusive_pairs_hold_in_the_model_exhaustive_and_verifier(seed: int) -> None:
+    """RoomProblem.exclusive (two size variants the corpus does not show in one room): the
+    CP-SAT answer and the exhaustive optimum never place both, they agree on G, and the
+    verifier flags the unconstrained optimum, which places both (these seeds are the first
+    four where it does)."""
+    base = random_problem(seed, n_rooms=1, n_categories=2, n_instances=2, n_finishes=2)
+    room = base.rooms[0]
+    slots = tuple(dataclasses.replace(s, theta_min=0) for s in room.categories)
+    a, b = slots[0].category, slots[1].category
+    room = dataclasses.replace(room, categories=slots, required=(), exclusive=((a, b),))
+    p = dataclasses.replace(base, rooms=(room,))
+    scene, best = solve_exhaustive(p)
+    res = solve_problem(p, EXACT)
+    assert res.scene is not None and res.evaluation is not None and res.evaluation.feasible
+    for sc in (scene, res.scene):
+        placed = {q.category for q in sc.rooms[0].placements if q.theta >= 1}
+        assert not {a, b} <= placed
+    assert res.certified_lower_bound is not None and res.certified_lower_bound <= best.g + 1e-12 <= res.g_exact + 2e-12
+    both = dataclasses.replace(p.rooms[0], exclusive=())
+    free_scene, _ = solve_exhaustive(dataclasses.replace(p, rooms=(both,)))
+    placed = {q.category for q in free_scene.rooms[0].placements if q.theta >= 1}
+    assert {a, b} <= placed
+    assert "variant_conflict" in {v.code for v in evaluate(p, free_scene).violations}
+

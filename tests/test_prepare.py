@@ -96,3 +96,30 @@ def test_required_categories_name_a_slot_that_must_be_present(house, problem) ->
         assert len(rp.required) == len(room.required)
         for token in rp.required:
             assert rp.slot(token).theta_min >= 1
+
+
+@pytest.mark.parametrize("name", ["two-bedroom", "loft"])
+def test_every_option_respects_the_corpus_rules(name: str) -> None:
+    """Every list option of every example room (multi-label unions included) holds one size
+    variant per coarse category, and the prepared theta_max of a coarse category (summed over
+    the list's variants) stays within the corpus cap for the room's labels and area."""
+    from collections import Counter
+
+    from cpscene.lists import category_model
+    from cpscene.prepare import build_room_problem
+    from cpscene.rules import packaged_rules
+
+    h = load_house(EXAMPLES / f"{name}.json")
+    lp = build_list_problem(h)
+    rules, model = packaged_rules(), category_model()
+    for lr in lp.rooms:
+        room = h.room(lr.room_id)
+        for o in lr.options:
+            assert not rules.conflicts(o.categories), (lr.room_id, o.id)
+            rp = build_room_problem(room, o, Formulation(), (), model)
+            assert rp.exclusive == ()
+            total: Counter[str] = Counter()
+            for s in rp.categories:
+                total[rules.coarse_of(s.category)] += s.theta_max
+            for coarse, n in total.items():
+                assert n <= max(rules.cap(coarse, room.labels, room.area), 1), (lr.room_id, o.id, coarse)

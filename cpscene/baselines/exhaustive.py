@@ -90,8 +90,8 @@ def room_candidates(room: RoomProblem, form: Formulation) -> list[tuple[float, f
     enumeration order.
 
     A fast path of :func:`cpscene.verify.evaluate_room`: the enumeration only produces
-    in-domain placements, so the checks left are footprint, forbidden, required and the
-    ceiling; pair costs are tabulated per option pair and palette distances cached per set of
+    in-domain placements, so the checks left are footprint, forbidden, required, exclusive
+    pairs and the ceiling; pair costs are tabulated per option pair and palette distances cached per set of
     used finishes. ``tests/test_exhaustive.py`` checks it against ``evaluate`` on every answer.
     """
     slots = list(room.categories)
@@ -141,8 +141,11 @@ def room_candidates(room: RoomProblem, form: Formulation) -> list[tuple[float, f
             colours.setdefault(f.name, f.colour)
     d_cache: dict[frozenset[str], float] = {}
     out: list[tuple[float, float, float, RoomScene]] = []
+    exclusive = [(index[a], index[b]) for a, b in room.exclusive if a in index and b in index]
     for combo in itertools.product(*(range(len(o)) for o in per_slot)):
         opts = [per_slot[i][x] for i, x in enumerate(combo)]
+        if any(opts[ia].inst is not None and opts[ib].inst is not None for ia, ib in exclusive):
+            continue  # two size variants the room may not hold together
         occupation = sum(o.area for o in opts) / room.area if room.area > 0 else 0.0
         if occupation > room.ceiling + 1e-12:
             continue
