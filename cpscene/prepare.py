@@ -14,6 +14,7 @@ packaged data, :func:`packaged_data`): an imported catalog and corpus plug in th
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping, Sequence
 from functools import lru_cache
 from typing import Any
@@ -251,6 +252,8 @@ def build_room_problem(
 def build_list_problem(
     house: House, formulation: Formulation | str | None = None, *, data: DataBundle | None = None
 ) -> ListProblem:
+    """The list stage's problem: every room's options, without those whose mandatory categories
+    cannot fit the room (:func:`fitting_options`)."""
     f = resolve_formulation(formulation)
     model = category_model_for(f, data)
     if data is not None and not data.packaged_catalog:
@@ -261,7 +264,52 @@ def build_list_problem(
                     f"(it has {', '.join(data.catalog.categories())}); import some, or pass --merge",
                     f"room {r.id}",
                 )
-    return _build_list_problem(house, f, model)
+    lp = _build_list_problem(house, f, model)
+    rooms = tuple(
+        dataclasses.replace(lr, options=fitting_options(house.room(lr.room_id), lr.options, f, model, data))
+        for lr in lp.rooms
+    )
+    return dataclasses.replace(lp, rooms=rooms)
+
+
+def fitting_options(
+    room: Room, options: Sequence[ListOption], formulation: Formulation, model: CategoryModel,
+    data: DataBundle | None = None,
+) -> tuple[ListOption, ...]:
+    """The options whose mandatory categories (theta_min >= 1, and one token of each required
+    category) each have a catalog instance that fits the room polygon, with the smallest
+    floor-standing ones together under the occupation ceiling: a necessary condition of a
+    feasible instance stage (the list stage does not see the rooms' sizes otherwise). When no
+    option passes, all are kept, and the instance stage explains the infeasibility."""
+    d = data or packaged_data()
+    ceiling = occupation_target(room.labels, formulation, d)[2] * room.area
+    smallest: dict[str, float | None] = {}
+
+    def need(token: str) -> float | None:
+        """The smallest floor area of a fitting instance (0 when one hangs on the wall), None
+        when none fits."""
+        if token not in smallest:
+            fits = [i for i in instances_for(token, d.catalog, model) if rectangle_fits(room.polygon, i.width, i.depth)]
+            smallest[token] = None if not fits else (0.0 if not all(i.floor for i in fits) else min(i.area for i in fits))
+        return smallest[token]
+
+    def fits(option: ListOption) -> bool:
+        cats = option.categories
+        mandatory = {t for t in cats if model.theta_min(t, room.labels, cats) >= 1}
+        for req in room.required:
+            toks = [t for t in cats if t == req or model.coarse.get(t, t) == req]
+            if toks and not mandatory & set(toks):
+                mandatory.add(toks[0])
+        total = 0.0
+        for t in sorted(mandatory):
+            a = need(t)
+            if a is None:
+                return False
+            total += a
+        return total <= ceiling + 1e-9
+
+    kept = tuple(o for o in options if fits(o))
+    return kept or tuple(options)
 
 
 def _palettes(house: House, palettes: Mapping[str, Any] | None, style: Any) -> dict[str, tuple[Colour, ...]]:
@@ -359,6 +407,7 @@ __all__ = [
     "build_room_options",
     "build_room_problem",
     "category_model_for",
+    "fitting_options",
     "instances_for",
     "occupation_target",
     "packaged_data",

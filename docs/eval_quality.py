@@ -5,6 +5,7 @@ Run from the repository root::
     python docs/eval_quality.py plans DIR                       # the 20 outside floor plans
     python docs/eval_quality.py solve DIR/default [--lambda L]   # solve suite + examples + outside
     python docs/eval_quality.py table DIR/default DIR/lambda0 ...
+    python docs/eval_quality.py lists --plans DIR [--lambda L]   # the list stage alone
 
 ``plans`` writes 20 floor plans that the suite does not contain: the suite generator's guillotine
 layouts (``instances/generate.py``) with seeds ``seed_of(9, k)`` (family index 9 is unused by the
@@ -24,6 +25,7 @@ prints one markdown row per folder.
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import random
 import sys
@@ -131,27 +133,74 @@ def score_folder(folder: Path) -> dict[str, Any]:
         house_path = Path(entry["house"])
         house = load_house(house_path if house_path.is_absolute() else ROOT / house_path)
         scene = Scene.from_json_dict(json.loads((folder / entry["scene"]).read_text()))
-        q = evaluate_scene(scene, house, style=entry.get("style"))["total"]
+        full = evaluate_scene(scene, house, style=entry.get("style"))
+        q = full["total"]
         group = "outside" if entry["family"] == "outside" else "suite + examples"
         for g in (group, "all"):
             acc = per_group.setdefault(g, {"houses": 0, "rooms": 0, "variant_conflicts": 0, "over_corpus_max": 0,
-                                           "identical_same_type_pairs": 0, "same_type_pairs": 0})
+                                           "identical_same_type_pairs": 0, "same_type_pairs": 0, "by_type": {}})
             acc["houses"] += 1
             acc["rooms"] += q["rooms"]
             for k in ("variant_conflicts", "over_corpus_max", "identical_same_type_pairs", "same_type_pairs"):
                 acc[k] += q[k]
+            rooms = full["rooms"]
+            identical = {tuple(p) for p in q["identical_pairs"]}
+            for a, b in itertools.combinations(list(rooms), 2):
+                shared = sorted(set(rooms[a]["labels"]) & set(rooms[b]["labels"]))
+                if shared:
+                    row = acc["by_type"].setdefault("+".join(shared), [0, 0])
+                    row[0] += int((a, b) in identical)
+                    row[1] += 1
     return per_group
 
 
 def cmd_table(args: argparse.Namespace) -> int:
     print("| answers | houses | rooms | variant conflicts | over corpus max | identical same-type pairs |")
     print("|---|---|---|---|---|---|")
-    for d in args.dirs:
-        for group, acc in score_folder(Path(d)).items():
+    scored = {d: score_folder(Path(d)) for d in args.dirs}
+    for d, groups in scored.items():
+        for group, acc in groups.items():
             pairs = acc["same_type_pairs"]
             share = 100.0 * acc["identical_same_type_pairs"] / pairs if pairs else 0.0
             print(f"| {Path(d).name}: {group} | {acc['houses']} | {acc['rooms']} | {acc['variant_conflicts']} | "
                   f"{acc['over_corpus_max']} | {acc['identical_same_type_pairs']} / {pairs} ({share:.0f} %) |")
+    print()
+    print("identical / same-type pairs by shared labels:")
+    print()
+    types = sorted({t for groups in scored.values() for acc in groups.values() for t in acc["by_type"]})
+    print("| answers | " + " | ".join(types) + " |")
+    print("|---|" + "---|" * len(types))
+    for d, groups in scored.items():
+        for group, acc in groups.items():
+            if group == "all":
+                continue
+            cells = [("{} / {}".format(*acc["by_type"][t]) if t in acc["by_type"] else "-") for t in types]
+            print(f"| {Path(d).name}: {group} | " + " | ".join(cells) + " |")
+    return 0
+
+
+def cmd_lists(args: argparse.Namespace) -> int:
+    """The list stage alone (no instance stage): identical category lists of same-type pairs."""
+    from cpscene.formulation import load_formulation
+    from cpscene.house import load_house
+    from cpscene.models.lists import solve_lists
+    from cpscene.prepare import build_list_problem
+
+    form = load_formulation("cpscene")
+    if args.lam is not None:
+        form = form.replace(**{"weights.lambda": args.lam})
+    acc: dict[str, list[int]] = {}
+    for fam, path in houses(args.plans):
+        group = "outside" if fam == "outside" else "suite + examples"
+        lp = build_list_problem(load_house(path), form)
+        sol = solve_lists(lp, time_limit=args.time_limit)
+        for a, b in itertools.combinations(lp.rooms, 2):
+            if set(a.labels) & set(b.labels):
+                row = acc.setdefault(group, [0, 0])
+                row[0] += int(set(sol.categories[a.room_id]) == set(sol.categories[b.room_id]))
+                row[1] += 1
+    for group, (same, pairs) in acc.items():
+        print(f"lambda {form.weights.lam:g}, {group}: {same} / {pairs} identical lists ({100.0 * same / pairs:.0f} %)")
     return 0
 
 
@@ -168,6 +217,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--time-limit", type=float, default=5.0)
     p.add_argument("--only", nargs="*", default=None)
     p.set_defaults(func=cmd_solve)
+    p = sub.add_parser("lists")
+    p.add_argument("--plans", default=None)
+    p.add_argument("--lambda", dest="lam", type=float, default=None)
+    p.add_argument("--time-limit", type=float, default=10.0)
+    p.set_defaults(func=cmd_lists)
     p = sub.add_parser("table")
     p.add_argument("dirs", nargs="+")
     p.set_defaults(func=cmd_table)

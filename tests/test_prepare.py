@@ -123,3 +123,20 @@ def test_every_option_respects_the_corpus_rules(name: str) -> None:
                 total[rules.coarse_of(s.category)] += s.theta_max
             for coarse, n in total.items():
                 assert n <= max(rules.cap(coarse, room.labels, room.area), 1), (lr.room_id, o.id, coarse)
+
+
+def test_list_options_that_cannot_fit_the_room_are_left_out() -> None:
+    """A 6.3 m2 bedroom cannot hold a double bed and a large desk with the other mandatory
+    categories under the 60 % ceiling: those options are not offered; a room where nothing
+    fits keeps every option (the instance stage explains the infeasibility)."""
+    from cpscene.house import House, Room
+    from cpscene.lists import build_list_problem as all_options
+
+    small = Room("b", ("bedroom",), ((0.0, 0.0), (2.5, 0.0), (2.5, 2.52), (0.0, 2.52)))
+    house = House("small", (small,))
+    every = all_options(house).rooms[0].options
+    kept = build_list_problem(house).rooms[0].options
+    assert 0 < len(kept) < len(every)
+    assert all(not {"bed_double", "desk_large"} <= set(o.categories) for o in kept)
+    tiny = House("tiny", (Room("b", ("bedroom",), ((0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0))),))
+    assert len(build_list_problem(tiny).rooms[0].options) == len(all_options(tiny).rooms[0].options)
