@@ -38,8 +38,9 @@ class Server:
         if self.fake:
             env["CPSCENE_SOLVE_FUNC"] = FAKE
             env["PYTHONPATH"] = os.pathsep.join([str(TESTS_DIR), env.get("PYTHONPATH", "")])
+        extra = [] if "--grace" in self.args else ["--grace", "1"]
         cmd = [sys.executable, "-m", "cpscene.cli", "serve", "--host", "127.0.0.1",
-               "--port", str(self.port), "--db", str(self.db), *self.args]
+               "--port", str(self.port), "--db", str(self.db), *extra, *self.args]
         self.proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL)
         t0 = time.monotonic()
         while time.monotonic() - t0 < timeout:

@@ -26,6 +26,12 @@ class Limits:
     max_queue: int = 100
     #: colours of an explicit palette.
     max_palette_colours: int = 64
+    #: nesting depth of the JSON body (400 ``json_too_deep`` above; checked before parsing).
+    max_json_depth: int = 64
+    #: digits of a JSON integer literal (400 ``malformed_json`` above).
+    max_int_digits: int = 20
+    #: bytes the job store may hold (507 ``storage_full`` for a new job above); None: no quota.
+    max_store_bytes: int | None = 1024 * 1024 * 1024
 
 
 @dataclass(frozen=True)
@@ -54,6 +60,26 @@ class ServiceConfig:
     style_root: Path | None = None
     #: how often the dispatcher polls (s).
     poll_s: float = 0.1
+    #: SQLite busy timeout (s): how long one store operation waits for a lock.
+    busy_timeout_s: float = 30.0
+    #: a running job is leased to its server for this long and renewed every lease_s / 3;
+    #: another server on the same store takes over only jobs whose lease expired.
+    lease_s: float = 30.0
+    #: finished jobs (request, incumbents, result) are deleted this long after they finish.
+    retention_s: float = 7 * 24 * 3600.0
+    #: an Idempotency-Key is remembered this long.
+    idempotency_ttl_s: float = 24 * 3600.0
+    #: sha256 hex digests of the accepted bearer tokens; empty: no authentication.
+    token_digests: frozenset[str] = frozenset()
+    #: Host header names (without port) that requests may carry; empty: any.
+    allowed_hosts: frozenset[str] = frozenset()
+    #: origins allowed by CORS; empty: CORS off.
+    cors_origins: tuple[str, ...] = ()
+    #: seconds a client may take to send a request's headers / its whole body.
+    header_timeout_s: float = 10.0
+    body_timeout_s: float = 30.0
+    #: on SIGTERM, running solves may finish for this long before they are cancelled.
+    shutdown_grace_s: float = 30.0
 
 
 __all__ = ["Limits", "ServiceConfig"]

@@ -20,19 +20,22 @@ import contextlib
 import json
 import os
 import signal
+import socket
 import subprocess
 import sys
 import tempfile
 import threading
 import time
+import uuid
 from dataclasses import dataclass, field
 from typing import IO, Any
 
 from cpscene.errors import CpsceneError
 from cpscene.log import logger
 from cpscene.service.config import ServiceConfig
-from cpscene.service.runner import outcome, run_request
-from cpscene.service.store import JobStore
+from cpscene.service.runner import outcome, public_error, run_request
+from cpscene.service.store import STORAGE_ERRORS, JobStore, storage_reason
+from cpscene.service.worker import EXIT_INTERNAL, EXIT_STORE
 
 STDERR_TAIL = 2000
 
@@ -52,8 +55,17 @@ class _Running:
     extra: dict[str, Any] = field(default_factory=dict)
 
 
+def _host() -> str:
+    return socket.gethostname()
+
+
 class Dispatcher(abc.ABC):
-    """Base: the loop, recovery and the bookkeeping shared by both engines."""
+    """Base: the loop, leases, recovery, retention and the bookkeeping shared by both engines.
+
+    A tick never dies of one job: every storage fault is caught per step, logged, and the
+    loop backs off (up to 5 s) until a tick succeeds again; :meth:`problems` tells
+    ``/v1/health`` when the last successful tick is too old.
+    """
 
     engine = "base"
 
@@ -63,19 +75,76 @@ class Dispatcher(abc.ABC):
         self.running: dict[str, _Running] = {}
         self._wake = threading.Event()
         self._stop = threading.Event()
+        self._draining = threading.Event()
         self._thread: threading.Thread | None = None
+        #: this server instance, the owner of the leases it takes: host:pid:random
+        self.owner = f"{_host()}:{os.getpid()}:{uuid.uuid4().hex[:8]}"
         self.last_tick = 0.0
+        self.last_ok_tick = 0.0
+        self.last_error: str | None = None
+        self._store_down_since: float | None = None
+        self._next_beat = 0.0
+        self._next_purge = 0.0
+
+    # ------------------------------------------------------------------ leases
+    def owner_alive(self, owner: str) -> bool | None:
+        """False when ``owner`` is certainly gone (a dead process on this host, or an earlier
+        dispatcher of this process); None when unknown (its lease decides)."""
+        host, _, rest = owner.partition(":")
+        pid_text = rest.partition(":")[0]
+        if host != _host() or not pid_text.isdigit():
+            return None
+        pid = int(pid_text)
+        if pid == os.getpid():
+            return owner == self.owner
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            return False
+        except PermissionError:
+            return None
+        return None
+
+    def _recover(self) -> None:
+        for job_id, status in self.store.recover(self.config.max_attempts, self.owner_alive):
+            logger.warning("job %s: its server is gone (lease expired or process dead): now %s",
+                           job_id, status)
 
     def start(self) -> None:
-        for job_id, status in self.store.recover(self.config.max_attempts):
-            logger.warning("job %s was running when the server stopped: now %s", job_id, status)
+        try:
+            self._recover()
+        except STORAGE_ERRORS as exc:
+            logger.error("cannot recover jobs at start-up: %s", exc)
         self._thread = threading.Thread(target=self._loop, name="cpscene-dispatch", daemon=True)
         self._thread.start()
 
     def wake(self) -> None:
         self._wake.set()
 
-    def stop(self) -> None:
+    def drain(self) -> None:
+        """Start no more jobs (SIGTERM); running ones go on."""
+        self._draining.set()
+        self._wake.set()
+
+    def stop(self, grace: float = 0.0) -> None:
+        """Drain; let running solves finish for ``grace`` seconds, then cancel them (their
+        incumbents are kept) and wait for the cancel escalation; then end the loop."""
+        self.drain()
+        alive = self._thread is not None and self._thread.is_alive()
+        end = time.monotonic() + grace
+        while alive and self.running and time.monotonic() < end:
+            time.sleep(0.05)
+        if alive and self.running and grace > 0:
+            reason = (f"cancelled by the server shutdown after --grace {grace:g} s; "
+                      "the best incumbent is kept")
+            for run in list(self.running.values()):
+                try:
+                    self.store.cancel(run.job_id, reason=reason)
+                except STORAGE_ERRORS as exc:
+                    logger.error("cannot cancel job %s at shutdown: %s", run.job_id, exc)
+            end = time.monotonic() + self.config.cancel_grace_s + self.config.term_grace_s + 2
+            while self.running and time.monotonic() < end:
+                time.sleep(0.05)
         self._stop.set()
         self._wake.set()
         if self._thread is not None:
@@ -85,37 +154,101 @@ class Dispatcher(abc.ABC):
     def alive(self) -> bool:
         return self._thread is not None and self._thread.is_alive()
 
+    def problems(self) -> list[str]:
+        """Why the dispatcher is unhealthy (empty: healthy)."""
+        if not self.alive():
+            return ["the dispatcher thread is not running"]
+        stale = max(5.0, 20 * self.config.poll_s)
+        age = time.time() - self.last_ok_tick
+        if self.last_ok_tick and age > stale:
+            return [f"the dispatcher's last successful tick was {age:.0f} s ago"
+                    + (f" ({self.last_error})" if self.last_error else "")]
+        return []
+
     def _loop(self) -> None:
+        failures = 0
         while not self._stop.is_set():
             try:
                 self.tick()
-            except Exception:  # noqa: BLE001 - the loop must survive anything
-                logger.exception("dispatcher tick failed")
+                failures = 0
+                self.last_ok_tick = time.time()
+                self.last_error = None
+                self._store_down_since = None
+            except Exception as exc:  # noqa: BLE001 - the loop must survive anything
+                failures += 1
+                self.last_error = (storage_reason(exc) if isinstance(exc, STORAGE_ERRORS)
+                                   else f"{type(exc).__name__}")
+                if self._store_down_since is None:
+                    self._store_down_since = time.monotonic()
+                if failures == 1 or failures % 50 == 0:
+                    logger.exception("dispatcher tick failed (%d in a row)", failures)
             self.last_tick = time.time()
-            self._wake.wait(self.config.poll_s)
+            wait = self.config.poll_s if not failures else min(5.0, self.config.poll_s * 2 ** failures)
+            self._wake.wait(wait)
             self._wake.clear()
 
     def tick(self) -> None:
+        """One round; raises the first storage fault after trying every step."""
+        now = time.monotonic()
+        fault: BaseException | None = None
+        if self._store_down_since is not None:
+            # the store failed since the last good tick: a solve that could not write its
+            # result meanwhile must not be killed for it (its deadline moves on)
+            for run in self.running.values():
+                run.deadline += min(now - self._store_down_since, 5.0)
+            self._store_down_since = now
+        if now >= self._next_beat:
+            try:
+                self.store.heartbeat(self.owner, self.config.lease_s)
+                self._recover()
+                self._next_beat = now + max(0.2, self.config.lease_s / 3)
+            except STORAGE_ERRORS as exc:
+                fault = exc
+        if now >= self._next_purge:
+            try:
+                n = self.store.purge(self.config.retention_s, self.config.idempotency_ttl_s)
+                if n:
+                    logger.info("retention: deleted %d finished job(s)", n)
+                self._next_purge = now + min(60.0, max(0.5, self.config.retention_s / 4))
+            except STORAGE_ERRORS as exc:
+                fault = fault or exc
         for run in list(self.running.values()):
-            if self.reap(run):
-                del self.running[run.job_id]
-                continue
-            self.enforce(run)
+            try:
+                if self.reap(run):
+                    self.release(run)
+                    del self.running[run.job_id]
+                    continue
+                self.enforce(run)
+            except STORAGE_ERRORS as exc:
+                fault = fault or exc
         free = self.config.workers - len(self.running)
-        if free > 0:
+        if free > 0 and fault is None and not self._draining.is_set():
             for job in self.store.queued(free):
-                attempt = self.store.start(job["id"], self.engine)
+                attempt = self.store.start(job["id"], self.engine, self.owner, self.config.lease_s)
                 if attempt is None:
                     continue
                 now = time.monotonic()
                 run = _Running(job["id"], attempt, now, now + self.wall_budget(job))
                 try:
                     self.launch(run)
-                except Exception as exc:  # noqa: BLE001
-                    logger.exception("cannot start job %s", job["id"])
-                    self.store.finish(job["id"], attempt, "failed", error=f"cannot start the solve: {exc}")
+                except Exception:  # noqa: BLE001
+                    eid = uuid.uuid4().hex[:12]
+                    logger.exception("cannot start job %s (error id %s)", job["id"], eid)
+                    self.store.finish(job["id"], attempt, "failed",
+                                      error=f"cannot start the solve (server log id {eid})")
                     continue
                 self.running[run.job_id] = run
+        if fault is not None:
+            raise fault
+
+    def lost(self, run: _Running, job: dict[str, Any] | None) -> bool:
+        """True when the job is no longer this attempt's (deleted, or taken over by another
+        server after this one's lease expired)."""
+        return job is None or int(job["attempts"]) != run.attempt or (
+            job["status"] == "running" and job.get("owner") not in (None, self.owner))
+
+    def release(self, run: _Running) -> None:  # noqa: B027 - optional hook
+        """Free what a finished run holds (engine hook)."""
 
     def wall_budget(self, job: dict[str, Any]) -> float:
         """Seconds before a solve is killed: time_limit_s + kill grace. A deterministic solve is
@@ -161,26 +294,30 @@ class LocalDispatcher(Dispatcher):
         logger.info("job %s attempt %d: worker pid %d", run.job_id, run.attempt, run.proc.pid)
 
     def _stderr_tail(self, run: _Running) -> str:
-        if run.stderr is None:
+        """The end of the worker's stderr (read again on a retried reap; closed in release)."""
+        if run.stderr is None or run.stderr.closed:
             return ""
-        try:
-            run.stderr.seek(0, os.SEEK_END)
-            size = run.stderr.tell()
-            run.stderr.seek(max(0, size - STDERR_TAIL))
-            text = run.stderr.read().decode("utf-8", "replace").strip()
-        finally:
+        run.stderr.seek(0, os.SEEK_END)
+        size = run.stderr.tell()
+        run.stderr.seek(max(0, size - STDERR_TAIL))
+        return run.stderr.read().decode("utf-8", "replace").strip()
+
+    def release(self, run: _Running) -> None:
+        if run.stderr is not None and not run.stderr.closed:
             run.stderr.close()
-        return text
 
     def reap(self, run: _Running) -> bool:
+        """Idempotent: a storage fault midway leaves ``run`` to be reaped again next tick."""
         assert run.proc is not None
         code = run.proc.poll()
         if code is None:
             return False
-        tail = self._stderr_tail(run)
+        if code == EXIT_INTERNAL and not run.extra.get("logged"):
+            logger.error("job %s attempt %d: %s", run.job_id, run.attempt, self._stderr_tail(run))
+            run.extra["logged"] = True
         job = self.store.get(run.job_id)
-        if job is None or job["status"] != "running" or int(job["attempts"]) != run.attempt:
-            return True  # the worker wrote its result (or the job is gone)
+        if self.lost(run, job) or job is None or job["status"] != "running":
+            return True  # the worker wrote its result (or the job is gone or taken over)
         how = f"signal {-code}" if code < 0 else f"exit code {code}"
         if job["cancel_requested"]:
             self.store.finish(run.job_id, run.attempt, "cancelled",
@@ -190,10 +327,15 @@ class LocalDispatcher(Dispatcher):
                               error=f"killed ({how}) after exceeding time_limit_s + "
                                     f"{self.config.kill_grace_s:g} s grace; best incumbent kept")
         else:
-            msg = f"the worker process died ({how}) without a result; best incumbent kept"
-            if tail:
-                msg += f"; stderr tail: {tail[-500:]}"
-            self.store.finish(run.job_id, run.attempt, "failed", error=msg)
+            eid = uuid.uuid4().hex[:12]
+            tail = self._stderr_tail(run)
+            logger.error("job %s attempt %d: worker died (%s), error id %s; stderr tail:\n%s",
+                         run.job_id, run.attempt, how, eid, tail)
+            what = {-9: " (killed, e.g. out of memory)", EXIT_STORE: " (the job store was not writable)"}
+            reason = (f"attempt {run.attempt}: the worker process died ({how}{what.get(code, '')}) "
+                      f"without a result; server log id {eid}")
+            status = self.store.retry(run.job_id, run.attempt, reason, self.config.max_attempts)
+            logger.warning("job %s: %s; now %s", run.job_id, reason, status)
         return True
 
     def _signal(self, run: _Running, sig: int) -> None:
@@ -204,9 +346,10 @@ class LocalDispatcher(Dispatcher):
     def enforce(self, run: _Running) -> None:
         now = time.monotonic()
         job = self.store.get(run.job_id)
-        if job is None:  # deleted: no one wants the answer
+        if self.lost(run, job):  # deleted or taken over: no one wants this attempt's answer
             self._signal(run, signal.SIGKILL)
             return
+        assert job is not None
         if job["cancel_requested"] and run.cancel_seen is None:
             run.cancel_seen = now
         if run.term_sent is None:
@@ -289,9 +432,11 @@ def run_job(request: dict[str, Any], job_id: str | None = None, stream: bool = F
         else:
             out["status"], out["error"] = outcome(out["result"])
     except CpsceneError as exc:
-        out.update(status="failed", error=f"{type(exc).__name__}: {exc}")
+        out.update(status="failed", error=public_error(exc))
     except Exception as exc:  # noqa: BLE001
-        out.update(status="failed", error=f"internal error: {type(exc).__name__}: {exc}")
+        eid = uuid.uuid4().hex[:12]
+        logger.exception("internal error %s in a solve task", eid)
+        out.update(status="failed", error=f"internal error ({type(exc).__name__}; log id {eid})")
     finally:
         stop.set()
     out["incumbents"] = incumbents

@@ -31,6 +31,9 @@ from typing import Any
 from cpscene.errors import InputError
 from cpscene.service.config import Limits
 
+#: image formats a style image may have (PIL names); anything else is refused from its header.
+IMAGE_FORMATS = ("PNG", "JPEG", "WEBP", "TIFF", "BMP")
+
 TOP_KEYS = ("house", "problem", "style", "formulation", "limits")
 STYLE_KEYS = ("sample", "image_base64", "palette", "path")
 #: keys of cpscene.solve.SolveParams accepted in ``limits``.
@@ -58,6 +61,7 @@ class RequestError(Exception):
     status: int
     error: str
     detail: str
+    headers: dict[str, str] | None = None
 
     def __str__(self) -> str:
         return f"{self.status} {self.error}: {self.detail}"
@@ -75,6 +79,73 @@ def request_hash(body: Any) -> str:
     return "sha256:" + hashlib.sha256(canonical_json(body).encode("utf-8")).hexdigest()
 
 
+_JSON_STRING = re.compile(rb'"[^"\\]*(?:\\.[^"\\]*)*"')
+
+
+def json_depth(raw: bytes) -> int:
+    """Largest nesting depth of the brackets of a JSON text, strings skipped (numpy, linear)."""
+    import numpy as np
+
+    bare = np.frombuffer(_JSON_STRING.sub(b'""', raw), dtype=np.uint8)
+    if bare.size == 0:
+        return 0
+    step = ((bare == ord("[")) | (bare == ord("{"))).astype(np.int64) - \
+        ((bare == ord("]")) | (bare == ord("}"))).astype(np.int64)
+    return int(np.cumsum(step).max(initial=0))
+
+
+class _JsonFault(ValueError):
+    pass
+
+
+def parse_json(raw: bytes, limits: Limits) -> Any:
+    """Decode a request body with limits: nesting depth (checked before parsing), integer
+    literal length, no NaN / Infinity, no duplicate keys. Faults are 400 RequestErrors."""
+    depth = json_depth(raw)
+    if depth > limits.max_json_depth:
+        raise RequestError(400, "json_too_deep",
+                           f"the body nests {depth} levels deep; the limit is {limits.max_json_depth}")
+
+    def pairs(items: list[tuple[str, Any]]) -> dict[str, Any]:
+        out: dict[str, Any] = {}
+        for k, v in items:
+            if k in out:
+                raise _JsonFault(f"duplicate key {k!r} in an object")
+            out[k] = v
+        return out
+
+    def integer(text: str) -> int:
+        if len(text.lstrip("-")) > limits.max_int_digits:
+            raise _JsonFault(f"an integer literal of {len(text.lstrip('-'))} digits (at most "
+                             f"{limits.max_int_digits})")
+        return int(text)
+
+    def number(text: str) -> float:
+        x = float(text)
+        if not math.isfinite(x):
+            raise _JsonFault(f"the number {text[:30]} is out of range")
+        return x
+
+    def constant(text: str) -> Any:
+        raise _JsonFault(f"{text} is not JSON")
+
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise RequestError(400, "malformed_json", "the body is not UTF-8") from exc
+    try:
+        return json.loads(text, object_pairs_hook=pairs, parse_int=integer, parse_float=number,
+                          parse_constant=constant)
+    except _JsonFault as exc:
+        code = "duplicate_key" if "duplicate key" in str(exc) else "malformed_json"
+        raise RequestError(400, code, f"the body has {exc}") from exc
+    except json.JSONDecodeError as exc:
+        raise RequestError(400, "malformed_json",
+                           f"not valid JSON at line {exc.lineno}, column {exc.colno}: {exc.msg}") from exc
+    except (RecursionError, ValueError) as exc:
+        raise RequestError(400, "malformed_json", "the body is not valid JSON") from exc
+
+
 def _bad(detail: str, error: str = "invalid_request", status: int = 422) -> RequestError:
     return RequestError(status, error, detail)
 
@@ -83,11 +154,26 @@ def _input_error(exc: InputError, where: str) -> RequestError:
     return RequestError(422, f"invalid_{where}", str(exc))
 
 
-def _check_style_string(value: str | None, jpath: str, style_root: Path | None) -> None:
-    """A house or room ``style`` string must be a sample or lie under the style root."""
-    if value is None or value.startswith(_SAMPLE_PREFIX):
+def _check_sample(name: str, jpath: str) -> None:
+    """A scikit-image sample must be one of the allow-listed photos (never a download)."""
+    from cpscene.style import _sample_names
+
+    names = _sample_names()
+    if not _NAME.match(name) or name not in names:
+        raise _bad(f"{jpath}: unknown sample {name!r}; known: {', '.join(names)}", "invalid_style")
+
+
+def _check_style_string(value: str | None, jpath: str, style_root: Path | None,
+                        limits: Limits) -> None:
+    """A house or room ``style`` string must be an allow-listed sample or an image under the
+    style root."""
+    if value is None:
         return
-    resolve_style_path(value, jpath, style_root)
+    if value.startswith(_SAMPLE_PREFIX):
+        _check_sample(value[len(_SAMPLE_PREFIX):], jpath)
+        return
+    path = resolve_style_path(value, jpath, style_root)
+    _check_image_header(Path(path), limits, jpath)
 
 
 def resolve_style_path(value: Any, jpath: str, style_root: Path | None) -> str:
@@ -125,20 +211,37 @@ def _check_image(data: str, limits: Limits) -> None:
             "image_too_large",
             f"style.image_base64: {len(raw)} bytes exceeds the limit of {limits.max_image_bytes} bytes",
         )
+    _check_image_header(raw, limits, "style.image_base64")
+
+
+def _check_image_header(raw: bytes | Path, limits: Limits, jpath: str) -> str:
+    """The format (allow-listed, from the header) and pixel count of an image; never decoded.
+    Returns the PIL format name."""
+    import warnings
+
     from PIL import Image, UnidentifiedImageError
 
     try:
-        with Image.open(io.BytesIO(raw)) as img:
-            w, h = img.size
-    except (UnidentifiedImageError, OSError, ValueError) as exc:
-        raise _bad(f"style.image_base64: not a decodable image ({exc})", "invalid_style") from exc
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", Image.DecompressionBombWarning)
+            with Image.open(io.BytesIO(raw) if isinstance(raw, bytes) else raw,
+                            formats=IMAGE_FORMATS) as img:
+                w, h = img.size
+                fmt = str(img.format)
+    except (Image.DecompressionBombError, Image.DecompressionBombWarning) as exc:
+        raise RequestError(413, "image_too_large",
+                           f"{jpath}: the image exceeds the limit of {limits.max_image_pixels} pixels") from exc
+    except (UnidentifiedImageError, OSError, ValueError, SyntaxError) as exc:
+        raise _bad(f"{jpath}: not a decodable image of an allowed format "
+                   f"({', '.join(IMAGE_FORMATS)})", "invalid_style") from exc
     if w * h > limits.max_image_pixels:
         raise RequestError(
             413,
             "image_too_large",
-            f"style.image_base64: {w}x{h} = {w * h} pixels exceeds the limit of "
+            f"{jpath}: {w}x{h} = {w * h} pixels exceeds the limit of "
             f"{limits.max_image_pixels} pixels",
         )
+    return fmt
 
 
 def _check_style(style: Any, limits: Limits, style_root: Path | None) -> None:
@@ -150,15 +253,7 @@ def _check_style(style: Any, limits: Limits, style_root: Path | None) -> None:
         )
     kind, value = next(iter(style.items()))
     if kind == "sample":
-        if not isinstance(value, str) or not _NAME.match(value):
-            raise _bad("style.sample: expected a sample name such as 'coffee'", "invalid_style")
-        from cpscene import style as style_mod
-
-        names: list[str] = getattr(style_mod, "_sample_names", lambda: [])()
-        if names and value not in names:
-            raise _bad(
-                f"style.sample: unknown sample {value!r}; known: {', '.join(names)}", "invalid_style"
-            )
+        _check_sample(value, "style.sample")
     elif kind == "image_base64":
         _check_image(value, limits)
     elif kind == "palette":
@@ -179,7 +274,8 @@ def _check_style(style: Any, limits: Limits, style_root: Path | None) -> None:
                 raise _bad(f"style.palette[{i}]: expected [r, g, b] with numbers in 0-255, got {c!r}",
                            "invalid_style")
     else:
-        resolve_style_path(value, "style.path", style_root)
+        path = resolve_style_path(value, "style.path", style_root)
+        _check_image_header(Path(path), limits, "style.path")
 
 
 def _check_formulation(value: Any) -> None:
@@ -200,49 +296,67 @@ def _check_formulation(value: Any) -> None:
         raise _input_error(exc, "formulation") from exc
 
 
-def _number(value: Any, key: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise _bad(f"limits.{key}: expected a finite number, got {value!r}", "invalid_limits")
-    return float(value)
-
-
 def normalise_limits(limits: Any, lim: Limits, default_time_limit_s: float) -> dict[str, Any]:
-    """The ``limits`` object checked against the service limits, with the default time limit."""
-    if limits is None:
-        limits = {}
-    if not isinstance(limits, dict):
-        raise _bad("limits: expected an object", "invalid_limits")
-    unknown = sorted(set(limits) - set(PARAM_KEYS))
-    if unknown:
-        raise _bad(
-            f"limits: unknown key(s) {unknown}; allowed: {', '.join(PARAM_KEYS)}", "invalid_limits"
-        )
-    out = dict(limits)
-    tl = _number(out.get("time_limit_s", default_time_limit_s), "time_limit_s")
-    if not 0 < tl <= lim.max_time_limit_s:
-        raise _bad(
-            f"limits.time_limit_s: {tl:g} is outside (0, {lim.max_time_limit_s:g}] seconds",
-            "invalid_limits",
-        )
-    out["time_limit_s"] = tl
-    if "workers" in out:
-        w = out["workers"]
-        if isinstance(w, bool) or not isinstance(w, int) or not 1 <= w <= lim.max_solver_workers:
-            raise _bad(
-                f"limits.workers: expected an integer in [1, {lim.max_solver_workers}], got {w!r}",
-                "invalid_limits",
-            )
-    if "seed" in out:
-        from cpscene.limits import check_seed
-
-        try:
-            check_seed(out["seed"], "limits.seed")
-        except InputError as exc:
-            raise _bad(str(exc), "invalid_limits") from exc
-    for key in ("rel_gap", "abs_gap", "det_time_limit"):
-        if out.get(key) is not None and _number(out[key], key) < 0:
-            raise _bad(f"limits.{key}: must be non-negative", "invalid_limits")
+    """The ``limits`` object (already checked by the request model) with the default time
+    limit filled in and unset keys dropped."""
+    out = {k: v for k, v in dict(limits or {}).items() if v is not None}
+    out["time_limit_s"] = float(out.get("time_limit_s", default_time_limit_s))
+    if not 0 < out["time_limit_s"] <= lim.max_time_limit_s:
+        raise _bad(f"$.limits.time_limit_s: {out['time_limit_s']:g} is outside (0, "
+                   f"{lim.max_time_limit_s:g}] seconds", "invalid_limits")
     return out
+
+
+_MODEL_ERRORS = {"limits": "invalid_limits", "style": "invalid_style", "house": "invalid_house",
+                 "problem": "invalid_problem", "formulation": "invalid_formulation"}
+_MODELS: dict[Limits, Any] = {}
+
+
+def check_model(body: Any, limits: Limits) -> None:
+    """Structure, types, ranges and unknown keys of a body, by the request model (422)."""
+    from pydantic import ValidationError
+
+    from cpscene.service.models import first_error, request_model
+
+    if not isinstance(body, dict):
+        raise _bad("the body must be a JSON object", "invalid_request", 400)
+    model = _MODELS.get(limits)
+    if model is None:
+        model = _MODELS[limits] = request_model(limits)
+    try:
+        model.model_validate(body)
+    except ValidationError as exc:
+        path, msg = first_error(exc)
+        top = path[2:].split(".")[0].split("[")[0] if path != "$" else ""
+        if msg.startswith("unknown key") and path.count(".") == 1:
+            msg += f"; allowed: {', '.join(TOP_KEYS)}"
+        elif msg.startswith("unknown key") and top == "limits":
+            msg += f"; allowed: {', '.join(PARAM_KEYS)}"
+        raise _bad(f"{path}: {msg}", _MODEL_ERRORS.get(top, "invalid_request")) from exc
+
+
+def _count_rooms(data: Any) -> int:
+    rooms = data.get("rooms") if isinstance(data, dict) else None
+    return len(rooms) if isinstance(rooms, list) else 0
+
+
+def unknown_keys(given: Any, known: Any, jpath: str) -> str | None:
+    """The first key of ``given`` that the round trip ``known`` does not have (None: none)."""
+    if isinstance(given, dict) and isinstance(known, dict):
+        for k, v in given.items():
+            if k not in known:
+                if v is None:
+                    continue
+                return f"{jpath}.{k}"
+            hit = unknown_keys(v, known[k], f"{jpath}.{k}")
+            if hit:
+                return hit
+    elif isinstance(given, list) and isinstance(known, list) and len(given) == len(known):
+        for i, (a, b) in enumerate(zip(given, known, strict=True)):
+            hit = unknown_keys(a, b, f"{jpath}[{i}]")
+            if hit:
+                return hit
+    return None
 
 
 def make_params(limits: dict[str, Any]) -> Any:
@@ -261,15 +375,14 @@ def validate_request(
 ) -> dict[str, Any]:
     """Check a decoded body; return the request to store (``limits`` normalised).
 
-    Raises :class:`RequestError` (4xx) with a message naming the JSON path of the fault.
+    The request model first (structure, ranges, unknown keys), then the room cap (before any
+    geometry), then the house / problem, style, formulation and solver parameters. Raises
+    :class:`RequestError` (4xx) with a message naming the JSON path of the fault.
     """
-    if not isinstance(body, dict):
-        raise _bad("the body must be a JSON object", "invalid_request", 400)
-    unknown = sorted(set(body) - set(TOP_KEYS))
-    if unknown:
-        raise _bad(f"unknown key(s) {unknown}; allowed: {', '.join(TOP_KEYS)}")
-    if ("house" in body) == ("problem" in body):
-        raise _bad("give exactly one of 'house' or 'problem'")
+    check_model(body, limits)
+    n = _count_rooms(body.get("house") if "house" in body else body.get("problem"))
+    if n > limits.max_rooms:
+        raise _bad(f"{n} rooms exceeds the limit of {limits.max_rooms} rooms", "too_many_rooms")
     if "house" in body:
         from cpscene.house import parse_house
 
@@ -277,28 +390,27 @@ def validate_request(
             house = parse_house(body["house"], source="house")
         except InputError as exc:
             raise _input_error(exc, "house") from exc
-        n = len(house.rooms)
-        _check_style_string(house.style, "$.style", style_root)
+        _check_style_string(house.style, "$.house.style", style_root, limits)
         for i, room in enumerate(house.rooms):
-            _check_style_string(room.style, f"$.rooms[{i}].style", style_root)
+            _check_style_string(room.style, f"$.house.rooms[{i}].style", style_root, limits)
     else:
         problem = load_problem(body["problem"])
-        n = len(problem.rooms)
-    if n > limits.max_rooms:
-        raise _bad(f"{n} rooms exceeds the limit of {limits.max_rooms} rooms", "too_many_rooms")
+        hit = unknown_keys(body["problem"], problem.to_json_dict(), "$.problem")
+        if hit:
+            raise _bad(f"{hit}: unknown key", "invalid_problem")
     _check_style(body.get("style"), limits, style_root)
     _check_formulation(body.get("formulation"))
     norm = normalise_limits(body.get("limits"), limits, default_time_limit_s)
     if "problem" in body and norm.get("mode") in ("joint", "lists"):
-        raise _bad(f"limits.mode: {norm['mode']!r} needs a house, not a prepared problem",
+        raise _bad(f"$.limits.mode: {norm['mode']!r} needs a house, not a prepared problem",
                    "invalid_limits")
     try:
         make_params(norm)
     except ImportError:
         pass  # solver not installed in this process; the worker will report it
     except (InputError, TypeError, ValueError) as exc:
-        raise _bad(f"limits: {exc}", "invalid_limits") from exc
-    out = {k: body[k] for k in TOP_KEYS if k in body}
+        raise _bad(f"$.limits: {exc}", "invalid_limits") from exc
+    out = {k: body[k] for k in TOP_KEYS if k in body and body[k] is not None}
     out["limits"] = norm
     return out
 
@@ -347,7 +459,7 @@ def build_inputs(request: dict[str, Any], workdir: str | os.PathLike[str],
             raw = base64.b64decode(value, validate=True)
             from PIL import Image
 
-            with Image.open(io.BytesIO(raw)) as img:
+            with Image.open(io.BytesIO(raw), formats=IMAGE_FORMATS) as img:
                 fmt = (img.format or "png").lower()
             suffix = {"jpeg": ".jpg"}.get(fmt, "." + fmt)
             path = Path(workdir) / f"style{suffix}"

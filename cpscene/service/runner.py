@@ -12,6 +12,7 @@ import dataclasses
 import importlib
 import math
 import os
+import re
 import tempfile
 import threading
 from collections.abc import Callable
@@ -102,6 +103,17 @@ def run_request(
     return out
 
 
+_ADDRESS = re.compile(r" (?:object )?at 0x[0-9a-fA-F]+")
+_TEMP = re.compile(r"[^\s'\"]*cpscene-job-[^\s'\"]*")
+
+
+def public_error(exc: BaseException) -> str:
+    """The message of a refused solve, fit for a client: no temporary paths (an uploaded image
+    is named ``the uploaded image``) and no object addresses."""
+    text = f"{type(exc).__name__}: {exc}"
+    return _ADDRESS.sub("", _TEMP.sub("<uploaded image>", text))
+
+
 def outcome(result: dict[str, Any]) -> tuple[str, str | None]:
     """Job status and error of a finished solve: ``succeeded`` when the result holds an answer
     (a scene, or the lists of a lists-only solve); else ``failed`` with the reason (the result
@@ -115,4 +127,4 @@ def outcome(result: dict[str, Any]) -> tuple[str, str | None]:
     return "failed", f"no answer found (solver status {status!r}), e.g. the time limit was too short"
 
 
-__all__ = ["SOLVE_FUNC_ENV", "incumbent_to_json", "outcome", "run_request", "to_jsonable"]
+__all__ = ["SOLVE_FUNC_ENV", "incumbent_to_json", "outcome", "public_error", "run_request", "to_jsonable"]

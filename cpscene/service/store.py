@@ -60,13 +60,48 @@ CREATE TABLE IF NOT EXISTS incumbents (
     data_json TEXT NOT NULL,
     PRIMARY KEY (job_id, seq)
 );
-CREATE TABLE IF NOT EXISTS idempotency (
-    key TEXT PRIMARY KEY,
+CREATE TABLE IF NOT EXISTS idempotency_keys (
+    client TEXT NOT NULL,
+    key TEXT NOT NULL,
     request_hash TEXT NOT NULL,
     job_id TEXT NOT NULL,
-    created_at REAL NOT NULL
+    created_at REAL NOT NULL,
+    PRIMARY KEY (client, key)
+);
+CREATE TABLE IF NOT EXISTS servers (
+    id TEXT PRIMARY KEY,
+    heartbeat REAL NOT NULL
 );
 """
+
+#: columns added after the first release (``ALTER TABLE`` on an older store).
+_MIGRATIONS = (
+    ("client", "TEXT NOT NULL DEFAULT ''"),
+    ("owner", "TEXT"),
+    ("lease_until", "REAL"),
+    ("attempt_log", "TEXT"),
+)
+_POST_MIGRATION = """
+CREATE INDEX IF NOT EXISTS jobs_client ON jobs(client, created_at);
+CREATE INDEX IF NOT EXISTS jobs_finished ON jobs(finished_at);
+"""
+
+#: a storage fault (a lock held too long, a read-only or vanished file, a full disk).
+STORAGE_ERRORS: tuple[type[Exception], ...] = (sqlite3.Error, OSError)
+
+
+def storage_reason(exc: BaseException) -> str:
+    """What went wrong with the job store, in words (no paths)."""
+    text = str(exc).lower()
+    if "locked" in text or "busy" in text:
+        return "the job store is locked by another process"
+    if "readonly" in text or "read-only" in text or "permission" in text:
+        return "the job store is not writable"
+    if "no such table" in text or "unable to open" in text or "not a database" in text:
+        return "the job store file is missing or damaged"
+    if "disk" in text or "full" in text:
+        return "the disk of the job store is full or failing"
+    return f"job store error ({type(exc).__name__})"
 
 
 def iso(ts: float | None) -> str | None:
@@ -78,18 +113,29 @@ def iso(ts: float | None) -> str | None:
 class JobStore:
     """All access to the SQLite file; safe to use from several threads and processes."""
 
-    def __init__(self, path: str | Path) -> None:
+    def __init__(self, path: str | Path, busy_timeout_s: float = 30.0, *, create: bool = True) -> None:
         self.path = Path(path)
+        self.busy_timeout_s = busy_timeout_s
+        self._must_exist = not create
         with self._conn() as c:
             c.execute("PRAGMA journal_mode=WAL")
             c.executescript(SCHEMA)
+            have = {r[1] for r in c.execute("PRAGMA table_info(jobs)").fetchall()}
+            for name, decl in _MIGRATIONS:
+                if name not in have:
+                    c.execute(f"ALTER TABLE jobs ADD COLUMN {name} {decl}")
+            c.executescript(_POST_MIGRATION)
+        self._must_exist = True
 
     @contextmanager
     def _conn(self) -> Iterator[sqlite3.Connection]:
-        conn = sqlite3.connect(str(self.path), timeout=30.0, isolation_level=None)
+        if self._must_exist and not self.path.exists():
+            # never create an empty store behind the server's back (a deleted file is a fault)
+            raise sqlite3.OperationalError("unable to open database file: the file is gone")
+        conn = sqlite3.connect(str(self.path), timeout=self.busy_timeout_s, isolation_level=None)
         try:
             conn.row_factory = sqlite3.Row
-            conn.execute("PRAGMA busy_timeout=30000")
+            conn.execute(f"PRAGMA busy_timeout={int(self.busy_timeout_s * 1000)}")
             conn.execute("PRAGMA synchronous=FULL")
             yield conn
         finally:
@@ -107,24 +153,47 @@ class JobStore:
             c.execute("COMMIT")
 
     # ------------------------------------------------------------------ create
+    def used_bytes(self) -> int:
+        """Bytes the store's pages hold (free pages of deleted jobs excluded)."""
+        with self._conn() as c:
+            size = c.execute("PRAGMA page_size").fetchone()[0]
+            pages = c.execute("PRAGMA page_count").fetchone()[0]
+            free = c.execute("PRAGMA freelist_count").fetchone()[0]
+        return int(size) * (int(pages) - int(free))
+
     def create_job(
         self,
         request: dict[str, Any],
         req_hash: str,
         idempotency_key: str | None,
         max_queue: int,
+        *,
+        client: str = "",
+        idempotency_ttl_s: float = 24 * 3600.0,
+        max_store_bytes: int | None = None,
     ) -> tuple[dict[str, Any], bool]:
-        """Insert a queued job; returns (job row, replayed).
+        """Insert a queued job owned by ``client``; returns (job row, replayed).
 
-        Same key and same hash: the original job, ``replayed=True``. Same key, other hash:
-        422. More than ``max_queue`` queued jobs: 429.
+        Same client, same key (younger than ``idempotency_ttl_s``) and same hash: the original
+        job, ``replayed=True``; same key, other hash: 422. More than ``max_queue`` queued jobs:
+        429. A store above ``max_store_bytes``: 507.
         """
         now = time.time()
+        text = canonical_json(request)
+        if max_store_bytes is not None and self.used_bytes() + len(text) > max_store_bytes:
+            raise RequestError(
+                507, "storage_full",
+                f"the job store holds {self.used_bytes()} bytes; this request needs {len(text)} more "
+                f"and the quota is {max_store_bytes} bytes; delete finished jobs or retry later")
         with self._tx() as c:
             if idempotency_key is not None:
                 row = c.execute(
-                    "SELECT request_hash, job_id FROM idempotency WHERE key=?", (idempotency_key,)
-                ).fetchone()
+                    "SELECT request_hash, job_id, created_at FROM idempotency_keys "
+                    "WHERE client=? AND key=?", (client, idempotency_key)).fetchone()
+                if row is not None and row["created_at"] < now - idempotency_ttl_s:
+                    c.execute("DELETE FROM idempotency_keys WHERE client=? AND key=?",
+                              (client, idempotency_key))
+                    row = None
                 if row is not None:
                     if row["request_hash"] != req_hash:
                         raise RequestError(
@@ -136,7 +205,8 @@ class JobStore:
                     job = c.execute("SELECT * FROM jobs WHERE id=?", (row["job_id"],)).fetchone()
                     if job is not None:
                         return dict(job), True
-                    c.execute("DELETE FROM idempotency WHERE key=?", (idempotency_key,))
+                    c.execute("DELETE FROM idempotency_keys WHERE client=? AND key=?",
+                              (client, idempotency_key))
             queued = c.execute("SELECT COUNT(*) FROM jobs WHERE status='queued'").fetchone()[0]
             if queued >= max_queue:
                 raise RequestError(
@@ -145,33 +215,40 @@ class JobStore:
             job_id = uuid.uuid4().hex
             c.execute(
                 "INSERT INTO jobs (id, status, created_at, request_hash, idempotency_key, "
-                "request_json, time_limit_s) VALUES (?, 'queued', ?, ?, ?, ?, ?)",
-                (job_id, now, req_hash, idempotency_key, canonical_json(request),
-                 float(request["limits"]["time_limit_s"])),
+                "request_json, time_limit_s, client) VALUES (?, 'queued', ?, ?, ?, ?, ?, ?)",
+                (job_id, now, req_hash, idempotency_key, text,
+                 float(request["limits"]["time_limit_s"]), client),
             )
             if idempotency_key is not None:
                 c.execute(
-                    "INSERT INTO idempotency (key, request_hash, job_id, created_at) VALUES (?, ?, ?, ?)",
-                    (idempotency_key, req_hash, job_id, now),
+                    "INSERT INTO idempotency_keys (client, key, request_hash, job_id, created_at) "
+                    "VALUES (?, ?, ?, ?, ?)",
+                    (client, idempotency_key, req_hash, job_id, now),
                 )
             job = c.execute("SELECT * FROM jobs WHERE id=?", (job_id,)).fetchone()
         return dict(job), False
 
     # ------------------------------------------------------------------ read
-    def get(self, job_id: str) -> dict[str, Any] | None:
+    def get(self, job_id: str, client: str | None = None) -> dict[str, Any] | None:
+        """The job row; None when missing or (with ``client``) owned by another client."""
         with self._conn() as c:
             row = c.execute("SELECT * FROM jobs WHERE id=?", (job_id,)).fetchone()
-        return dict(row) if row is not None else None
+        if row is None or (client is not None and row["client"] != client):
+            return None
+        return dict(row)
 
     def request(self, job_id: str) -> dict[str, Any] | None:
         job = self.get(job_id)
         return json.loads(job["request_json"]) if job else None
 
-    def list_jobs(self, limit: int, offset: int) -> tuple[list[dict[str, Any]], int]:
+    def list_jobs(self, limit: int, offset: int,
+                  client: str | None = None) -> tuple[list[dict[str, Any]], int]:
+        where, args = ("WHERE client=?", (client,)) if client is not None else ("", ())
         with self._conn() as c:
-            total = c.execute("SELECT COUNT(*) FROM jobs").fetchone()[0]
+            total = c.execute(f"SELECT COUNT(*) FROM jobs {where}", args).fetchone()[0]
             rows = c.execute(
-                "SELECT * FROM jobs ORDER BY created_at DESC, id LIMIT ? OFFSET ?", (limit, offset)
+                f"SELECT * FROM jobs {where} ORDER BY created_at DESC, id LIMIT ? OFFSET ?",
+                (*args, limit, offset)
             ).fetchall()
         return [dict(r) for r in rows], int(total)
 
@@ -213,17 +290,46 @@ class JobStore:
             rows = c.execute("SELECT * FROM jobs WHERE status='running'").fetchall()
         return [dict(r) for r in rows]
 
+    def probe(self, timeout_s: float = 1.0) -> None:
+        """A real write with a short lock wait; raises a storage error when the store is not
+        writable (``/v1/health``)."""
+        if not self.path.exists():
+            raise sqlite3.OperationalError("unable to open database file: the file is gone")
+        conn = sqlite3.connect(str(self.path), timeout=timeout_s, isolation_level=None)
+        try:
+            conn.execute(f"PRAGMA busy_timeout={int(timeout_s * 1000)}")
+            conn.execute("BEGIN IMMEDIATE")
+            conn.execute("INSERT OR REPLACE INTO servers (id, heartbeat) VALUES ('probe', ?)",
+                         (time.time(),))
+            conn.execute("COMMIT")
+        finally:
+            conn.close()
+
+    # ------------------------------------------------------------------ leases
+    def heartbeat(self, owner: str, lease_s: float) -> int:
+        """Renew the lease of every job ``owner`` runs (and the owner's row); returns how many
+        jobs it still owns. This write is also the dispatcher's probe of the store."""
+        now = time.time()
+        with self._tx() as c:
+            c.execute("INSERT OR REPLACE INTO servers (id, heartbeat) VALUES (?, ?)", (owner, now))
+            n = c.execute("UPDATE jobs SET lease_until=? WHERE owner=? AND status='running'",
+                          (now + lease_s, owner)).rowcount
+        return int(n)
+
     # ------------------------------------------------------------------ transitions
-    def start(self, job_id: str, worker: str) -> int | None:
-        """queued -> running; returns the new attempt number, None if not queued any more."""
+    def start(self, job_id: str, worker: str, owner: str = "", lease_s: float = 30.0) -> int | None:
+        """queued -> running, leased to ``owner``; returns the new attempt number, None if not
+        queued any more (another server took it)."""
+        now = time.time()
         with self._tx() as c:
             row = c.execute("SELECT status, attempts FROM jobs WHERE id=?", (job_id,)).fetchone()
             if row is None or row["status"] != "queued":
                 return None
             attempt = int(row["attempts"]) + 1
             c.execute(
-                "UPDATE jobs SET status='running', attempts=?, started_at=?, worker=? WHERE id=?",
-                (attempt, time.time(), worker, job_id),
+                "UPDATE jobs SET status='running', attempts=?, started_at=?, worker=?, owner=?, "
+                "lease_until=? WHERE id=?",
+                (attempt, now, worker, owner, now + lease_s, job_id),
             )
         return attempt
 
@@ -290,7 +396,8 @@ class JobStore:
             if result is not None and "problem" in result:
                 result = dict(result)
                 prepared = result.pop("problem")
-            sets = "status=?, finished_at=?, error=?, result_json=?, problem_json=?"
+            err = "COALESCE(?, error)" if status == "cancelled" else "?"
+            sets = f"status=?, finished_at=?, error={err}, result_json=?, problem_json=?, owner=NULL"
             args: list[Any] = [status, time.time(), error,
                                canonical_json(result) if result is not None else None,
                                canonical_json(prepared) if prepared is not None else None]
@@ -309,20 +416,23 @@ class JobStore:
             c.execute(f"UPDATE jobs SET {sets} WHERE id=?", (*args, job_id))
         return True
 
-    def cancel(self, job_id: str) -> dict[str, Any] | None:
-        """Best-effort cancel: a queued job ends at once, a running one gets the flag."""
+    def cancel(self, job_id: str, client: str | None = None,
+               reason: str | None = None) -> dict[str, Any] | None:
+        """Best-effort cancel: a queued job ends at once, a running one gets the flag.
+        ``reason`` (e.g. a server shutdown) is kept as the job's ``error``."""
         with self._tx() as c:
-            row = c.execute("SELECT status FROM jobs WHERE id=?", (job_id,)).fetchone()
-            if row is None:
+            row = c.execute("SELECT status, client FROM jobs WHERE id=?", (job_id,)).fetchone()
+            if row is None or (client is not None and row["client"] != client):
                 return None
             if row["status"] == "queued":
                 c.execute(
                     "UPDATE jobs SET status='cancelled', cancel_requested=1, finished_at=?, "
-                    "error=NULL WHERE id=?",
-                    (time.time(), job_id),
+                    "error=? WHERE id=?",
+                    (time.time(), reason, job_id),
                 )
             elif row["status"] == "running":
-                c.execute("UPDATE jobs SET cancel_requested=1 WHERE id=?", (job_id,))
+                c.execute("UPDATE jobs SET cancel_requested=1, error=COALESCE(?, error) WHERE id=?",
+                          (reason, job_id))
         return self.get(job_id)
 
     def cancel_requested(self, job_id: str) -> bool:
@@ -331,39 +441,88 @@ class JobStore:
             row = c.execute("SELECT cancel_requested FROM jobs WHERE id=?", (job_id,)).fetchone()
         return row is None or bool(row[0])
 
-    def delete(self, job_id: str) -> bool:
+    def delete(self, job_id: str, client: str | None = None) -> bool:
         with self._tx() as c:
-            n = c.execute("DELETE FROM jobs WHERE id=?", (job_id,)).rowcount
+            row = c.execute("SELECT client FROM jobs WHERE id=?", (job_id,)).fetchone()
+            if row is None or (client is not None and row["client"] != client):
+                return False
+            c.execute("DELETE FROM jobs WHERE id=?", (job_id,))
             c.execute("DELETE FROM incumbents WHERE job_id=?", (job_id,))
-            c.execute("DELETE FROM idempotency WHERE job_id=?", (job_id,))
-        return n > 0
+            c.execute("DELETE FROM idempotency_keys WHERE job_id=?", (job_id,))
+        return True
 
-    def recover(self, max_attempts: int) -> list[tuple[str, str]]:
-        """After a restart: every job still marked running is re-queued (its incumbents kept),
-        or failed when it has used ``max_attempts`` attempts or was being cancelled."""
+    @staticmethod
+    def _log(row: Any, attempt: int, reason: str) -> str:
+        log = json.loads(row["attempt_log"] or "[]")
+        log.append({"attempt": attempt, "reason": reason, "at": iso(time.time())})
+        return canonical_json(log)
+
+    def _requeue_or_fail(self, c: sqlite3.Connection, row: Any, reason: str, max_attempts: int,
+                         *, resumed: bool) -> str:
+        """One interrupted attempt: back to the queue while attempts remain, else failed."""
+        now = time.time()
+        log = self._log(row, int(row["attempts"]), reason)
+        if row["cancel_requested"]:
+            c.execute("UPDATE jobs SET status='cancelled', finished_at=?, attempt_log=?, owner=NULL "
+                      "WHERE id=?", (now, log, row["id"]))
+            return "cancelled"
+        if int(row["attempts"]) >= max_attempts:
+            c.execute(
+                "UPDATE jobs SET status='failed', finished_at=?, error=?, attempt_log=?, owner=NULL "
+                "WHERE id=?",
+                (now, f"{reason}; {row['attempts']} attempt(s) used (--max-attempts); the best "
+                      "incumbent is kept", log, row["id"]))
+            return "failed"
+        c.execute(
+            "UPDATE jobs SET status='queued', resumed=resumed+?, worker=NULL, owner=NULL, "
+            "lease_until=NULL, attempt_log=? WHERE id=?", (int(resumed), log, row["id"]))
+        return "queued"
+
+    def retry(self, job_id: str, attempt: int, reason: str, max_attempts: int) -> str | None:
+        """A worker of ``attempt`` died without a result: re-queue or fail (fenced)."""
+        with self._tx() as c:
+            row = c.execute("SELECT * FROM jobs WHERE id=?", (job_id,)).fetchone()
+            if row is None or row["status"] != "running" or int(row["attempts"]) != attempt:
+                return None
+            return self._requeue_or_fail(c, row, reason, max_attempts, resumed=False)
+
+    def recover(self, max_attempts: int, alive: Any = None) -> list[tuple[str, str]]:
+        """Take over running jobs whose owner is gone: their lease expired, they have no lease
+        (an older store), or ``alive(owner)`` says the owner process is dead. Each is
+        re-queued (its incumbents kept), or failed when it has used ``max_attempts`` attempts,
+        or cancelled when it was being cancelled. Jobs of live owners are left alone."""
         changed: list[tuple[str, str]] = []
         now = time.time()
         with self._tx() as c:
-            for row in c.execute("SELECT id, attempts, cancel_requested FROM jobs WHERE status='running'").fetchall():
-                if row["cancel_requested"]:
-                    c.execute(
-                        "UPDATE jobs SET status='cancelled', finished_at=? WHERE id=?", (now, row["id"])
-                    )
-                    changed.append((row["id"], "cancelled"))
-                elif int(row["attempts"]) >= max_attempts:
-                    c.execute(
-                        "UPDATE jobs SET status='failed', finished_at=?, error=? WHERE id=?",
-                        (now, f"the server stopped while the job was running, {row['attempts']} "
-                              "attempt(s) used; the best incumbent is kept", row["id"]),
-                    )
-                    changed.append((row["id"], "failed"))
-                else:
-                    c.execute(
-                        "UPDATE jobs SET status='queued', resumed=resumed+1, worker=NULL WHERE id=?",
-                        (row["id"],),
-                    )
-                    changed.append((row["id"], "queued"))
+            for row in c.execute("SELECT * FROM jobs WHERE status='running'").fetchall():
+                lease = row["lease_until"]
+                owner = row["owner"]
+                expired = lease is None or lease < now
+                if not expired and alive is not None and owner and alive(owner) is False:
+                    expired = True
+                if not expired:
+                    continue
+                reason = ("the server running the job stopped" if owner else
+                          "the job was running when the server stopped")
+                status = self._requeue_or_fail(c, row, reason, max_attempts, resumed=True)
+                changed.append((row["id"], status))
         return changed
 
+    def purge(self, retention_s: float, idempotency_ttl_s: float) -> int:
+        """Delete finished jobs older than ``retention_s`` (with their incumbents and keys) and
+        expired idempotency keys; returns the number of jobs deleted."""
+        now = time.time()
+        with self._tx() as c:
+            ids = [r[0] for r in c.execute(
+                "SELECT id FROM jobs WHERE finished_at IS NOT NULL AND finished_at < ?",
+                (now - retention_s,)).fetchall()]
+            for jid in ids:
+                c.execute("DELETE FROM jobs WHERE id=?", (jid,))
+                c.execute("DELETE FROM incumbents WHERE job_id=?", (jid,))
+                c.execute("DELETE FROM idempotency_keys WHERE job_id=?", (jid,))
+            c.execute("DELETE FROM idempotency_keys WHERE created_at < ?", (now - idempotency_ttl_s,))
+            c.execute("DELETE FROM servers WHERE heartbeat < ?", (now - 7 * 24 * 3600,))
+        return len(ids)
 
-__all__ = ["STATUSES", "TERMINAL", "JobStore", "iso"]
+
+__all__ = ["STATUSES", "STORAGE_ERRORS", "TERMINAL", "JobStore", "iso", "storage_reason"]

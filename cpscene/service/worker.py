@@ -14,15 +14,25 @@ import os
 import signal
 import sys
 import threading
+import time
 import traceback
+import uuid
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any, TypeVar
 
 from cpscene.errors import CpsceneError
 from cpscene.log import logger
-from cpscene.service.runner import outcome, run_request
-from cpscene.service.store import JobStore
+from cpscene.service.runner import outcome, public_error, run_request
+from cpscene.service.store import STORAGE_ERRORS, JobStore, storage_reason
 
 EXIT_PARENT_GONE = 70
+#: the job store could not be read or written (the dispatcher retries the job).
+EXIT_STORE = 71
+#: an internal error: the job is failed with an id, the traceback (with the id) is on stderr,
+#: which the dispatcher copies into the server log.
+EXIT_INTERNAL = 72
+T = TypeVar("T")
 
 
 def _die_with_parent(parent: int) -> None:
@@ -46,11 +56,32 @@ def _die_with_parent(parent: int) -> None:
     threading.Thread(target=watch, name="parent-watch", daemon=True).start()
 
 
+def retrying(fn: Callable[..., T], *args: Any, patience_s: float | None = None) -> T:
+    """``fn(*args)``, retried with backoff (0.1 s doubling to 2 s) while the job store fails
+    (a lock, a read-only or vanished file); gives up after ``patience_s`` (None: never; the
+    dispatcher kills a worker that overstays)."""
+    delay = 0.1
+    t0 = time.monotonic()
+    while True:
+        try:
+            return fn(*args)
+        except STORAGE_ERRORS as exc:
+            if patience_s is not None and time.monotonic() - t0 > patience_s:
+                raise
+            logger.warning("job store write failed (%s); retrying in %.1f s", storage_reason(exc), delay)
+            time.sleep(delay)
+            delay = min(2.0, delay * 2)
+
+
 def run(job_id: str, db: Path, attempt: int, style_root: Path | None, parent: int | None) -> int:
     if parent is not None:
         _die_with_parent(parent)
-    store = JobStore(db)
-    request = store.request(job_id)
+    try:
+        store = retrying(lambda: JobStore(db, create=False), patience_s=30.0)
+        request = retrying(store.request, job_id, patience_s=30.0)
+    except STORAGE_ERRORS as exc:
+        sys.stderr.write(f"cannot read the job from the store: {storage_reason(exc)}\n")
+        return EXIT_STORE
     if request is None:
         return 0  # deleted meanwhile
     stop = threading.Event()
@@ -64,37 +95,45 @@ def run(job_id: str, db: Path, attempt: int, style_root: Path | None, parent: in
 
     def poll_cancel() -> None:
         while not stop.is_set():
-            if store.cancel_requested(job_id):
-                stop.set()
-                return
+            try:
+                if store.cancel_requested(job_id):
+                    stop.set()
+                    return
+            except STORAGE_ERRORS:
+                pass  # the store is down for now; the solve goes on
             stop.wait(0.2)
 
-    done = threading.Event()
     poller = threading.Thread(target=poll_cancel, name="cancel-poll", daemon=True)
     poller.start()
 
     def on_incumbent(inc: dict) -> None:  # type: ignore[type-arg]
-        store.add_incumbent(job_id, attempt, inc)
+        try:
+            retrying(store.add_incumbent, job_id, attempt, inc, patience_s=10.0)
+        except STORAGE_ERRORS as exc:
+            logger.error("an incumbent of job %s is lost: %s", job_id, storage_reason(exc))
+
+    def finish(status: str, result: dict | None = None, error: str | None = None) -> None:  # type: ignore[type-arg]
+        retrying(store.finish, job_id, attempt, status, result, error)
 
     try:
         result = run_request(request, on_incumbent, stop, style_root)
     except CpsceneError as exc:
-        store.finish(job_id, attempt, "failed", error=f"{type(exc).__name__}: {exc}")
+        finish("failed", error=public_error(exc))
         return 0
     except Exception as exc:  # noqa: BLE001 - reported in the job, never lost
+        eid = uuid.uuid4().hex[:12]
+        sys.stderr.write(f"internal error {eid} in job {job_id}:\n")
         traceback.print_exc()
-        store.finish(job_id, attempt, "failed", error=f"internal error: {type(exc).__name__}: {exc}")
-        return 0
-    finally:
-        done.set()
-    if store.cancel_requested(job_id):
-        store.finish(job_id, attempt, "cancelled", result=result)
+        finish("failed", error=f"internal error ({type(exc).__name__}; server log id {eid})")
+        return EXIT_INTERNAL
+    cancelled = retrying(store.cancel_requested, job_id)
+    if cancelled:
+        finish("cancelled", result)
     elif terminated.is_set():
-        store.finish(job_id, attempt, "failed", result=result,
-                     error="stopped by the server after exceeding time limit + grace")
+        finish("failed", result, "stopped by the server after exceeding time limit + grace")
     else:
         status, error = outcome(result)
-        store.finish(job_id, attempt, status, result=result, error=error)
+        finish(status, result, error)
     stop.set()
     return 0
 
