@@ -2,7 +2,8 @@
 
 Behaviour by the problem's name: ``crash`` aborts the process after one incumbent;
 ``hang`` emits one incumbent and then ignores stop requests, time limits and SIGTERM;
-anything else emits an improving incumbent every 0.2 s until the time limit or the stop event.
+``refuse-style`` raises an InputError naming the style argument (an uploaded image's
+temporary path); ``internal`` raises a TypeError showing an object address; anything else emits an improving incumbent every 0.2 s until the time limit or the stop event.
 """
 
 from __future__ import annotations
@@ -25,6 +26,12 @@ def solve(subject: Any, style: Any = None, formulation: Any = None, params: Any 
             on_incumbent({"g_exact": 1.0 / k, "certified_lower_bound": 0.0, "gap_abs": 1.0 / k,
                           "gap_rel": 1.0, "elapsed_s": time.monotonic() - t0, "scene": {"rooms": []}})
 
+    if name == "refuse-style":
+        from cpscene.errors import InputError
+
+        raise InputError("cannot decode image", str(style))
+    if name == "internal":
+        raise TypeError(f"bad operand {object()!r}")
     emit(1)
     if name == "crash":
         os.abort()

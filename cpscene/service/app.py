@@ -346,14 +346,14 @@ def create_app(config: ServiceConfig | None = None, *, start_dispatcher: bool = 
                                "expired, or not yours)")
         return job
 
-    @app.get(PREFIX + "/{job_id}", response_model=JobView, responses=_errors(401, 404, 500, 503),
+    @app.get(PREFIX + "/{job_id}", response_model=JobView, responses=_errors(401, 404, 422, 500, 503),
              summary="Status, progress and result")
     async def get_job(job_id: str, client: str = Depends(auth)) -> Response:
         job = await job_or_404(job_id, client)
         return JSONResponse(await run_in_threadpool(job_view, store, job))
 
     @app.post(PREFIX + "/{job_id}/cancel", status_code=202, response_model=JobView,
-              responses=_errors(401, 404, 500, 503),
+              responses=_errors(401, 404, 422, 500, 503),
               summary="Best-effort cancel; the job ends cancelled and keeps its best incumbent")
     async def cancel(job_id: str, client: str = Depends(auth)) -> Response:
         job = await run_in_threadpool(store.cancel, job_id, owner(client))
@@ -363,7 +363,7 @@ def create_app(config: ServiceConfig | None = None, *, start_dispatcher: bool = 
         return JSONResponse(await run_in_threadpool(job_view, store, job), status_code=202)
 
     @app.delete(PREFIX + "/{job_id}", status_code=204, response_class=Response,
-                responses=_errors(401, 404, 500, 503),
+                responses=_errors(401, 404, 422, 500, 503),
                 summary="Discard a job and its data (a running solve is stopped)")
     async def delete(job_id: str, client: str = Depends(auth)) -> Response:
         ok = await run_in_threadpool(store.delete, job_id, owner(client))
@@ -428,12 +428,13 @@ def create_app(config: ServiceConfig | None = None, *, start_dispatcher: bool = 
                                  headers={"Cache-Control": "no-cache", "X-Accel-Buffering": "no"})
 
     def add_export(name: str, fname: str, media: str) -> None:
-        schema: dict[str, Any] = {"type": "object"} if media == "application/json" else _BINARY
+        schema: dict[str, Any] = {"type": "object", "description": "the scene document of "
+                                  "cpscene/export/scene.schema.json"} if media == "application/json" else _BINARY
 
         @app.get(f"{PREFIX}/{{job_id}}/{name}", response_class=Response, name=fname,
                  responses={200: {"description": f"{name} of the job's result",
                                   "content": {media: {"schema": schema}}},
-                            **_errors(401, 404, 409, 500, 503)},
+                            **_errors(401, 404, 409, 422, 500, 503)},
                  summary=f"{name} of the result (cpscene.export.{fname})")
         async def export(job_id: str, client: str = Depends(auth)) -> Response:
             job = await job_or_404(job_id, client)
