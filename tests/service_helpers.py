@@ -25,8 +25,11 @@ def free_port() -> int:
 
 
 class Server:
-    def __init__(self, db: Path, *args: str, fake: bool = False, port: int | None = None) -> None:
+    def __init__(self, db: Path, *args: str, fake: bool = False, port: int | None = None,
+                 headers: dict[str, str] | None = None) -> None:
         self.db = db
+        #: sent with every request of the helpers (e.g. a bearer token)
+        self.headers = dict(headers or {})
         self.args = list(args)
         self.fake = fake
         self.port = port or free_port()
@@ -47,7 +50,7 @@ class Server:
             if self.proc.poll() is not None:
                 raise RuntimeError(f"server exited with {self.proc.returncode}")
             try:
-                if httpx.get(self.base + "/v1/health", timeout=1).status_code == 200:
+                if httpx.get(self.base + "/v1/health", timeout=1).status_code in (200, 503):
                     return self
             except httpx.HTTPError:
                 pass
@@ -71,14 +74,14 @@ class Server:
 
     # ------------------------------------------------------------ client helpers
     def post(self, body: Any, key: str | None = None, raw: bytes | None = None) -> httpx.Response:
-        headers = {"Content-Type": "application/json"}
+        headers = {**self.headers, "Content-Type": "application/json"}
         if key is not None:
             headers["Idempotency-Key"] = key
         content = raw if raw is not None else json.dumps(body).encode()
         return httpx.post(self.base + "/v1/solves", content=content, headers=headers, timeout=30)
 
     def get(self, job_id: str) -> dict[str, Any]:
-        r = httpx.get(f"{self.base}/v1/solves/{job_id}", timeout=10)
+        r = httpx.get(f"{self.base}/v1/solves/{job_id}", headers=self.headers, timeout=10)
         r.raise_for_status()
         return r.json()  # type: ignore[no-any-return]
 
@@ -94,7 +97,7 @@ class Server:
 
     def events(self, job_id: str, last_id: int | None = None, timeout: float = 30.0) -> list[dict[str, Any]]:
         """Read the SSE stream to its end: [{"id", "event", "data"}]."""
-        headers = {"Last-Event-ID": str(last_id)} if last_id is not None else {}
+        headers = {**self.headers, **({"Last-Event-ID": str(last_id)} if last_id is not None else {})}
         out: list[dict[str, Any]] = []
         cur: dict[str, Any] = {}
         with httpx.stream("GET", f"{self.base}/v1/solves/{job_id}/events", headers=headers,

@@ -354,3 +354,107 @@ def test_sigterm_drains(tmp_path: Path) -> None:
     assert rows[running]["incumbents"] >= 1
     for q in queued:  # nothing was started after the signal
         assert rows[q]["status"] == "queued" and rows[q]["attempts"] == 0
+
+
+# ------------------------------------------------------------------ 6. access
+TOKEN_A = "alice-token-0123456789"
+TOKEN_B = "bob-token-0123456789ab"
+
+
+@pytest.fixture(scope="module")
+def authed(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
+    d = tmp_path_factory.mktemp("authed")
+    (d / "tokens").write_text(f"# two clients\n{TOKEN_A}\n\n{TOKEN_B}\n", encoding="utf-8")
+    s = Server(d / "jobs.sqlite", "--token-file", str(d / "tokens"), "--retention", "2s",
+               "--idempotency-ttl", "3s", "--max-store-mb", "1.5", fake=True,
+               headers={"Authorization": f"Bearer {TOKEN_A}"}).start()
+    yield s
+    s.stop()
+
+
+def _as(token: str | None) -> dict[str, str]:
+    return {"Authorization": f"Bearer {token}"} if token else {}
+
+
+def test_tokens_and_ownership(authed: Server) -> None:
+    base = authed.base
+    body = {"problem": problem(20), "limits": {"time_limit_s": 30}}
+    for token in (None, "wrong-token-0123456789"):
+        r = httpx.post(base + "/v1/solves", json=body, headers=_as(token))
+        assert r.status_code == 401 and r.json()["error"] == "unauthorized"
+        assert r.headers["www-authenticate"] == "Bearer"
+        assert httpx.get(base + "/v1/solves", headers=_as(token)).status_code == 401
+    jid = httpx.post(base + "/v1/solves", json=body, headers=_as(TOKEN_A)).json()["id"]
+    # bob sees nothing of alice's job
+    assert jid not in {j["id"] for j in httpx.get(base + "/v1/solves", headers=_as(TOKEN_B)).json()["items"]}
+    for method, path in (("GET", ""), ("GET", "/events"), ("POST", "/cancel"), ("DELETE", ""),
+                         ("GET", "/plan.svg")):
+        r = httpx.request(method, f"{base}/v1/solves/{jid}{path}", headers=_as(TOKEN_B))
+        assert r.status_code == 404 and r.json()["error"] == "not_found", (method, path)
+    assert jid in {j["id"] for j in httpx.get(base + "/v1/solves", headers=_as(TOKEN_A)).json()["items"]}
+    assert httpx.post(f"{base}/v1/solves/{jid}/cancel", headers=_as(TOKEN_A)).status_code == 202
+    assert authed.wait(jid)["status"] == "cancelled"
+    # idempotency keys are per token: the same key of two clients makes two jobs
+    quick = {"problem": problem(21), "limits": {"time_limit_s": 0.2}}
+    a = httpx.post(base + "/v1/solves", json=quick, headers={**_as(TOKEN_A), "Idempotency-Key": "k1"})
+    b = httpx.post(base + "/v1/solves", json=quick, headers={**_as(TOKEN_B), "Idempotency-Key": "k1"})
+    a2 = httpx.post(base + "/v1/solves", json=quick, headers={**_as(TOKEN_A), "Idempotency-Key": "k1"})
+    assert a.status_code == b.status_code == a2.status_code == 202
+    assert a.json()["id"] != b.json()["id"] and a2.json()["id"] == a.json()["id"]
+    authed.wait(a.json()["id"])
+    time.sleep(3.2)  # the key expires (3 s): a new job
+    a3 = httpx.post(base + "/v1/solves", json=quick, headers={**_as(TOKEN_A), "Idempotency-Key": "k1"})
+    assert a3.status_code == 202 and a3.json()["id"] != a.json()["id"]
+
+
+def test_host_header_cors_and_csrf(authed: Server) -> None:
+    r = httpx.get(authed.base + "/v1/health", headers={"Host": "rebind.attacker.example"})
+    assert r.status_code == 400 and r.json()["error"] == "host_not_allowed"
+    assert httpx.get(authed.base + "/v1/health", headers={"Host": f"localhost:{authed.port}"}).status_code == 200
+    # a page elsewhere: no CORS grant, and its form / text posts are refused before parsing
+    r = httpx.post(authed.base + "/v1/solves", content=b'{"problem": {}}',
+                   headers={**_as(TOKEN_A), "Content-Type": "text/plain", "Origin": "http://evil.example"})
+    assert r.status_code == 415 and "access-control-allow-origin" not in r.headers
+    r = httpx.options(authed.base + "/v1/solves", headers={
+        "Origin": "http://evil.example", "Access-Control-Request-Method": "POST"})
+    assert "access-control-allow-origin" not in r.headers
+
+
+def test_retention_and_quota(authed: Server) -> None:
+    base = authed.base
+    r = httpx.post(base + "/v1/solves", json={"problem": problem(22), "limits": {"time_limit_s": 0.2}},
+                   headers=_as(TOKEN_A))
+    jid = r.json()["id"]
+    authed.wait(jid)
+    wait_for(lambda: httpx.get(f"{base}/v1/solves/{jid}", headers=_as(TOKEN_A)).status_code == 404,
+             10, "the finished job is deleted after the 2 s retention")
+    # the quota (1.5 MB): incompressible images fill it, then 507 (nothing is half-stored)
+    import numpy as np
+    from PIL import Image
+
+    rng = np.random.default_rng(0)
+    codes = []
+    for i in range(5):
+        buf = io.BytesIO()
+        Image.fromarray(rng.integers(0, 255, (300, 300, 3), dtype=np.uint8)).save(buf, format="PNG")
+        body = {"problem": problem(23 + i), "style": {"image_base64": base64.b64encode(buf.getvalue()).decode()},
+                "limits": {"time_limit_s": 30}}
+        r = httpx.post(base + "/v1/solves", json=body, headers=_as(TOKEN_A), timeout=30)
+        codes.append(r.status_code)
+        if r.status_code == 507:
+            assert r.json()["error"] == "storage_full" and "quota" in r.json()["detail"]
+        else:
+            httpx.post(f"{base}/v1/solves/{r.json()['id']}/cancel", headers=_as(TOKEN_A))
+    assert codes[0] == 202 and 507 in codes, codes
+
+
+def test_serve_beyond_loopback_needs_tokens(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from cpscene.cli import main
+
+    assert main(["serve", "--host", "0.0.0.0", "--db", str(tmp_path / "j.sqlite")]) == 2
+    assert "--token-file" in capsys.readouterr().err
+    (tmp_path / "t").write_text("short\n", encoding="utf-8")
+    assert main(["serve", "--token-file", str(tmp_path / "t"), "--db", str(tmp_path / "j.sqlite")]) == 2
+    assert "16 characters" in capsys.readouterr().err
+    assert main(["serve", "--retention", "soon", "--db", str(tmp_path / "j.sqlite")]) == 2
+    assert "--retention" in capsys.readouterr().err
