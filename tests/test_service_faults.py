@@ -458,3 +458,40 @@ def test_serve_beyond_loopback_needs_tokens(tmp_path: Path, capsys: pytest.Captu
     assert "16 characters" in capsys.readouterr().err
     assert main(["serve", "--retention", "soon", "--db", str(tmp_path / "j.sqlite")]) == 2
     assert "--retention" in capsys.readouterr().err
+
+
+def test_deleted_store_is_unhealthy_and_never_recreated(tmp_path: Path) -> None:
+    db = tmp_path / "jobs.sqlite"
+    s = Server(db, "--db-timeout", "0.5", fake=True).start()
+    try:
+        for suffix in ("", "-wal", "-shm"):
+            Path(str(db) + suffix).unlink(missing_ok=True)
+        h = wait_for(lambda: (lambda r: r if r.status_code == 503 else None)(
+            httpx.get(s.base + "/v1/health", timeout=10)), 10, "unhealthy")
+        assert any("missing" in r for r in h.json()["reasons"]), h.json()
+        r = s.post({"problem": problem(30), "limits": {"time_limit_s": 0.2}})
+        assert r.status_code == 503 and r.json()["error"] == "storage_unavailable"
+        assert not db.exists()  # no empty store was created behind the server's back
+    finally:
+        s.stop()
+
+
+def test_guard_turns_escaping_errors_into_json() -> None:
+    """The ASGI guard: an exception that escapes the app is a JSON 500 with an id, and the
+    Host check refuses names that are not allowed (in-process, no server)."""
+    import asyncio
+
+    from cpscene.service.app import Guard
+
+    async def boom(scope: Any, receive: Any, send: Any) -> None:
+        raise RuntimeError(f"secret {object()!r} /tmp/x")
+
+    async def run() -> list[httpx.Response]:
+        transport = httpx.ASGITransport(app=Guard(boom, frozenset({"testserver"})))
+        async with httpx.AsyncClient(transport=transport, base_url="http://testserver") as c:
+            return [await c.get("/x"), await c.get("/x", headers={"Host": "other.example"})]
+
+    r, other = asyncio.run(run())
+    assert r.status_code == 500 and r.json()["error"] == "internal_error"
+    assert r.json()["error_id"] in r.json()["detail"] and "secret" not in r.text and "/tmp" not in r.text
+    assert other.status_code == 400 and other.json()["error"] == "host_not_allowed"

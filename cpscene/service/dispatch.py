@@ -490,8 +490,16 @@ class DaskDispatcher(Dispatcher):
         try:
             out = fut.result()
         except Exception as exc:  # noqa: BLE001 - a lost worker, a cancelled future
+            if job is not None and job["status"] == "running" and not job["cancel_requested"] \
+                    and run.reason != "deadline":
+                # the worker died under the task: retried like a local worker crash
+                reason = f"attempt {run.attempt}: the Dask task failed ({type(exc).__name__})"
+                logger.warning("job %s: %s: %s", run.job_id, reason, exc)
+                self.store.retry(run.job_id, run.attempt, reason, self.config.max_attempts)
+                self._cleanup(run)
+                return True
             out = {"status": "failed", "result": None, "incumbents": [],
-                   "error": f"the Dask task failed: {type(exc).__name__}: {exc}"}
+                   "error": f"the Dask task failed ({type(exc).__name__})"}
         if job is not None and job["status"] == "running":
             if not run.extra.get("streamed"):
                 for inc in out.get("incumbents") or []:
