@@ -106,13 +106,7 @@ def parse_json(raw: bytes, limits: Limits) -> Any:
         raise RequestError(400, "json_too_deep",
                            f"the body nests {depth} levels deep; the limit is {limits.max_json_depth}")
 
-    def pairs(items: list[tuple[str, Any]]) -> dict[str, Any]:
-        out: dict[str, Any] = {}
-        for k, v in items:
-            if k in out:
-                raise _JsonFault(f"duplicate key {k!r} in an object")
-            out[k] = v
-        return out
+    from cpscene.house import _no_duplicate_keys  # the house reader's hook (ValueError)
 
     def integer(text: str) -> int:
         if len(text.lstrip("-")) > limits.max_int_digits:
@@ -134,15 +128,18 @@ def parse_json(raw: bytes, limits: Limits) -> Any:
     except UnicodeDecodeError as exc:
         raise RequestError(400, "malformed_json", "the body is not UTF-8") from exc
     try:
-        return json.loads(text, object_pairs_hook=pairs, parse_int=integer, parse_float=number,
-                          parse_constant=constant)
+        return json.loads(text, object_pairs_hook=_no_duplicate_keys, parse_int=integer,
+                          parse_float=number, parse_constant=constant)
     except _JsonFault as exc:
-        code = "duplicate_key" if "duplicate key" in str(exc) else "malformed_json"
-        raise RequestError(400, code, f"the body has {exc}") from exc
+        raise RequestError(400, "malformed_json", f"the body has {exc}") from exc
     except json.JSONDecodeError as exc:
         raise RequestError(400, "malformed_json",
                            f"not valid JSON at line {exc.lineno}, column {exc.colno}: {exc.msg}") from exc
-    except (RecursionError, ValueError) as exc:
+    except ValueError as exc:
+        if "duplicate key" in str(exc):
+            raise RequestError(400, "duplicate_key", f"the body has a {exc}") from exc
+        raise RequestError(400, "malformed_json", "the body is not valid JSON") from exc
+    except RecursionError as exc:
         raise RequestError(400, "malformed_json", "the body is not valid JSON") from exc
 
 
