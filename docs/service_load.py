@@ -2,10 +2,10 @@
 
 Starts a server on 127.0.0.1 with a fresh job store, submits N small synthetic jobs at once
 (concurrent POSTs), waits until every job is accounted for (bounded by --timeout), and prints
-throughput, submit->done latency percentiles (server timestamps: finished_at - created_at)
-and the accounting by final status.
+throughput, submit->done latency percentiles (server timestamps: finished_at - created_at),
+the accounting by final status and how many jobs ran more than once.
 
-    python docs/service_load.py --jobs 50 --workers 2 --time-limit 5
+    python docs/service_load.py --jobs 100 --workers 2 --time-limit 5
 """
 
 from __future__ import annotations
@@ -121,9 +121,11 @@ def main() -> int:
             print(f"submit->done latency s: p50 {percentile(lat, 50):.2f}  p90 {percentile(lat, 90):.2f}  p99 {percentile(lat, 99):.2f}  max {max(lat):.2f}")
             print(f"start->done (one solve incl. worker start-up) s: mean {statistics.mean(run):.2f}  "
                   f"p50 {percentile(run, 50):.2f}  max {max(run):.2f}")
+        again = sum(1 for j in jobs.values() if j["attempts"] != 1)
+        print(f"jobs run more than once (attempts != 1): {again}")
         gs = [j["progress"]["best_g_exact"] for j in jobs.values() if j["status"] == "succeeded"]
         print(f"succeeded jobs with an incumbent G: {sum(g is not None for g in gs)}/{len(gs)}")
-        ok = missing == 0 and len(lat) == len(ids) == args.jobs
+        ok = missing == 0 and again == 0 and len(lat) == len(ids) == args.jobs
         return 0 if ok else 1
     finally:
         if server.poll() is None:

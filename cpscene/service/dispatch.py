@@ -106,7 +106,8 @@ class Dispatcher(abc.ABC):
         return None
 
     def _recover(self) -> None:
-        for job_id, status in self.store.recover(self.config.max_attempts, self.owner_alive):
+        for job_id, status in self.store.recover(self.config.max_attempts, self.owner_alive,
+                                                 frozenset(self.running)):
             logger.warning("job %s: its server is gone (lease expired or process dead): now %s",
                            job_id, status)
 
@@ -199,7 +200,7 @@ class Dispatcher(abc.ABC):
             self._store_down_since = now
         if now >= self._next_beat:
             try:
-                self.store.heartbeat(self.owner, self.config.lease_s)
+                self.store.heartbeat(self.owner, self.config.lease_s, list(self.running))
                 self._recover()
                 self._next_beat = now + max(0.2, self.config.lease_s / 3)
             except STORAGE_ERRORS as exc:

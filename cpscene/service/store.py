@@ -306,15 +306,19 @@ class JobStore:
             conn.close()
 
     # ------------------------------------------------------------------ leases
-    def heartbeat(self, owner: str, lease_s: float) -> int:
-        """Renew the lease of every job ``owner`` runs (and the owner's row); returns how many
-        jobs it still owns. This write is also the dispatcher's probe of the store."""
+    def heartbeat(self, owner: str, lease_s: float, job_ids: list[str]) -> int:
+        """Renew the leases of the jobs ``owner`` runs (``job_ids``) and the owner's row; returns
+        how many it still owns. A job of ``owner`` that it no longer runs (a start that failed
+        midway) is not renewed, so its lease expires and it is recovered. This write is also
+        the dispatcher's probe of the store."""
         now = time.time()
+        n = 0
         with self._tx() as c:
             c.execute("INSERT OR REPLACE INTO servers (id, heartbeat) VALUES (?, ?)", (owner, now))
-            n = c.execute("UPDATE jobs SET lease_until=? WHERE owner=? AND status='running'",
-                          (now + lease_s, owner)).rowcount
-        return int(n)
+            for jid in job_ids:
+                n += c.execute("UPDATE jobs SET lease_until=? WHERE id=? AND owner=? AND "
+                               "status='running'", (now + lease_s, jid, owner)).rowcount
+        return n
 
     # ------------------------------------------------------------------ transitions
     def start(self, job_id: str, worker: str, owner: str = "", lease_s: float = 30.0) -> int | None:
@@ -486,15 +490,19 @@ class JobStore:
                 return None
             return self._requeue_or_fail(c, row, reason, max_attempts, resumed=False)
 
-    def recover(self, max_attempts: int, alive: Any = None) -> list[tuple[str, str]]:
+    def recover(self, max_attempts: int, alive: Any = None,
+                keep: frozenset[str] = frozenset()) -> list[tuple[str, str]]:
         """Take over running jobs whose owner is gone: their lease expired, they have no lease
         (an older store), or ``alive(owner)`` says the owner process is dead. Each is
         re-queued (its incumbents kept), or failed when it has used ``max_attempts`` attempts,
-        or cancelled when it was being cancelled. Jobs of live owners are left alone."""
+        or cancelled when it was being cancelled. Jobs of live owners, and the caller's own
+        running jobs (``keep``), are left alone."""
         changed: list[tuple[str, str]] = []
         now = time.time()
         with self._tx() as c:
             for row in c.execute("SELECT * FROM jobs WHERE status='running'").fetchall():
+                if row["id"] in keep:
+                    continue
                 lease = row["lease_until"]
                 owner = row["owner"]
                 expired = lease is None or lease < now
