@@ -109,3 +109,24 @@ def test_openapi_document_matches_real_answers(srv: Server) -> None:
     v = _validator(doc, body_schema)
     assert v.is_valid(ok) and not v.is_valid(bad)
     assert not v.is_valid({"problem": {}, "limits": {"time_limit_s": 601}})
+
+
+def test_house_schemas_describe_the_houses_the_server_accepts(srv: Server) -> None:
+    """Both house schemas of the document hold for the example houses, which the request
+    validation accepts; a room with a key the house parser refuses fails the schema too."""
+    from cpscene.service.config import Limits
+    from cpscene.service.request import validate_request
+
+    doc = httpx.get(srv.base + "/openapi.json").json()
+    schema = doc["components"]["schemas"]["SolveBody"]
+    v = _validator(doc, schema)
+    root = Path(__file__).resolve().parents[1]
+    houses = [json.loads(p.read_text(encoding="utf-8")) for p in
+              (root / "instances" / "examples" / "studio.json", root / "tests" / "data" / "procthor_house.json")]
+    for house in houses:
+        body = {"house": house}
+        validate_request(body, Limits(max_rooms=100))  # accepted by the validation
+        assert v.is_valid(body), next(iter(v.iter_errors(body))).message
+    bad = json.loads(json.dumps(houses[0]))
+    bad["rooms"][0]["colour"] = "red"
+    assert not v.is_valid({"house": bad})

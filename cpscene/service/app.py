@@ -32,7 +32,15 @@ from cpscene.errors import CpsceneError
 from cpscene.log import logger
 from cpscene.service.config import ServiceConfig
 from cpscene.service.dispatch import Dispatcher, make_dispatcher
-from cpscene.service.models import ErrorBody, Health, JobCreated, JobList, JobView, request_model
+from cpscene.service.models import (
+    ErrorBody,
+    Health,
+    JobCreated,
+    JobList,
+    JobView,
+    component_schemas,
+    request_model,
+)
 from cpscene.service.request import RequestError, parse_json, request_hash, validate_request
 from cpscene.service.store import STORAGE_ERRORS, TERMINAL, JobStore, iso, storage_reason
 
@@ -491,10 +499,8 @@ def create_app(config: ServiceConfig | None = None, *, start_dispatcher: bool = 
         if app.openapi_schema is None:
             doc = get_openapi(title=app.title, version=app.version, description=app.description,
                               routes=app.routes)
-            schemas = doc.setdefault("components", {}).setdefault("schemas", {})
-            body = body_model.model_json_schema(ref_template="#/components/schemas/{model}")
-            schemas.update(body.pop("$defs", {}))
-            schemas["SolveBody"] = body
+            doc.setdefault("components", {}).setdefault("schemas", {}).update(
+                component_schemas(body_model))
             app.openapi_schema = doc
         return app.openapi_schema
 

@@ -9,7 +9,7 @@ formulation, an image header) follow in :mod:`cpscene.service.request`.
 
 from __future__ import annotations
 
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
@@ -39,6 +39,67 @@ class StyleBody(BaseModel):
         if len(given) != 1:
             raise ValueError("expected exactly one of sample, image_base64, palette, path")
         return self
+
+
+# --------------------------------------------------------------------------- house schemas
+# The house is validated by :func:`cpscene.house.parse_house` (the data layer: JSON paths,
+# geometry, overlaps); these models only describe its two schemas in the OpenAPI document.
+# tests/test_service_openapi.py checks that the bodies the server accepts validate against it.
+class CpsceneRoom(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    id: str
+    labels: list[str] = Field(min_length=1, description="room types, e.g. bedroom, kitchen")
+    polygon: list[Annotated[list[float], Field(min_length=2, max_length=2)]] = Field(
+        min_length=3, description="[x, y] points in metres, a simple polygon")
+    style: str | None = Field(None, description="an image under --style-root or sample:NAME")
+    required: list[str] | None = None
+    forbidden: list[str] | None = None
+
+
+class CpsceneHouse(BaseModel):
+    """The cpscene house schema (docs/house.md)."""
+
+    model_config = ConfigDict(extra="forbid")
+    name: str
+    style: str | None = None
+    rooms: list[CpsceneRoom] = Field(min_length=1)
+
+
+class ThorPoint(BaseModel):
+    model_config = ConfigDict(extra="allow")
+    x: float
+    y: float | None = None
+    z: float
+
+
+class ThorRoom(BaseModel):
+    model_config = ConfigDict(extra="allow")
+    id: str | int
+    roomType: str  # noqa: N815 - the AI2-THOR key
+    floorPolygon: list[ThorPoint] = Field(min_length=3)  # noqa: N815
+
+
+class ThorHouse(BaseModel):
+    """AI2-THOR / ProcTHOR house JSON (its other keys are allowed and ignored)."""
+
+    model_config = ConfigDict(extra="allow")
+    rooms: list[ThorRoom] = Field(min_length=1)
+
+
+def component_schemas(body_model: type[BaseModel]) -> dict[str, Any]:
+    """The OpenAPI components of the request: ``SolveBody`` (with ``house`` described by the
+    two house schemas), its parts, and ``CpsceneHouse`` / ``ThorHouse``."""
+    ref = "#/components/schemas/{model}"
+    out: dict[str, Any] = {}
+    for model in (body_model, CpsceneHouse, ThorHouse):
+        schema = model.model_json_schema(ref_template=ref)
+        out.update(schema.pop("$defs", {}))
+        out[model.__name__] = schema
+    house = out["SolveBody"]["properties"]["house"]
+    house.pop("anyOf", None)
+    house["anyOf"] = [{"$ref": ref.format(model="CpsceneHouse")},
+                      {"$ref": ref.format(model="ThorHouse")}, {"type": "null"}]
+    return out
 
 
 def request_model(lim: Limits) -> type[BaseModel]:
@@ -184,5 +245,5 @@ def first_error(exc: ValidationError) -> tuple[str, str]:
     return path, msg
 
 
-__all__ = ["ErrorBody", "Health", "JobCreated", "JobList", "JobView", "StyleBody", "first_error",
+__all__ = ["ErrorBody", "component_schemas", "Health", "JobCreated", "JobList", "JobView", "StyleBody", "first_error",
            "request_model"]
