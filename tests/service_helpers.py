@@ -26,8 +26,10 @@ def free_port() -> int:
 
 class Server:
     def __init__(self, db: Path, *args: str, fake: bool = False, port: int | None = None,
-                 headers: dict[str, str] | None = None) -> None:
+                 headers: dict[str, str] | None = None, log: Path | None = None) -> None:
         self.db = db
+        #: the server's stdout and stderr go to this file (default: stdout discarded, stderr inherited)
+        self.log = log
         #: sent with every request of the helpers (e.g. a bearer token)
         self.headers = dict(headers or {})
         self.args = list(args)
@@ -44,7 +46,12 @@ class Server:
         extra = [] if "--grace" in self.args else ["--grace", "1"]
         cmd = [sys.executable, "-m", "cpscene.cli", "serve", "--host", "127.0.0.1",
                "--port", str(self.port), "--db", str(self.db), *extra, *self.args]
-        self.proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL)
+        err = open(self.log, "wb") if self.log is not None else None  # noqa: SIM115
+        try:
+            self.proc = subprocess.Popen(cmd, env=env, stdout=err or subprocess.DEVNULL, stderr=err)
+        finally:
+            if err is not None:
+                err.close()
         t0 = time.monotonic()
         while time.monotonic() - t0 < timeout:
             if self.proc.poll() is not None:

@@ -130,3 +130,14 @@ def test_house_schemas_describe_the_houses_the_server_accepts(srv: Server) -> No
     bad = json.loads(json.dumps(houses[0]))
     bad["rooms"][0]["colour"] = "red"
     assert not v.is_valid({"house": bad})
+
+
+def test_access_log_switch(tmp_path: Path) -> None:
+    log = tmp_path / "server.log"
+    s = Server(tmp_path / "jobs.sqlite", "--access-log", fake=True, log=log).start()
+    try:
+        httpx.get(s.base + "/v1/solves/nope")
+    finally:
+        s.stop()
+    text = log.read_text(encoding="utf-8")
+    assert '"GET /v1/solves/nope HTTP/1.1" 404' in text, text[-500:]
