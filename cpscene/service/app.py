@@ -481,6 +481,8 @@ def create_app(config: ServiceConfig | None = None, *, start_dispatcher: bool = 
             counts = {}
         if disp is not None:
             reasons += disp.problems()
+        if draining.is_set():
+            reasons.append("the server is shutting down")
         return JSONResponse({
             "status": "unhealthy" if reasons else "ok",
             "reasons": reasons,
