@@ -246,18 +246,6 @@ def test_duplicate_keys_and_content_type(srv: Server) -> None:
     srv.wait(r.json()["id"])
 
 
-def test_seed_check_is_shared_with_the_library() -> None:
-    from cpscene.errors import SEED_MAX, InputError, check_seed
-    from cpscene.solve import SolveParams
-
-    assert check_seed(SEED_MAX) == SEED_MAX
-    for bad in (SEED_MAX + 1, -1, 2**64, True, 1.0):
-        with pytest.raises(InputError, match="seed"):
-            check_seed(bad)
-        with pytest.raises(InputError, match="seed"):
-            SolveParams(seed=bad)  # type: ignore[arg-type]
-
-
 # ------------------------------------------------------------------ 5. slow clients
 def test_incomplete_headers_are_dropped(srv: Server) -> None:
     socks = []

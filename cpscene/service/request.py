@@ -106,7 +106,7 @@ def parse_json(raw: bytes, limits: Limits) -> Any:
         raise RequestError(400, "json_too_deep",
                            f"the body nests {depth} levels deep; the limit is {limits.max_json_depth}")
 
-    from cpscene.house import _no_duplicate_keys  # the house reader's hook (ValueError)
+    from cpscene.io import _no_duplicate_keys  # the JSON reader's hook (ValueError)
 
     def integer(text: str) -> int:
         if len(text.lstrip("-")) > limits.max_int_digits:
@@ -301,6 +301,13 @@ def normalise_limits(limits: Any, lim: Limits, default_time_limit_s: float) -> d
     if not 0 < out["time_limit_s"] <= lim.max_time_limit_s:
         raise _bad(f"$.limits.time_limit_s: {out['time_limit_s']:g} is outside (0, "
                    f"{lim.max_time_limit_s:g}] seconds", "invalid_limits")
+    if "seed" in out:  # the model's bounds come from the same constant; this is the shared check
+        from cpscene.limits import check_seed
+
+        try:
+            check_seed(out["seed"], "$.limits.seed")
+        except InputError as exc:
+            raise _bad(str(exc), "invalid_limits") from exc
     return out
 
 
