@@ -11,6 +11,7 @@ import argparse
 import importlib
 import importlib.util
 import sys
+import time
 from collections.abc import Sequence
 from typing import Any
 
@@ -82,12 +83,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    started = time.perf_counter()  # a command's wall-clock limit (solve -t) counts from here
     parser = build_parser()
     args = parser.parse_args(argv)
     from cpscene.log import configure_cli_logging
 
     args.verbosity = verbosity(args)
     configure_cli_logging(args.verbosity)
+    args.started = started
     func = getattr(args, "func", None)
     if func is None:
         parser.print_help()

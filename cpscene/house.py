@@ -33,6 +33,12 @@ from cpscene.vocab import CATEGORIES, FIXTURES, ROOM_TYPE_ALIASES, ROOM_TYPES, n
 OVERLAP_TOLERANCE_M2 = 1e-6
 #: A polygon must enclose more than this area (m2).
 MIN_AREA_M2 = 1e-6
+#: Length units a house file may be written in (``--units``), in metres per unit.
+UNITS: dict[str, float] = {"m": 1.0, "cm": 0.01, "mm": 0.001}
+#: Without an explicit unit, a room larger than this (m2), or with a side longer than
+#: MAX_ROOM_SIDE_M (m), is refused as probably written in centimetres or millimetres.
+MAX_ROOM_AREA_M2 = 1000.0
+MAX_ROOM_SIDE_M = 100.0
 
 
 @dataclass(frozen=True)
@@ -89,10 +95,14 @@ _THOR_TOP_KEYS = ("walls", "doors", "windows", "objects", "proceduralParameters"
 
 
 class _Ctx:
-    """Where the value being parsed comes from, for error messages."""
+    """Where the value being parsed comes from, for error messages; the unit of its lengths."""
 
-    def __init__(self, source: str) -> None:
+    def __init__(self, source: str, units: str | None = None) -> None:
         self.source = source
+        if units is not None and units not in UNITS:
+            raise InputError(f"unknown length unit {units!r} (allowed: {', '.join(UNITS)})", "units")
+        self.units = units
+        self.scale = UNITS[units or "m"]
 
     def fail(self, message: str, jpath: str) -> InputError:
         if self.source and self.source != "house":
@@ -201,7 +211,7 @@ def _ring(points: list[tuple[float, float]], jpath: str, ctx: _Ctx) -> tuple[tup
     from shapely.geometry import Polygon
     from shapely.validation import explain_validity
 
-    pts = list(points)
+    pts = [(x * ctx.scale, y * ctx.scale) for x, y in points] if ctx.scale != 1.0 else list(points)
     if len(pts) >= 2 and pts[0] == pts[-1]:
         pts.pop()  # closed ring: drop the closing point
     dedup: list[tuple[float, float]] = []
@@ -226,7 +236,25 @@ def _ring(points: list[tuple[float, float]], jpath: str, ctx: _Ctx) -> tuple[tup
         signed += x1 * y2 - x2 * y1
     if signed < 0:
         dedup.reverse()
+    if ctx.units is None:
+        _check_size(poly, jpath, ctx)
     return tuple(dedup)
+
+
+def _check_size(poly: Any, jpath: str, ctx: _Ctx) -> None:
+    """Refuse a room that is implausibly large in metres (a plan in cm or mm read as m)."""
+    x0, y0, x1, y1 = poly.bounds
+    side = max(x1 - x0, y1 - y0)
+    if poly.area <= MAX_ROOM_AREA_M2 and side <= MAX_ROOM_SIDE_M:
+        return
+    guess = next((u for u in ("cm", "mm") if side * UNITS[u] <= MAX_ROOM_SIDE_M
+                  and poly.area * UNITS[u] ** 2 <= MAX_ROOM_AREA_M2), "mm")
+    f = UNITS[guess]
+    raise ctx.fail(
+        f"read in metres, this room is {x1 - x0:.6g} x {y1 - y0:.6g} m ({poly.area:.6g} m2), above the "
+        f"plausible {MAX_ROOM_AREA_M2:g} m2 or {MAX_ROOM_SIDE_M:g} m side; the coordinates look like "
+        f"{'centimetres' if guess == 'cm' else 'millimetres'} (that would be {poly.area * f * f:.4g} m2): pass "
+        f"--units {guess} (units={guess!r}), or --units m to accept the plan in metres as it is", jpath)
 
 
 def _points(
@@ -408,7 +436,8 @@ def _parse_thor(data: dict[str, Any], ctx: _Ctx, default_name: str) -> House:
 # --------------------------------------------------------------------------- public API
 
 
-def parse_house(data: Any, source: str = "house", default_name: str | None = None) -> House:
+def parse_house(data: Any, source: str = "house", default_name: str | None = None,
+                units: str | None = None) -> House:
     """Validate a decoded JSON value and return the :class:`House`.
 
     Both the cpscene schema (``docs/house.md``) and AI2-THOR / ProcTHOR house JSON (rooms
@@ -416,8 +445,13 @@ def parse_house(data: Any, source: str = "house", default_name: str | None = Non
     ``source`` names the origin (a file) in error messages; ``default_name`` is the house name
     of an AI2-THOR house without a name in its metadata (default: the stem of ``source``).
     Every fault is an :class:`~cpscene.errors.InputError` whose ``path`` is the JSON path.
+
+    ``units`` is the unit of the file's coordinates (``"m"``, ``"cm"``, ``"mm"``; the house
+    is returned in metres). When it is None (the default) the coordinates are metres and a room
+    above ``MAX_ROOM_AREA_M2`` or with a side above ``MAX_ROOM_SIDE_M`` is refused with a hint
+    (probably centimetres); an explicit ``units="m"`` accepts any size.
     """
-    ctx = _Ctx(source)
+    ctx = _Ctx(source, units)
     if not isinstance(data, dict):
         raise ctx.fail(f"a house must be a JSON object, got {_type_name(data)}", "$")
     if is_thor_house(data):
@@ -427,13 +461,13 @@ def parse_house(data: Any, source: str = "house", default_name: str | None = Non
     return _parse_native(data, ctx)
 
 
-def load_house(path: str | Path) -> House:
+def load_house(path: str | Path, units: str | None = None) -> House:
     """Read and validate a house JSON file (cpscene schema or AI2-THOR house JSON); ``-`` reads
-    the house from standard input."""
+    the house from standard input; ``units`` as in :func:`parse_house`."""
     if str(path) == STDIN:
-        return parse_house(read_user_json(STDIN, "house file"), source="<stdin>", default_name="stdin")
+        return parse_house(read_user_json(STDIN, "house file"), source="<stdin>", default_name="stdin", units=units)
     p = Path(path)
-    return parse_house(read_user_json(p, "house file"), source=str(p), default_name=p.stem)
+    return parse_house(read_user_json(p, "house file"), source=str(p), default_name=p.stem, units=units)
 
 
 def house_to_json_dict(house: House) -> dict[str, Any]:
@@ -467,7 +501,10 @@ def save_house(house: House, path: str | Path) -> None:
 
 
 __all__ = [
+    "MAX_ROOM_AREA_M2",
+    "MAX_ROOM_SIDE_M",
     "MIN_AREA_M2",
+    "UNITS",
     "OVERLAP_TOLERANCE_M2",
     "House",
     "Room",

@@ -4,6 +4,7 @@ Run from the repository root::
 
     python instances/make_solu.py [--time-limit S] [--workers N] [--only NAME ...] [--family F ...]
     python instances/make_solu.py --merge-bench DIR [DIR ...]   # fold in cpscene bench answers
+    python instances/make_solu.py --reclassify                # re-apply the =opt= rule, no solving
 
 Per instance: the house's CP-SAT list stage (10 s, seed 0), the Problem with the house's style and
 the ``cpscene`` formulation, then CP-SAT on the instance stage (``cpscene.solve.solve`` in mode
@@ -14,7 +15,7 @@ of the limit); the best verified answer is kept and its method recorded in ``sol
 the stored scene (``cpscene.prepare.build_problem_for_scene``). Existing values are kept when
 they are better (lower G, higher bound) for the same list choice, so reruns only improve them.
 
-Output: ``=opt= NAME G`` (proven: the best certified bound is within 1e-4 * max(1, |G|) of G), ``=best= NAME G`` (best known),
+Output: ``=opt= NAME G`` (proven: the relative gap (G - best certified bound) / |G| is at most 1e-4, ``cpscene.certificate``), ``=best= NAME G`` (best known),
 ``=bestdual= NAME LB`` (best certified lower bound), ``=inf= NAME`` (no answer: the reasons are
 in ``solutions/index.json``), ``=unkn= NAME`` (no answer found in time);
 ``solutions/NAME.scene.json`` holds the scene of every =opt=/=best= value.
@@ -43,14 +44,15 @@ from cpscene.bench import (
     read_solu,
     write_solu,
 )
+from cpscene.certificate import DEFAULT_TOLERANCE, gaps, is_proven
 from cpscene.house import load_house
 from cpscene.scene import Scene
 from cpscene.verify import evaluate
 
 HERE = Path(__file__).resolve().parent
 FAMILY_ORDER = ("s", "tight", "infeasible", "m", "multilabel", "l", "xl")
-#: =opt= when the best certified lower bound is within this share of max(1, |G|) of G.
-OPT_TOLERANCE = 1e-4
+#: =opt= when the relative gap (G - best certified bound) / |G| is at most this (cpscene.certificate).
+OPT_TOLERANCE = DEFAULT_TOLERANCE
 BASE_LIMITS = {"s": 15.0, "tight": 15.0, "infeasible": 15.0, "m": 20.0, "multilabel": 20.0, "l": 45.0, "xl": 60.0}
 
 
@@ -82,6 +84,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--root", default=str(HERE), help="suite root (default: instances/)")
     ap.add_argument("--also", default="greedy,anneal", help="baselines also run (a third of the limit each); "
                     "the best answer and the best bound are kept")
+    ap.add_argument("--reclassify", action="store_true",
+                    help="only re-apply the =opt= rule to the stored values and bounds (no solving)")
     ap.add_argument("--merge-bench", nargs="+", type=Path, default=None, metavar="DIR",
                     help="only fold the verified answers and bounds of these cpscene bench folders in")
     args = ap.parse_args(argv)
@@ -92,6 +96,12 @@ def main(argv: list[str] | None = None) -> int:
     index_path = sol_dir / "index.json"
     entries: dict[str, SoluEntry] = read_solu(solu_path) if solu_path.exists() else {}
     index: dict[str, Any] = json.loads(index_path.read_text()) if index_path.exists() else {}
+    if args.reclassify:
+        for e in entries.values():
+            if e.kind in ("opt", "best") and e.value is not None:
+                e.kind = "opt" if is_proven(gaps(e.value, e.bestdual)[1], OPT_TOLERANCE) else "best"
+        write_solu(solu_path, entries, _header())
+        return 0
     if args.merge_bench:
         n = merge_bench(root, args.merge_bench, entries, index)
         write_solu(solu_path, entries, _header())
@@ -164,7 +174,7 @@ def main(argv: list[str] | None = None) -> int:
                         lb = prev.bestdual if lb is None else max(lb, prev.bestdual)
                     if lb is not None:
                         lb = min(lb, g_best)
-                    proven = lb is not None and g_best - lb <= OPT_TOLERANCE * max(1.0, abs(g_best))
+                    proven = is_proven(gaps(g_best, lb)[1], OPT_TOLERANCE)
                     new_entry = SoluEntry(name, "opt" if proven else "best", g_best, lb)
                     entries[name] = new_entry
                     meta.update(certified_lower_bound=lb, run={"status": res.status, "g_exact": g,
@@ -224,7 +234,7 @@ def merge_bench(root: Path, dirs: list[Path], entries: dict[str, SoluEntry], ind
                 meta.update(certified_lower_bound=e.bestdual, bound_from=f"{method} (cpscene bench, {meta_of(d)})")
                 changed += 1
             if e.value is not None:
-                proven = e.bestdual is not None and e.value - e.bestdual <= OPT_TOLERANCE * max(1.0, abs(e.value))
+                proven = is_proven(gaps(e.value, e.bestdual)[1], OPT_TOLERANCE)
                 e.kind = "opt" if proven else "best"
     return changed
 

@@ -82,7 +82,9 @@ def test_solve_writes_all_outputs_and_prints_a_summary(house: Path, tmp_path: Pa
     assert "proven_optimal" in cap.out and str(out) in cap.out
     assert cap.err == ""  # quiet when stderr is not a terminal
     params = calls[0]["params"]
-    assert params.time_limit_s == 7.0 and params.seed == 3 and params.mode == "sequential"  # type: ignore[attr-defined]
+    # -t is the wall clock of the command: the solve gets what reading the inputs and the time kept
+    # for writing the outputs leave of the 7 s
+    assert 3.0 < params.time_limit_s < 7.0 and params.seed == 3 and params.mode == "sequential"  # type: ignore[attr-defined]
     doc = json.loads((out / "scene.json").read_text())
     assert doc["house"]["status"] == "proven_optimal"
     assert doc["house"]["parameters"]["time_limit_s"] == 7.0

@@ -118,7 +118,7 @@ def test_reference_value_is_verified_g(path: Path) -> None:
     if e.bestdual is not None:
         assert e.bestdual <= e.value + 1e-9
     if e.kind == "opt":
-        assert e.bestdual is not None and e.value - e.bestdual <= 1e-4 * max(1.0, abs(e.value))
+        assert e.bestdual is not None and e.value - e.bestdual <= 1e-4 * abs(e.value)  # cpscene.certificate
 
 
 @pytest.mark.parametrize("path", find_instances([ROOT / "infeasible"]), ids=lambda p: p.stem)

@@ -49,7 +49,7 @@ def test_certificate_brackets_exhaustive_optimum(seed: int) -> None:
     assert best.g <= res.g_exact + 1e-12
     assert res.g_exact <= best.g + err["total"] + err["lower_bound_slack"] + 1e-12
     assert res.evaluation is not None and res.evaluation.feasible
-    assert res.status in ("proven_optimal", "feasible")
+    assert res.status in ("proven_optimal", "optimal_within_gap")  # a zero tolerance: the search completes
 
 
 @pytest.mark.parametrize("seed", range(4))
@@ -233,3 +233,58 @@ def test_exclusive_pairs_hold_in_the_model_exhaustive_and_verifier(seed: int) ->
     assert {a, b} <= placed
     assert "variant_conflict" in {v.code for v in evaluate(p, free_scene).violations}
 
+
+
+def test_refined_model_keeps_the_bound_valid_and_tightens_it_at_the_answer() -> None:
+    """The refinement (finer roundings, the window a known G allows, breakpoints at the answer's
+    distance) keeps the certified bound below the exhaustive optimum and closes the gap at it."""
+    from cpscene.models.instances import Refinement
+
+    for seed in (1, 2, 3):
+        p = random_problem(seed, n_rooms=1, n_categories=3, n_instances=3, n_finishes=3)
+        scene, _ = solve_exhaustive(p)
+        assert scene is not None
+        ev = evaluate(p, scene)
+        refine = Refinement(g_cap=ev.g, anchors={r: e.palette_distance for r, e in ev.rooms.items()})
+        im = build_instance_model(p, refine=refine)
+        solver = make_solver(SolverSetup(10.0, None, 0.0, 0.0, 1, 0, True, True, False))
+        assert solver.status_name(solver.solve(im.model)) == "OPTIMAL"
+        lb = solver.best_objective_bound / im.scale - im.lower_bound_slack
+        assert lb <= ev.g + 1e-12
+        assert ev.g - lb <= 1e-4 * ev.g  # the gap the coarse model leaves is closed at the answer
+        proto = im.model.proto
+        for ct in proto.constraints:
+            if ct.linear.coeffs:
+                s = sum(abs(c) * max(abs(d) for d in proto.variables[v].domain) for v, c in
+                        zip(ct.linear.vars, ct.linear.coeffs, strict=True))
+                assert s < 2**31
+
+
+@pytest.mark.parametrize("seed", (0, 5))
+def test_refined_bound_stays_below_the_optimum_with_a_cap_from_another_answer(seed: int) -> None:
+    from cpscene.baselines.greedy import solve_greedy
+    from cpscene.models.instances import Refinement
+
+    p = tiny(seed)
+    _, best = solve_exhaustive(p)
+    scene, ev = solve_greedy(p)
+    if scene is None or not ev.feasible:
+        pytest.skip("no greedy answer")
+    refine = Refinement(g_cap=ev.g, anchors={r: e.palette_distance for r, e in ev.rooms.items()})
+    im = build_instance_model(p, refine=refine)
+    solver = make_solver(SolverSetup(10.0, None, 0.0, 0.0, 1, 0, True, True, False))
+    assert solver.status_name(solver.solve(im.model)) == "OPTIMAL"
+    assert solver.best_objective_bound / im.scale - im.lower_bound_slack <= best.g + 1e-12
+
+
+def test_upper_envelope_is_the_maximum_of_the_lines() -> None:
+    import numpy as np
+
+    from cpscene.models.instances import upper_envelope
+
+    rng = np.random.default_rng(0)
+    grid = np.arange(-300, 301, dtype=np.float64)
+    for _ in range(100):
+        n = int(rng.integers(1, 30))
+        a, b = rng.integers(-50, 50, n), rng.integers(-1000, 1000, n)
+        assert np.array_equal(upper_envelope(a, b, grid), np.max(a[:, None] * grid + b[:, None], axis=0))

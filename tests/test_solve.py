@@ -70,7 +70,7 @@ def test_result_json_has_the_contract_keys() -> None:
         assert key in d
     assert set(d["versions"]) >= {"python", "ortools", "numpy", "cpscene"}
     assert d["gap_abs"] == pytest.approx(d["g_exact"] - d["certified_lower_bound"])
-    assert d["gap_rel"] == pytest.approx(d["gap_abs"] / max(1.0, abs(d["g_exact"])))
+    assert d["gap_rel"] == pytest.approx(d["gap_abs"] / abs(d["g_exact"]))  # cpscene.certificate
     assert d["incumbents"] >= 1
 
 
@@ -84,9 +84,11 @@ def test_status_proven_optimal_with_a_loose_tolerance() -> None:
 
 def test_status_is_not_proven_when_the_certificate_is_wider_than_the_tolerance() -> None:
     res = solve_problem(tiny(2), dataclasses.replace(FAST, rel_gap=0.0, abs_gap=0.0))
-    # the certificate subtracts a positive discretisation slack, so a zero tolerance cannot be met
+    # the certificate subtracts a positive discretisation slack, so a zero tolerance cannot be met;
+    # the search is complete, so the status is optimal_within_gap with the real figure, explained
     assert res.gap_abs is not None and res.gap_abs > 0
-    assert res.status == "feasible"
+    assert res.status == "optimal_within_gap"
+    assert any("discretisation error" in line for line in res.explanation), res.explanation
 
 
 def test_deterministic_mode_is_reproducible() -> None:
@@ -147,11 +149,18 @@ def test_precheck_names_the_room_over_its_ceiling() -> None:
     slot = CategorySlot("sofa", 1, 1, (big,))
     bad = dataclasses.replace(room, categories=(*room.categories, slot), ceiling=0.05, required=("sofa",))
     q = dataclasses.replace(p, rooms=(p.rooms[0], bad))
-    res = solve_problem(q, FAST)
+    res = solve_problem(q, dataclasses.replace(FAST, strict=True))
     assert res.status == "infeasible"
-    assert any(room.room_id in line and "ceiling" in line for line in res.explanation)
+    assert any(room.room_id in line and "may be furnished" in line for line in res.explanation)
     with pytest.raises(InfeasibleError, match=room.room_id):
         res.raise_if_infeasible()
+    # not strict (the default): the other room is furnished and certified, this one reported
+    part = solve_problem(q, FAST)
+    assert part.status == "partial" and set(part.unfurnished) == {room.room_id}
+    assert "smallest sofa (required) needs 2.25 m2" in part.unfurnished[room.room_id]
+    assert part.scene is not None and [r.room_id for r in part.scene.rooms] == [p.rooms[0].room_id]
+    alone = solve_problem(dataclasses.replace(p, rooms=(p.rooms[0],)), FAST)
+    assert part.g_exact == pytest.approx(alone.g_exact)
 
 
 def test_precheck_names_a_required_category_without_a_fitting_instance() -> None:
@@ -162,7 +171,7 @@ def test_precheck_names_a_required_category_without_a_fitting_instance() -> None
     q = dataclasses.replace(p, rooms=(bad, p.rooms[1]))
     lines = explain_problem(q)
     assert len(lines) == 1 and room.room_id in lines[0] and "'bed'" in lines[0]
-    assert solve_problem(q, FAST).status == "infeasible"
+    assert solve_problem(q, dataclasses.replace(FAST, strict=True)).status == "infeasible"
 
 
 def test_cpsat_infeasibility_is_named_by_room() -> None:
@@ -286,11 +295,12 @@ def test_second_pass_status_replaces_an_unknown_first_pass(monkeypatch: pytest.M
         return real(problem, *args, **kwargs)
 
     monkeypatch.setattr(solve_mod, "_solve_whole", first_pass_finds_nothing)
-    # zero gap limits: the discretisation slack keeps the second pass at 'feasible'
+    # zero gap limits: the discretisation slack keeps the second pass at 'optimal_within_gap'
     res = solve_problem(p, SolveParams(mode="instances", workers=1, time_limit_s=10, rel_gap=0.0, abs_gap=0.0))
     assert seen == {r.room_id for r in p.rooms}  # the patch was reached: every room had a failed first pass
-    assert res.scene is not None and res.status == "feasible"
-    assert res.explanation and all(e.endswith(": feasible") for e in res.explanation)
+    assert res.scene is not None and res.status == "optimal_within_gap"
+    rooms = [e for e in res.explanation if e.startswith("room ")]
+    assert rooms and all(": optimal_within_gap;" in e for e in rooms), res.explanation
 
 
 def test_identical_rooms_are_solved_once_and_share_the_answer() -> None:

@@ -107,10 +107,12 @@ def method_runner(method: str) -> Callable[..., Any]:
 
 
 def _gaps(g: float | None, lb: float | None) -> tuple[float | None, float | None]:
+    """(gap_abs, gap_rel) by cpscene.certificate (relative to |G|, as MIPLIB)."""
+    from cpscene.certificate import gaps
+
     if g is None or lb is None or not math.isfinite(g):
         return None, None
-    gap = max(0.0, g - lb)
-    return gap, gap / max(1.0, abs(g))
+    return gaps(g, min(lb, g))
 
 
 def _run_method(problem: Problem, method: str, time_limit_s: float, seed: int, workers: int) -> dict[str, Any]:
@@ -293,7 +295,7 @@ def environment(config: BenchConfig, argv: Sequence[str] | None = None) -> dict[
             "formulation": config.formulation or "cpscene", "solu": config.solu,
         },
         "peak_rss": "VmHWM (peak resident set) of the spawned child process that ran the method, in MB",
-        "gap": "gap = (g_exact - certified_lower_bound) / max(1, |g_exact|)",
+        "gap": "gap = (g_exact - certified_lower_bound) / |g_exact| (cpscene.certificate.GAP_FORMULA)",
     }
 
 

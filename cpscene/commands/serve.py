@@ -24,7 +24,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
                    help="folder that server-side style image paths must lie in (default: refused)")
     p.add_argument("--max-request-mb", type=float, default=5.0, help="request body limit (MB)")
     p.add_argument("--max-image-pixels", type=int, default=16_000_000, help="style image pixel limit")
-    p.add_argument("--max-rooms", type=int, default=64, help="rooms per house / problem")
+    p.add_argument("--max-rooms", type=int, default=500, help="rooms per house / problem (default 500)")
     p.add_argument("--max-time-limit", type=float, default=600.0, help="largest time_limit_s")
     p.add_argument("--max-queue", type=int, default=100, help="queued jobs before 429")
     p.add_argument("--kill-grace", type=float, default=60.0,

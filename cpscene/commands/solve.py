@@ -31,17 +31,24 @@ EXIT_BAD_INPUT = 2
 EXIT_INFEASIBLE = 3
 EXIT_NO_ANSWER = 4
 EXIT_DATA = 5
+EXIT_PARTIAL = 6
 
 EXIT_CODES_HELP = """exit codes:
   0  solved: proven optimal, optimal within the gap limit, or a feasible answer at the limit
   2  bad input (house file, style image, option value, output folder)
   3  infeasible: no answer exists; the reasons are printed per room
   4  no answer found within the time limit
-  5  data error (packaged data missing or corrupt)"""
+  5  data error (packaged data missing or corrupt)
+  6  partial: the rooms that can be furnished are, the others are named with their reason
+     (the outputs are written; --strict makes such a house infeasible, exit 3)"""
 
-SOLVED_STATUSES = ("proven_optimal", "optimal_within_gap", "feasible")
+SOLVED_STATUSES = ("proven_optimal", "optimal_within_gap", "feasible", "partial")
 #: ``--export`` formats (ai2thor writes house.json).
 EXPORTS = ("ai2thor",)
+#: time kept for writing the outputs at the end of the limit: this plus EXPORT_S_PER_ROOM per room
+#: (0.16 s per room measured at 200 rooms), at most a quarter of the limit.
+EXPORT_RESERVE_S = 1.0
+EXPORT_S_PER_ROOM = 0.2
 
 
 class NoAnswerError(CpsceneError):
@@ -64,6 +71,7 @@ def register(subparsers: Any) -> None:
                    "or an AI2-THOR / ProcTHOR house JSON; - reads it from standard input")
     add_solve_options(p)
     add_data_options(p)
+    add_units_option(p)
     p.add_argument("-o", "--output", metavar="OUTDIR", default=None,
                    help="output folder (default: ./<house file name>-scene)")
     p.add_argument("--export", action="append", choices=EXPORTS, default=[], metavar="FORMAT",
@@ -95,6 +103,15 @@ def add_solve_options(p: argparse.ArgumentParser, *, style: bool = True, time_li
                        help=f"stop when (G - bound) / |G| <= R (default {SolveDefaults.rel_gap:g})")
         p.add_argument("--mode", choices=("sequential", "joint"), default="sequential",
                        help="sequential: lists first, then instances (default); joint: both in one model")
+        p.add_argument("--strict", action="store_true",
+                       help="all or nothing: a room that cannot be furnished makes the house infeasible "
+                       "(default: furnish the other rooms and report it, status partial, exit 6)")
+        p.add_argument("--jobs", "-j", type=int, default=1, metavar="N",
+                       help="rooms solved at once in a pool of N processes, each room's CP-SAT with --workers "
+                       "workers (default 1: in this process)")
+        p.add_argument("--dask", metavar="SCHEDULER", default=None,
+                       help="spread the rooms over a Dask cluster (a scheduler address, or 'local' for a "
+                       "LocalCluster of --jobs workers)")
     p.add_argument("--log", action="store_true", help="stream CP-SAT's search log to stderr")
     p.add_argument("--json", action="store_true", help="print the solver result as JSON on stdout")
 
@@ -108,6 +125,15 @@ def add_data_options(p: argparse.ArgumentParser) -> None:
                    "occupation and spatial groups, instead of the packaged one (with --merge: added to it)")
     p.add_argument("--merge", action="store_true",
                    help="merge --catalog / --corpus with the packaged data instead of replacing it")
+
+
+def add_units_option(p: argparse.ArgumentParser) -> None:
+    from cpscene.house import MAX_ROOM_AREA_M2, MAX_ROOM_SIDE_M, UNITS
+
+    p.add_argument("--units", choices=tuple(UNITS), default=None,
+                   help="length unit of the house file's coordinates (default: metres, and a room above "
+                   f"{MAX_ROOM_AREA_M2:g} m2 or with a side above {MAX_ROOM_SIDE_M:g} m is refused as probably "
+                   "centimetres; an explicit --units m accepts any size)")
 
 
 # ------------------------------------------------------------------- progress
@@ -218,6 +244,10 @@ def _summary(result: Any, outputs: dict[str, Path], out: Path) -> str:
     else:
         head = f"G = {result.g_exact:.6f}   certified lower bound"
     lines = [f"status: {result.status}   {head} {lb}   gap {gap}   time {result.time_s:.1f} s"]
+    if result.status != "proven_optimal":
+        lines += [f"  {line}" for line in result.explanation[:12]]
+        if len(result.explanation) > 12:
+            lines.append(f"  ... {len(result.explanation) - 12} more lines in the JSON (--json)")
     if result.scene is not None:
         for rs in result.scene.rooms:
             objs = ", ".join(f"{p.category} x{p.theta}" if p.theta > 1 else p.category
@@ -247,15 +277,25 @@ def run_pipeline(
     catalog: str | None = None,
     corpus: str | None = None,
     merge: bool = False,
+    units: str | None = None,
+    strict: bool = False,
+    jobs: int = 1,
+    dask: str | None = None,
+    started: float | None = None,
 ) -> int:
-    """Validate everything, solve, export atomically; returns the exit code (raises CpsceneError)."""
+    """Validate everything, solve, export atomically; returns the exit code (raises CpsceneError).
+
+    ``time_limit`` is the wall clock of the whole command from ``started`` (a
+    ``time.perf_counter()`` value; default: now): the solve gets what reading the inputs left,
+    minus the time kept for writing the outputs."""
+    started = time.perf_counter() if started is None else started
     from cpscene.export import check_output_dir, write_outputs
     from cpscene.formulation import load_formulation
     from cpscene.house import load_house
 
     _check_numbers(time_limit, workers, seed, rel_gap, det_time_limit)
     out = check_output_dir(outdir)
-    house = load_house(house_path)
+    house = load_house(house_path, units=units)
     _check_style(style, house, house_path)
     form = load_formulation(formulation)
     logger.info("house %s: %d rooms; formulation %s; style %s", house.name, len(house.rooms), form.name,
@@ -269,9 +309,14 @@ def run_pipeline(
 
     from cpscene.solve import SolveParams, solve
 
-    params = SolveParams(mode=mode, time_limit_s=float(time_limit), workers=workers, seed=seed,  # type: ignore[arg-type]
+    if jobs < 1:
+        raise InputError(f"jobs must be at least 1, got {jobs}", "--jobs")
+    n_rooms = len(house.rooms)
+    reserve = min(0.25 * time_limit, EXPORT_RESERVE_S + EXPORT_S_PER_ROOM * n_rooms)
+    budget = time_limit if deterministic else max(0.05, time_limit - reserve - (time.perf_counter() - started))
+    params = SolveParams(mode=mode, time_limit_s=float(budget), workers=workers, seed=seed,  # type: ignore[arg-type]
                          deterministic=deterministic, rel_gap=float(rel_gap), det_time_limit=det_time_limit,
-                         log=log)
+                         log=log, strict=strict, jobs=jobs, dask=dask or "")
     logger.info("solver parameters: %s", params.to_dict())
     # the search log and a live status line would overwrite each other on stderr
     prog = progress or Progress(enabled=False if log else None)
@@ -281,6 +326,8 @@ def run_pipeline(
     # room by room) cpscene.models.cpsat.solve_interruptibly turns Ctrl-C into "stop and return
     # the best answer so far" (the outputs are then written as usual); during preparation Ctrl-C
     # raises KeyboardInterrupt (exit 130, nothing written).
+    # the exporters' libraries load while CP-SAT searches (it releases the GIL), not after the limit
+    threading.Thread(target=_warm_exporters, name="cpscene-warm-exporters", daemon=True).start()
     try:
         result = solve(house, style=style, formulation=form, params=params, on_incumbent=prog.incumbent,
                        data=bundle)
@@ -312,7 +359,8 @@ def run_pipeline(
         from cpscene.export import ai2thor_json
 
         extra["house.json"] = ai2thor_json(house, result, problem)
-    outputs = write_outputs(problem, result, out, params=params.to_dict(),
+    recorded = {**params.to_dict(), "time_limit_s": float(time_limit), "solve_budget_s": params.time_limit_s}
+    outputs = write_outputs(problem, result, out, params=recorded,
                             style=style if style is not None else house.style, extra=extra,
                             data=bundle.provenance())
     if json_out:
@@ -320,7 +368,20 @@ def run_pipeline(
         print(json.dumps(data, indent=2, sort_keys=True))
     else:
         print(_summary(result, outputs, out))
-    return EXIT_OK
+    return EXIT_PARTIAL if result.status == "partial" else EXIT_OK
+
+
+def _warm_exporters() -> None:
+    """Import what writing the outputs needs (matplotlib with Agg, trimesh): about 1-3 s that
+    would otherwise come after the search, outside the wall-clock limit."""
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot  # noqa: F401
+        import trimesh  # noqa: F401
+    except Exception:  # noqa: BLE001 - warming up must never fail the command
+        pass
 
 
 def default_outdir(house_path: str) -> str:
@@ -355,4 +416,9 @@ def run(args: argparse.Namespace) -> int:
         catalog=args.catalog,
         corpus=args.corpus,
         merge=args.merge,
+        units=args.units,
+        strict=args.strict,
+        jobs=args.jobs,
+        dask=args.dask,
+        started=getattr(args, "started", None),
     )

@@ -5,7 +5,15 @@ hard constraint. The first file is either a prepared Problem JSON (``Problem.to_
 recognised by ``rooms`` whose entries have ``categories``) or a house file, from which the
 problem of the scene's lists is rebuilt (``cpscene.prepare.build_problem_for_scene``).
 
-Exit code: 0 when the scene is feasible, 3 when it violates a hard constraint, 2 for bad input.
+When SCENE.json records claims (a ``scene.json`` written by ``cpscene solve``, or the
+``--json`` result of a solve), every claim is checked against the re-score
+(:func:`cpscene.certificate.check_claims`): the recorded G and terms, the feasibility, the
+certified lower bound (not above the exact value), the gaps (the formula of
+``cpscene.certificate.GAP_FORMULA``) and the status (``proven_optimal`` needs the relative gap
+within the recorded tolerance). The formulation defaults to the one the document records.
+
+Exit code: 0 when the scene is feasible and every recorded claim holds, 3 when it violates a hard
+constraint, 4 when a recorded claim does not hold (each is named), 2 for bad input.
 """
 
 from __future__ import annotations
@@ -17,6 +25,7 @@ from typing import Any
 from cpscene.errors import InputError
 
 EXIT_VIOLATIONS = 3
+EXIT_FALSE_CLAIM = 4
 
 
 def register(subparsers: Any) -> None:
@@ -24,7 +33,8 @@ def register(subparsers: Any) -> None:
         "verify",
         help="score a scene exactly and check its hard constraints",
         description="Score SCENE.json with the exact objective G (docs/formulation.md) and list "
-        "every violated hard constraint. Exit code 0: feasible; 3: violations.",
+        "every violated hard constraint; check every claim the file records (G, terms, status, certified "
+        "bound, gaps). Exit code 0: feasible and every claim holds; 3: violations; 4: a false claim.",
     )
     p.add_argument("problem", metavar="HOUSE_OR_PROBLEM.json", help="a house file or a prepared problem JSON")
     p.add_argument("scene", metavar="SCENE.json", help="the scene to verify")
@@ -37,6 +47,9 @@ def register(subparsers: Any) -> None:
 
     add_data_options(p)
     p.add_argument("--json", action="store_true", help="print the evaluation as JSON")
+    from cpscene.commands.solve import add_units_option
+
+    add_units_option(p)
     p.set_defaults(func=run)
 
 
@@ -53,10 +66,30 @@ def is_problem_json(data: Any) -> bool:
 
 def load_problem_and_scene(
     problem_path: str, scene_path: str, formulation: str | None, style: str | None = None,
-    bundle: Any = None,
+    bundle: Any = None, units: str | None = None,
 ) -> tuple[Any, Any]:
     """The problem and the scene; a house file is prepared with ``bundle`` (a DataBundle,
     default the packaged data), which should be the data the scene.json records."""
+    problem, scene, _ = load_with_claims(problem_path, scene_path, formulation, style, bundle, units)
+    return problem, scene
+
+
+def _recorded_formulation(scene_data: Any) -> str | None:
+    """The formulation name a scene.json or result JSON records, when it is a known one."""
+    from cpscene.formulation import known_formulations
+
+    if not isinstance(scene_data, dict):
+        return None
+    house = scene_data.get("house")
+    name = house.get("formulation") if isinstance(house, dict) else None
+    return name if isinstance(name, str) and name in known_formulations() else None
+
+
+def load_with_claims(
+    problem_path: str, scene_path: str, formulation: str | None, style: str | None = None,
+    bundle: Any = None, units: str | None = None,
+) -> tuple[Any, Any, Any]:
+    """(problem, scene, the scene file's JSON)."""
     import dataclasses
 
     from cpscene.formulation import load_formulation
@@ -78,7 +111,7 @@ def load_problem_and_scene(
             raise InputError(f"not a problem JSON ({type(exc).__name__}: {exc})", problem_path) from exc
         if formulation is not None:
             problem = dataclasses.replace(problem, formulation=load_formulation(formulation))
-        return problem, scene
+        return problem, scene, scene_data
     try:
         from cpscene.prepare import build_problem_for_scene
     except ImportError as exc:
@@ -91,14 +124,20 @@ def load_problem_and_scene(
 
     from cpscene.house import parse_house
 
-    house = parse_house(data, source=problem_path, default_name=Path(problem_path).stem)
+    house = parse_house(data, source=problem_path, default_name=Path(problem_path).stem, units=units)
+    recorded_status = scene_data.get("house", {}).get("status") if isinstance(scene_data, dict) else None
+    if recorded_status == "partial":
+        # a partial answer furnishes a house of the rooms it lists (the others are named in it)
+        house = dataclasses.replace(house, rooms=tuple(r for r in house.rooms if scene.room(r.id) is not None))
     if style is None:
         # a scene.json written by `cpscene solve` records the style it was solved against
         recorded = scene_data.get("house", {}).get("style") if isinstance(scene_data, dict) else None
         style = recorded if isinstance(recorded, str) else None
     _check_recorded_data(scene_data, bundle, scene_path)
+    if formulation is None:
+        formulation = _recorded_formulation(scene_data)
     problem = build_problem_for_scene(house, scene, load_formulation(formulation), style=style, data=bundle)
-    return problem, scene
+    return problem, scene, scene_data
 
 
 def _check_recorded_data(scene_data: Any, bundle: Any, scene_path: str) -> None:
@@ -137,15 +176,34 @@ def format_evaluation(ev: Any) -> str:
     return "\n".join(lines)
 
 
+def format_claims(claims: list[Any]) -> str:
+    if not claims:
+        return "claims: none recorded (a bare scene)"
+    false = [c for c in claims if not c.holds]
+    lines = [f"claims: {len(claims) - len(false)} of {len(claims)} hold"]
+    for c in false:
+        lines.append(f"  FALSE {c.name}: {c.message}")
+    return "\n".join(lines)
+
+
 def run(args: argparse.Namespace) -> int:
+    from cpscene.certificate import check_claims, recorded_claims
     from cpscene.data.bundle import load_bundle
     from cpscene.verify import evaluate
 
     bundle = load_bundle(args.catalog, args.corpus, merge=args.merge)
-    problem, scene = load_problem_and_scene(args.problem, args.scene, args.formulation, args.style, bundle)
+    problem, scene, scene_data = load_with_claims(args.problem, args.scene, args.formulation, args.style, bundle,
+                                                  getattr(args, "units", None))
     ev = evaluate(problem, scene)
+    recorded = recorded_claims(scene_data) if isinstance(scene_data, dict) else None
+    claims = check_claims(recorded, ev.g, ev.terms, ev.feasible) if recorded is not None else []
     if args.json:
-        print(json.dumps(ev.to_json_dict(), indent=2, sort_keys=True))
+        data = ev.to_json_dict()
+        data["claims"] = [{"name": c.name, "holds": c.holds, "message": c.message} for c in claims]
+        print(json.dumps(data, indent=2, sort_keys=True))
     else:
         print(format_evaluation(ev))
-    return 0 if ev.feasible else EXIT_VIOLATIONS
+        print(format_claims(claims))
+    if not ev.feasible:
+        return EXIT_VIOLATIONS
+    return EXIT_FALSE_CLAIM if any(not c.holds for c in claims) else 0

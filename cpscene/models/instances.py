@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import functools
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -43,6 +43,8 @@ OCC_FINE = 100
 CEILING_RES = 1_000_000
 #: palette distances are rounded to units of 1 / (g3.resolution * G3_FINE).
 G3_FINE = 10
+#: under a Refinement, a room's palette distance window holds at most this many units.
+REFINED_DISTANCE_UNITS = 2_000_000
 #: default global scale: integer objective units per 1.0 of G.
 DEFAULT_SCALE = 10_000_000
 #: offer one instance per group of interchangeable candidates (docs/solver.md, "Interchangeable
@@ -74,6 +76,39 @@ def _segment_error(fv: Any, b0: int, b1: int) -> float:
     F0, num, q = segment_line(fv, b0, b1)
     grid = np.arange(b0, b1 + 1, dtype=np.float64)
     return float(np.max(np.abs(fv[b0 : b1 + 1] - segment_values(F0, num, q, b0, grid))))
+
+
+def upper_envelope(slopes: Any, intercepts: Any, grid: Any) -> Any:
+    """``max_j (slopes[j] * x + intercepts[j])`` at every integer x of ``grid`` (float64 array
+    of exact integers below 2^53), in O((J + X) log J): the lines' upper hull (monotone chain,
+    exact integer arithmetic), then at each x the hull line found by bisection and, against any
+    rounding of the breakpoints, its two neighbours."""
+    by_slope: dict[int, int] = {}
+    for a, b in zip(np.asarray(slopes).tolist(), np.asarray(intercepts).tolist(), strict=True):
+        a, b = int(a), int(b)
+        if a not in by_slope or b > by_slope[a]:
+            by_slope[a] = b
+    hull: list[tuple[int, int]] = []
+    for a, b in sorted(by_slope.items()):
+        while len(hull) >= 2:
+            (a1, b1), (a2, b2) = hull[-2], hull[-1]
+            # line 2 is never strictly on top when lines 1 and 3 meet left of where 1 and 2 meet
+            if (b - b1) * (a2 - a1) >= (b2 - b1) * (a - a1):
+                hull.pop()
+            else:
+                break
+        hull.append((a, b))
+    ha = np.array([h[0] for h in hull], dtype=np.float64)
+    hb = np.array([h[1] for h in hull], dtype=np.float64)
+    if len(hull) == 1:
+        return ha[0] * grid + hb[0]
+    cross = (hb[:-1] - hb[1:]) / (ha[1:] - ha[:-1])  # x where line j+1 overtakes line j
+    j = np.searchsorted(cross, grid)
+    out = np.full(np.shape(grid), -np.inf)
+    for shift in (-1, 0, 1):
+        k = np.clip(j + shift, 0, len(hull) - 1)
+        out = np.maximum(out, ha[k] * grid + hb[k])
+    return out
 
 
 def segment_breakpoints(fv: Any, max_segments: int) -> list[int]:
@@ -118,12 +153,12 @@ def _g3_breakpoints(scale: float, r3sig: float, dmax: int, max_segments: int) ->
 
 
 def interchangeable_groups(room: RoomProblem, cands: Sequence[InstanceOption], form: Formulation,
-                           merge: bool = True) -> list[list[InstanceOption]]:
+                           merge: bool = True, occ_fine: int = OCC_FINE) -> list[list[InstanceOption]]:
     """The usable candidates grouped by everything the model reads of an instance: its set of
     part classes, its floor flag and (floor-standing only) its integer area coefficients in the
     relaxed and strict ceiling and in the G1 occupation sum. The first member of a group (smallest
     area, then id) is its representative; groups are in the order of their first candidate."""
-    rf = form.g1.resolution * OCC_FINE
+    rf = form.g1.resolution * occ_fine
     groups: dict[tuple[Any, ...], list[InstanceOption]] = {}
     for i in cands:
         key: tuple[Any, ...] = (frozenset(i.classes), bool(i.floor))
@@ -173,6 +208,8 @@ class RoomBlock:
     distance: Any = 0
     distance_max: int = 0
     distance_error: float = 0.0
+    #: distance units per G3_FINE-th of the resolution (G3_FINE, or finer under a Refinement).
+    g3_fine: int = G3_FINE
 
 
 def upper_bounds(room: RoomProblem, form: Formulation, n_rooms: int) -> float:
@@ -196,16 +233,49 @@ def choose_scale(rooms: Sequence[RoomProblem], form: Formulation, n_rooms: int) 
     return scale_for(sum(upper_bounds(r, form, n_rooms) for r in rooms) + form.weights.mu3 + 1e-9)
 
 
+@dataclass(frozen=True)
+class Refinement:
+    """A finer surrogate around a known answer (docs/solver.md, "Refinement near the incumbent").
+
+    - ``fine`` and ``occ_fine``: the palette distances and the occupation sum are rounded that
+      many times finer (``G3_FINE * fine``, ``OCC_FINE * occ_fine``), which shrinks the
+      input-rounding share of the G3 and G1 errors by that factor (``occ_fine`` stays at 10 so
+      that every G1 secant's coefficient sum stays below 2^31);
+    - ``g_cap``: the exact G of a verified answer. Every term is >= 0, so an optimum x* has
+      ``mu3/n (1 - exp(-D_i/sigma3)) <= g_cap`` and ``mu1/(2n) dev_i^2 / sigma_i^2 <= g_cap`` in
+      every room: the model's palette distance and occupation deviation are restricted to those
+      windows (widened by the rounding error), so x* stays feasible and the bound stays valid,
+      while the tabulated errors and the integer slopes only need to cover the window;
+    - ``anchors``: room id -> the exact palette distance D_i of the answer; G3's segments get
+      unit-wide breakpoints there, so the surrogate is exact (up to the input rounding) at it.
+
+    Used only without activation literals (the instance model, not the joint model). Under the
+    paper's G3 the distances keep their resolution (``fine`` applies to the corrected variant).
+    """
+
+    fine: int = 100
+    occ_fine: int = 10
+    g_cap: float | None = None
+    anchors: Mapping[str, float] = field(default_factory=dict)
+
+
 class Builder:
     """Builds room blocks into one CpModel with a shared scale and decode registry."""
 
-    def __init__(self, model: CpModel, form: Formulation, n_rooms: int, scale: int, strict_ceiling: bool = False) -> None:
+    def __init__(self, model: CpModel, form: Formulation, n_rooms: int, scale: int, strict_ceiling: bool = False,
+                 refine: Refinement | None = None) -> None:
         self.m = model
         self.form = form
         self.n_rooms = max(1, n_rooms)
         self.S = scale
         self.strict = strict_ceiling
         self.merge = MERGE_INTERCHANGEABLE
+        self.refine = refine
+        self.occ_fine = OCC_FINE * (refine.occ_fine if refine is not None else 1)
+        # the paper variant's tangent slopes are integers per distance unit: a finer distance
+        # would round them away, so its distances keep their resolution
+        corrected = form.g3.variant == "corrected"
+        self.g3_fine = G3_FINE * (refine.fine if refine is not None and corrected else 1)
         self.tracked: list[Any] = []
         self._index: dict[int, int] = {}
 
@@ -223,7 +293,7 @@ class Builder:
         rid = room.room_id
         slots: list[SlotVars] = []
         for s in room.categories:
-            groups = interchangeable_groups(room, usable_instances(room, s), self.form, self.merge)
+            groups = interchangeable_groups(room, usable_instances(room, s), self.form, self.merge, self.occ_fine)
             cands = [g[0] for g in groups]
             c = s.category
             tmax = s.theta_max if cands else 0
@@ -302,7 +372,7 @@ class Builder:
             block.errors["G1"] = block.over["G1"] = 0.0
             return
         R = form.g1.resolution
-        K = OCC_FINE
+        K = self.occ_fine
         Rf = R * K
         terms, err_f = self._floor_terms(block, Rf, round)
         t_f = round(Rf * room.delta)
@@ -375,10 +445,17 @@ class Builder:
         coarse points k, k+1 (units 1 / g1.resolution) the secant of F(k) = round(alpha k^2),
         written in fine units (OCC_FINE per coarse unit): ``K y >= K F(k) + (F(k+1) - F(k)) (dev_f - K k)``.
         Between grid points the secant exceeds the parabola by at most alpha / 4."""
-        m, K = self.m, OCC_FINE
+        m, K = self.m, self.occ_fine
         rid = block.room.room_id
         alpha = self.S * w
         lof, hif = -t_f, omax - t_f
+        cap = self._cap(block)
+        if cap is not None and w > 0:
+            # w * dev^2 <= g_cap at an optimum (coarse units), widened by the input rounding
+            reach = K * math.sqrt(cap / w) + err_f + 1
+            lo_c, hi_c = max(lof, -math.ceil(reach)), min(hif, math.ceil(reach))
+            if lo_c < hi_c:
+                lof, hif = lo_c, hi_c
         klo, khi = math.floor(lof / K), math.ceil(hif / K)
         if khi <= klo:
             khi = klo + 1
@@ -397,8 +474,7 @@ class Builder:
                 j = np.clip(own + shift, 0, len(lines) - 1)
                 Y = np.maximum(Y, np.ceil((ds[j] * grid + cs[j]) / K))
         else:
-            for d, c in lines:
-                Y = np.maximum(Y, np.ceil((d * grid + c) / K))
+            Y = np.maximum(Y, np.ceil(upper_envelope(ds, cs, grid) / K))
         y = m.new_int_var(0, int(Y.max()) + 1, f"g1[{rid}]")
         devf = m.new_int_var(lof, hif, f"devf[{rid}]")
         m.add(devf == occ - t_f)
@@ -505,7 +581,8 @@ class Builder:
         """Assignment structure for D_i = sum_t min_u M(t, u) (M_max if nothing is used)."""
         m, form, room = self.m, self.form, block.room
         rid = room.room_id
-        R3 = form.g3.resolution * G3_FINE
+        block.g3_fine = self._g3_fine_for(block)
+        R3 = form.g3.resolution * block.g3_fine
         act: Any = 1 if block.active is None else block.active
         #: G3 decreasing in D (paper): D must be exactly the nearest-colour sum, not an upper bound.
         exact_min = form.g3.variant == "paper" and form.weights.mu3 > 0
@@ -577,6 +654,12 @@ class Builder:
                     m.add_bool_or([empty.Not(), used[nm].Not()])
             dmax += worst_val
             derr += worst_err
+        cap = self._cap(block)
+        if cap is not None and form.g3.variant == "corrected" and form.weights.mu3 > 0:
+            share = cap * self.n_rooms / form.weights.mu3
+            if share < 1:
+                # mu3/n (1 - exp(-D/sigma3)) <= g_cap at an optimum; the model's D is at most R3 D
+                dmax = min(dmax, int(math.floor(R3 * -form.g3.sigma * math.log1p(-share) * (1 + 1e-9))) + 1)
         dvar = m.new_int_var(0, max(dmax, 0), f"D[{rid}]")
         m.add(dvar == sum(terms)) if terms else m.add(dvar == 0)
         block.distance = dvar
@@ -592,7 +675,7 @@ class Builder:
         if mu3 == 0:
             block.errors["G3"] = block.over["G3"] = 0.0
             return
-        R3, sig = form.g3.resolution * G3_FINE, form.g3.sigma
+        R3, sig = form.g3.resolution * block.g3_fine, form.g3.sigma
         dmax = block.distance_max
         scale = self.S * mu3 / self.n_rooms
 
@@ -601,7 +684,21 @@ class Builder:
 
         dgrid = np.arange(0, dmax + 1, dtype=np.float64)
         fv = f(dgrid)
-        fine = _g3_breakpoints(scale, R3 * sig, dmax, max(1, form.g3.pwl_breakpoints - 1))
+        k = block.g3_fine // G3_FINE
+        if k > 1:
+            # a refined (finer) distance grid: the base grid's breakpoints, scaled (choosing them on
+            # the fine grid would cost seconds; the anchors below make the surrogate exact where it matters)
+            base = _g3_breakpoints(scale, R3 * sig / k, max(1, dmax // k), max(1, form.g3.pwl_breakpoints - 1))
+            fine = sorted({min(dmax, b * k) for b in base} | {0, dmax})
+        else:
+            fine = _g3_breakpoints(scale, R3 * sig, dmax, max(1, form.g3.pwl_breakpoints - 1))
+        anchor = self.refine.anchors.get(block.room.room_id) if self.refine is not None else None
+        if anchor is not None and dmax > 0:
+            # unit-wide segments around the answer's model distance (at most one unit below the
+            # exact distance per target colour): the surrogate is exact there
+            top = int(math.floor(R3 * anchor + 1e-9))
+            extra = range(max(0, top - len(block.room.target_palette) - 1), min(dmax, top + 1) + 1)
+            fine = sorted({*fine, *extra})
         Y = np.full_like(dgrid, np.inf)
         y = m.new_int_var(0, int(math.ceil(scale)) + 1, f"g3[{rid}]")
         dvar = block.distance
@@ -636,13 +733,37 @@ class Builder:
         block.errors["G3"] = float(err.max()) * (1 + 1e-9) + 1e-12
         block.over["G3"] = max(0.0, float((Y - flo).max()) / self.S) * (1 + 1e-9) + 1e-12
 
+    def _g3_fine_for(self, block: RoomBlock) -> int:
+        """The room's distance sub-grid: G3_FINE, or under a Refinement up to ``fine`` times finer,
+        as fine as keeps the distance window (what the cap allows, else the whole range) within
+        REFINED_DISTANCE_UNITS (the error tables are arrays over it)."""
+        form = self.form
+        if self.g3_fine == G3_FINE or form.weights.mu3 == 0:
+            return G3_FINE
+        r3 = form.g3.resolution * G3_FINE
+        targets = block.room.target_palette
+        nt = len(targets)
+        mult = sum(nt * t.weight if form.g3.matching == "weighted" else 1.0 for t in targets)
+        window = r3 * max_colour_distance(form) * mult
+        cap = self._cap(block)
+        if cap is not None and cap * self.n_rooms / form.weights.mu3 < 1:
+            window = min(window, r3 * -form.g3.sigma * math.log1p(-cap * self.n_rooms / form.weights.mu3))
+        k = int(min(self.g3_fine // G3_FINE, max(1, REFINED_DISTANCE_UNITS // max(1.0, window))))
+        return G3_FINE * k
+
+    def _cap(self, block: RoomBlock) -> float | None:
+        """The refinement's cap on the room's G share (None: no cap; never in the joint model)."""
+        if self.refine is None or self.refine.g_cap is None or block.active is not None:
+            return None
+        return max(0.0, float(self.refine.g_cap))
+
     def g3_paper(self, blocks: Sequence[RoomBlock]) -> tuple[list[tuple[int, Any]], float, float]:
         """exp(-sum_i D_i): convex decreasing in the total distance; tangent under-estimator."""
         m, form = self.m, self.form
         mu3 = form.weights.mu3
         if mu3 == 0:
             return [], 0.0, 0.0
-        R3 = form.g3.resolution * G3_FINE
+        R3 = form.g3.resolution * self.g3_fine
         pmax = sum(b.distance_max for b in blocks)
         E = sum(b.distance_error for b in blocks)
         scale = self.S * mu3
@@ -751,6 +872,7 @@ class InstanceModel(CertifiedModel):
     #: worst-case excess of the surrogate over the exact term (what the lower bound subtracts).
     over: dict[str, float]
     strict_ceiling: bool = False
+    refine: Refinement | None = None
 
     def decode_values(self, values: Sequence[int]) -> Scene:
         return Scene(tuple(self.builder.decode_block(b, values) for b in self.blocks))
@@ -763,18 +885,20 @@ class InstanceModel(CertifiedModel):
             self.builder.hint_block(b, scene.room(b.room.room_id))
 
 
-def build_instance_model(problem: Problem, *, strict_ceiling: bool = False, scale: int | None = None) -> InstanceModel:
+def build_instance_model(problem: Problem, *, strict_ceiling: bool = False, scale: int | None = None,
+                         refine: Refinement | None = None) -> InstanceModel:
     """The CP-SAT model of ``problem`` (see the module docstring).
 
     ``strict_ceiling``: the occupation ceiling uses rounded-up coefficients (every model answer
     satisfies the exact ceiling) instead of the default rounded-down ones (a relaxation: no
     exactly feasible answer is cut off, so the bound is valid).
+    ``refine``: a finer surrogate around a known answer (:class:`Refinement`).
     """
     form = problem.formulation
     n = max(1, len(problem.rooms))
     S = scale if scale is not None else choose_scale(problem.rooms, form, n)
     model = CpModel()
-    b = Builder(model, form, n, S, strict_ceiling)
+    b = Builder(model, form, n, S, strict_ceiling, refine)
     blocks = [b.room_block(r) for r in problem.rooms]
     objective: list[tuple[int, Any]] = [t for blk in blocks for t in blk.objective]
     errors = {t: sum(blk.errors.get(t, 0.0) for blk in blocks) for t in ("G1", "G2")}
@@ -786,8 +910,8 @@ def build_instance_model(problem: Problem, *, strict_ceiling: bool = False, scal
         terms, errors["G3"], over["G3"] = b.g3_paper(blocks)
         objective.extend(terms)
     model.minimize(sum(c * v for c, v in objective))
-    return InstanceModel(problem, model, b, blocks, S, errors, over, strict_ceiling)
+    return InstanceModel(problem, model, b, blocks, S, errors, over, strict_ceiling, refine)
 
 
-__all__ = ["Builder", "CertifiedModel", "InstanceModel", "RoomBlock", "SlotVars", "build_instance_model", "interchangeable_groups",
+__all__ = ["Builder", "CertifiedModel", "InstanceModel", "Refinement", "RoomBlock", "SlotVars", "build_instance_model", "interchangeable_groups",
            "usable_instances"]

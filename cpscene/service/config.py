@@ -16,8 +16,9 @@ class Limits:
     max_image_bytes: int = 4 * 1024 * 1024
     #: pixels (width * height, read from the image header) of a style image (413 above).
     max_image_pixels: int = 16_000_000
-    #: rooms of a house or prepared problem (422 above).
-    max_rooms: int = 64
+    #: rooms of a house or prepared problem (422 above); 500, the largest building the benchmark
+    #: solves within its time limit (docs/benchmarks.md, "Building scale").
+    max_rooms: int = 500
     #: ``limits.time_limit_s`` must be in (0, max_time_limit_s] (422 otherwise).
     max_time_limit_s: float = 600.0
     #: ``limits.workers`` (CP-SAT search workers of one solve) must be in [1, max_solver_workers].

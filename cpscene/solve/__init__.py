@@ -6,9 +6,9 @@ model), ``instances`` (a prepared Problem, or a house through the list stage's a
 ``lists`` (list stage only). Every incumbent is decoded and scored by the exact verifier outside
 the CP-SAT callback; the returned scene is the incumbent with the lowest exact objective.
 
-Certificate: ``certified_lower_bound = CP-SAT bound / scale - total discretisation error`` is a
+Certificate: ``certified_lower_bound = CP-SAT bound / scale - the surrogate's worst excess`` is a
 lower bound on the exact optimum; ``gap_abs = g_exact - certified_lower_bound`` and
-``gap_rel = gap_abs / max(1, |g_exact|)``.
+``gap_rel = gap_abs / |g_exact|`` (:mod:`cpscene.certificate`, which also states the statuses).
 
 Infeasibility is returned, not raised: ``Result(status="infeasible", explanation=[...])``
 where every line names the room and the reason (the CLI prints it and exits with code 3;

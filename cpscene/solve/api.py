@@ -9,9 +9,11 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from cpscene.certificate import COMPLETE_STATUSES
 from cpscene.errors import InfeasibleError, InputError
 from cpscene.formulation import Formulation
 from cpscene.problem import Problem
+from cpscene.solve.explain import explain_room
 from cpscene.solve.joint import solve_joint
 from cpscene.solve.result import Incumbent, Result, SolveParams
 from cpscene.solve.rooms import _solve_by_rooms, separable
@@ -36,9 +38,30 @@ def solve_problem(
     tl = float(time_limit if time_limit is not None else params.time_limit_s)
     if not tl > 0:
         raise InputError(f"time limit must be positive, got {tl}", "time_limit_s")
+    if not params.strict and len(problem.rooms) > 1:
+        unfurnishable = {room.room_id: reasons for room in problem.rooms if (reasons := explain_room(room))}
+        if unfurnishable and len(unfurnishable) < len(problem.rooms):
+            return _partial(problem, unfurnishable, params, tl, on_incumbent, stop_event)
     if params.decompose and len(problem.rooms) > 1 and separable(problem):
         return _solve_by_rooms(problem, params, tl, on_incumbent, stop_event)
     return _solve_whole(problem, params, tl, on_incumbent, stop_event)
+
+
+def _partial(problem: Problem, unfurnishable: dict[str, list[str]], params: SolveParams, tl: float,
+             on_incumbent: Callable[[Incumbent], None] | None, stop_event: threading.Event | None) -> Result:
+    """A house with rooms that cannot be furnished (``explain_room`` names why): the other rooms
+    are solved as a house of their own (G averages over them; its certificate is theirs) and
+    the result is ``partial``, the empty rooms listed in ``unfurnished`` with their reasons."""
+    rest = dataclasses.replace(problem, rooms=tuple(r for r in problem.rooms if r.room_id not in unfurnishable))
+    res = solve_problem(rest, dataclasses.replace(params, strict=True), on_incumbent=on_incumbent,
+                        stop_event=stop_event, time_limit=tl)
+    why = {rid: "; ".join(line.split(": ", 1)[-1] for line in lines) for rid, lines in unfurnishable.items()}
+    lines = tuple(f"room {rid}: left empty: {reason}" for rid, reason in why.items())
+    if res.scene is None or res.status not in COMPLETE_STATUSES:
+        return dataclasses.replace(res, unfurnished=why, explanation=(*lines, *res.explanation))
+    head = (f"{len(rest.rooms)} of {len(problem.rooms)} rooms furnished; their certificate: {res.status}"
+            + ("" if res.gap_rel is None else f", gap {res.gap_rel:.3%} of their G"))
+    return dataclasses.replace(res, status="partial", unfurnished=why, explanation=(head, *lines, *res.explanation))
 
 
 def solve(
@@ -54,7 +77,9 @@ def solve(
     """Solve a House (or a path to one), a prepared Problem or a JointProblem.
 
     ``data`` is the :class:`cpscene.data.bundle.DataBundle` a house is prepared with (default:
-    the packaged data); a prepared Problem already holds its data."""
+    the packaged data); a prepared Problem already holds its data. ``params.time_limit_s`` is
+    the wall clock of this call (loading, preparation, both stages)."""
+    t0 = time.perf_counter()
     from cpscene.models.joint import JointProblem
 
     params = params or SolveParams()
@@ -73,7 +98,6 @@ def solve(
     from cpscene.models.lists import solve_lists
 
     form = prepare.resolve_formulation(formulation)
-    t0 = time.perf_counter()
     lp = prepare.build_list_problem(house, form, data=data)
     if params.mode == "joint":
         if hasattr(prepare, "build_joint_problem"):
@@ -91,15 +115,25 @@ def solve(
     try:
         ls = solve_lists(lp, time_limit=list_time, workers=1 if params.deterministic else params.workers,
                          seed=params.seed, log=params.log)
+        lists = ls.summary()
+        choice = dict(ls.choice)
     except InfeasibleError as exc:
-        return Result(status="infeasible", explanation=tuple(exc.reasons) or (str(exc),), mode=params.mode,
-                      seed=params.seed, workers=params.workers, deterministic=params.deterministic)
-    lists = ls.summary()
+        if not lp.rooms or any(not r.options for r in lp.rooms) or params.mode == "lists":
+            return Result(status="infeasible", explanation=tuple(exc.reasons) or (str(exc),), mode=params.mode,
+                          seed=params.seed, workers=params.workers, deterministic=params.deterministic)
+        # every room has an option, so the list model is feasible: its search found nothing in time
+        # (large buildings); each room takes its best-scoring option (H2 is not optimised)
+        from cpscene.lists import evaluate_lists
+
+        choice = {r.room_id: max(r.options, key=lambda o: o.score).id for r in lp.rooms}
+        h = evaluate_lists(lp, choice)
+        lists = {"H1": h["H1"], "H2": h["H2"], "H": h["H"], "choice": dict(choice), "bound": None,
+                 "status": f"no list-stage answer in {list_time:g} s ({exc}): each room's best-scoring option"}
     if params.mode == "lists":
         return Result(status=ls.certified_status, lists=lists, mode="lists",
                       time_s=time.perf_counter() - t0, seed=params.seed, workers=params.workers,
                       deterministic=params.deterministic)
-    problem = prepare.build_problem(house, ls.choice, form, None, style=style, list_problem=lp, data=data)
+    problem = prepare.build_problem(house, choice, form, None, style=style, list_problem=lp, data=data)
     remaining = max(0.1, params.time_limit_s - (time.perf_counter() - t0))
     res = solve_problem(problem, params, on_incumbent=on_incumbent, stop_event=stop_event,
                         time_limit=remaining if not params.deterministic else params.time_limit_s)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 from cpscene.problem import Problem, RoomProblem, usable_instances
 from cpscene.solve.result import SolveParams
 from cpscene.solve.search import _setup
@@ -13,6 +15,12 @@ def explain_room(room: RoomProblem) -> list[str]:
     rid = room.room_id
     need = 0.0
     parts: list[str] = []
+    def needed(s: Any) -> str:
+        """Why the category must be there: the user required it, or the chosen list's minimum."""
+        if s.category in room.required:
+            return f"required category {s.category!r}"
+        return f"category {s.category!r} (the list {room.list_id or '?'!r} asks for at least {s.theta_min})"
+
     for s in room.categories:
         if s.theta_min > s.theta_max:
             out.append(f"room {rid}: {s.category!r} needs at least {s.theta_min} but at most {s.theta_max} copies")
@@ -31,18 +39,22 @@ def explain_room(room: RoomProblem) -> list[str]:
                 why = f"none of its {len(s.instances)} candidate instances fits the room polygon"
                 if missing:
                     why += f" or has finishes available (no finishes for class {', '.join(missing)})"
-            out.append(f"room {rid}: required category {s.category!r} has no usable instance: {why}")
+            out.append(f"room {rid}: {needed(s)} has no usable instance: {why}")
             continue
         smallest = min((i.area for i in cands if i.floor), default=0.0)
         if all(i.floor for i in cands) and smallest > 0:
             need += s.theta_min * smallest
-            parts.append(f"{s.theta_min} x {s.category} {smallest:.2f} m2")
+            who = "required" if s.category in room.required else f"at least {s.theta_min} in the list"
+            parts.append(f"the smallest {s.category.replace('_', ' ')} ({who}) needs "
+                         f"{s.theta_min * smallest:.2f} m2" if s.theta_min == 1 else
+                         f"{s.theta_min} x the smallest {s.category.replace('_', ' ')} ({who}) need "
+                         f"{s.theta_min * smallest:.2f} m2")
     allow = room.ceiling * room.area
     if need > allow + 1e-9:
         out.append(
-            f"room {rid}: the required categories' smallest floor-standing instances need {need:.2f} m2 "
-            f"({', '.join(parts)}; {need / room.area:.0%} of {room.area:.2f} m2) but the occupation ceiling "
-            f"{room.ceiling:.0%} allows {allow:.2f} m2"
+            f"room {rid}: {'; '.join(parts)}"
+            + (f" ({need:.2f} m2 in all)" if len(parts) > 1 else "")
+            + f"; the room has {room.area:.2f} m2 of which {allow:.2f} m2 ({room.ceiling:.0%}) may be furnished"
         )
     for forbidden in room.forbidden:
         if any(s.category == forbidden and s.theta_min >= 1 for s in room.categories):

@@ -10,6 +10,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
+from cpscene.certificate import ANSWER_STATUSES
+from cpscene.certificate import GAP_FORMULA as GAP_FORMULA
+from cpscene.certificate import STATUSES as STATUSES
 from cpscene.errors import InfeasibleError, InputError
 from cpscene.limits import check_seed
 from cpscene.problem import Problem
@@ -17,13 +20,6 @@ from cpscene.scene import Scene
 from cpscene.verify import Evaluation
 
 Mode = Literal["sequential", "joint", "instances", "lists"]
-STATUSES = ("proven_optimal", "optimal_within_gap", "feasible", "infeasible", "unknown")
-GAP_FORMULA = (
-    "gap_abs = g_exact - certified_lower_bound; gap_rel = gap_abs / max(1, |g_exact|); "
-    "certified_lower_bound = cpsat_bound - discretisation_error.lower_bound_slack "
-    "(per-room decomposition: the sum of the rooms' certified bounds); "
-    "proven_optimal needs gap_abs <= tolerance"
-)
 
 
 @dataclass(frozen=True)
@@ -42,6 +38,18 @@ class SolveParams:
     #: solve the rooms one at a time when the objective separates over rooms (every variant but
     #: the paper's exp(-sum D)); the house's certified bound is the sum of the rooms' bounds.
     decompose: bool = True
+    #: when CP-SAT proves its surrogate optimal but the certified gap is above ``rel_gap``,
+    #: re-solve a finer surrogate around the answer (``cpscene.models.instances.Refinement``).
+    refine: bool = True
+    #: furnish every room that can be furnished and report the others (status ``partial``)
+    #: instead of failing the whole house (``strict``).
+    strict: bool = False
+    #: rooms solved at once under the per-room decomposition: 1 in this process; more in a pool of
+    #: processes (each room's CP-SAT with ``workers`` workers). Ignored in deterministic mode.
+    jobs: int = 1
+    #: spread the rooms over a Dask cluster: a scheduler address, or "local" for a LocalCluster of
+    #: ``jobs`` workers ("" = no Dask).
+    dask: str = ""
 
     def __post_init__(self) -> None:
         if self.mode not in ("sequential", "joint", "instances", "lists"):
@@ -55,6 +63,8 @@ class SolveParams:
         if self.workers < 1:
             raise InputError(f"workers must be >= 1, got {self.workers}", "workers")
         check_seed(self.seed, "seed")
+        if self.jobs < 1:
+            raise InputError(f"jobs must be >= 1, got {self.jobs}", "jobs")
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any], source: str = "params") -> SolveParams:
@@ -142,13 +152,14 @@ class Result:
     objective_exact: float | None = None
     explanation: tuple[str, ...] = ()
     problem: Problem | None = None
-    #: the certified gap a proof must reach: ``abs_gap + rel_gap * max(1, |value|)`` for one
-    #: model; under the per-room decomposition the sum of the rooms' tolerances.
+    #: the relative gap a proof must reach (``gap_rel <= tolerance``; ``SolveParams.rel_gap``).
     tolerance: float | None = None
+    #: status ``partial``: room id -> why the room has no answer (it is left empty in ``scene``).
+    unfurnished: dict[str, str] = field(default_factory=dict)
 
     @property
     def feasible(self) -> bool:
-        return self.scene is not None and self.status in ("proven_optimal", "optimal_within_gap", "feasible")
+        return self.scene is not None and self.status in ANSWER_STATUSES
 
     def raise_if_infeasible(self) -> None:
         if self.status == "infeasible":
@@ -183,6 +194,7 @@ class Result:
             "incumbents": self.incumbents,
             "lists": self.lists,
             "explanation": list(self.explanation),
+            "unfurnished": dict(self.unfurnished),
         }
 
 

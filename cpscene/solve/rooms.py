@@ -9,12 +9,13 @@ import time
 from collections.abc import Callable
 from typing import Any
 
+from cpscene.certificate import gaps, status_of
 from cpscene.log import logger
 from cpscene.problem import Problem
 from cpscene.scene import RoomScene, Scene
 from cpscene.solve.explain import explain_problem
 from cpscene.solve.result import Incumbent, Result, SolveParams
-from cpscene.solve.search import _greedy
+from cpscene.solve.search import _fallback, _greedy
 from cpscene.solve.whole import _solve_whole
 from cpscene.verify import evaluate
 
@@ -35,6 +36,110 @@ def room_subproblem(problem: Problem, index: int) -> Problem:
     return Problem(name=f"{problem.name}/{room.room_id}", rooms=(room,), formulation=scaled)
 
 
+#: in the first pass a room gets this share of its proportional time: every room gets a CP-SAT
+#: answer before any room spends the rest on its proof (the second pass).
+FIRST_PASS_SHARE = 0.75
+#: a room's time weight: this plus its number of candidate instances (the fixed part covers
+#: building the model and the presolve, which every room pays).
+ROOM_WEIGHT_BASE = 25.0
+
+
+def _room_job(sub: Problem, params: SolveParams, budget: float, hint: Scene | None) -> Result:
+    """One room's solve in a worker process (``SolveParams.jobs`` > 1 or a Dask cluster): the
+    Result without its Problem (the caller has it)."""
+    res = _solve_whole(sub, params, budget, None, None, hint_scene=hint)
+    return dataclasses.replace(res, problem=None)
+
+
+class _House:
+    """The current answer of every room, its exact share of G and its certified bound, with the
+    house totals kept incrementally (a changed room costs O(1), not a re-score of the house)."""
+
+    def __init__(self, problem: Problem, members: list[list[int]]) -> None:
+        n = len(problem.rooms)
+        self.problem = problem
+        self.members = members
+        self.current: list[RoomScene | None] = [None] * n
+        self.g = [math.inf] * n
+        self.bounds = [0.0] * n  # every term is >= 0: 0 bounds a room not solved yet
+        self.missing = n
+        self.g_sum = 0.0  # over the rooms with an answer
+        self.lb_sum = 0.0
+        self.emitted = math.inf
+
+    def offer(self, i: int, scene: Scene | None, g: float | None) -> bool:
+        """Keep room i's answer (and its twins') if it beats the current one."""
+        if scene is None or g is None or not g < self.g[i] - 1e-15:
+            return False
+        for j in self.members[i]:
+            if self.current[j] is None:
+                self.missing -= 1
+            else:
+                self.g_sum -= self.g[j]
+            self.current[j] = _renamed(scene.rooms[0], self.problem.rooms[j].room_id)
+            self.g[j] = g
+            self.g_sum += g
+        return True
+
+    def set_bound(self, i: int, bound: float) -> None:
+        for j in self.members[i]:
+            if bound > self.bounds[j]:
+                self.lb_sum += bound - self.bounds[j]
+                self.bounds[j] = bound
+
+    def incumbent(self, t0: float) -> Incumbent | None:
+        """The house's answer when every room has one and the sum of the rooms' G improved."""
+        if self.missing or not self.g_sum < self.emitted - 1e-15:
+            return None
+        self.emitted = self.g_sum
+        lb = min(self.lb_sum, self.g_sum)
+        gap, rel = gaps(self.g_sum, lb)
+        assert gap is not None and rel is not None
+        scene = Scene(tuple(r for r in self.current if r is not None))
+        return Incumbent(self.g_sum, lb, gap, rel, time.perf_counter() - t0, scene)
+
+
+def _executor(params: SolveParams) -> Any:
+    """The pool the rooms are spread over: None (in this process), a process pool of
+    ``params.jobs`` processes, or a Dask cluster's executor (``params.dask``: a scheduler
+    address, or ``"local"`` for a LocalCluster of ``jobs`` workers)."""
+    if params.dask:
+        from dask.distributed import Client, LocalCluster
+
+        if params.dask == "local":
+            client = Client(LocalCluster(n_workers=max(1, params.jobs), threads_per_worker=1, processes=True))
+        else:
+            client = Client(params.dask)
+        client.run(_warm)  # every worker imports the solver before the rooms' budgets are set
+        return client.get_executor()
+    if params.jobs > 1 and not params.deterministic:
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor, wait
+
+        pool = ProcessPoolExecutor(max_workers=params.jobs, mp_context=multiprocessing.get_context("spawn"))
+        wait([pool.submit(_warm) for _ in range(params.jobs)])
+        return pool
+    return None
+
+
+def _warm() -> None:
+    """Import what a room's solve needs (a fresh worker process pays it once, not in a budget)."""
+    import cpscene.models.instances  # noqa: F401
+    import cpscene.solve.whole  # noqa: F401
+
+
+def _close(pool: Any) -> None:
+    if pool is None:
+        return
+    client = getattr(pool, "_client", None)
+    pool.shutdown(wait=True)
+    if client is not None:
+        cluster = getattr(client, "cluster", None)
+        client.close(timeout=5)
+        if cluster is not None:
+            cluster.close(timeout=5)
+
+
 def _solve_by_rooms(
     problem: Problem,
     params: SolveParams,
@@ -43,6 +148,7 @@ def _solve_by_rooms(
     stop_event: threading.Event | None,
 ) -> Result:
     t0 = time.perf_counter()
+    deadline = t0 + tl
     n = len(problem.rooms)
     # set by a stop request or by Ctrl-C in any room's search (_run): the rooms after it are skipped
     stop = stop_event if stop_event is not None else threading.Event()
@@ -56,45 +162,28 @@ def _solve_by_rooms(
     # are solved once: the representative's answer and certificate hold for every member
     members = _identical_rooms(subs)
     reps = [i for i in range(n) if members[i][0] == i]
-    # the current answer of every room (greedy until CP-SAT has one) and its certified bound;
-    # every term is >= 0, so 0 is a valid bound for a room not solved yet
-    current: list[Any] = [None] * n
-    current_g = [math.inf] * n
-    bounds = [0.0] * n
+    house = _House(problem, members)
     lock = threading.Lock()
-    emitted = [math.inf]
-
-    def offer(i: int, scene: Scene | None, g: float | None) -> None:
-        """Keep room i's answer (and its twins') if it beats the current one (its G is the
-        room's share)."""
-        if scene is not None and g is not None and g < current_g[i] - 1e-15:
-            for j in members[i]:
-                current[j], current_g[j] = _renamed(scene.rooms[0], problem.rooms[j].room_id), g
-
-    def set_bound(i: int, bound: float) -> None:
-        for j in members[i]:
-            bounds[j] = max(bounds[j], bound)
-
-    if params.hint or on_incumbent is not None:
-        for i in reps:
-            g = _greedy(subs[i])
-            if g is not None:
-                offer(i, g, evaluate(subs[i], g).g)
+    from_cpsat = [False] * n
 
     def emit() -> None:
-        if on_incumbent is None or any(c is None for c in current):
+        if on_incumbent is None:
             return
-        scene = Scene(tuple(current))
-        ev = evaluate(problem, scene)
-        if not ev.feasible or ev.g >= emitted[0] - 1e-15:
+        inc = house.incumbent(t0)
+        if inc is None:
             return
-        emitted[0] = ev.g
-        lb = min(sum(bounds), ev.g)
-        gap = ev.g - lb
         try:
-            on_incumbent(Incumbent(ev.g, lb, gap, gap / max(1.0, abs(ev.g)), time.perf_counter() - t0, scene))
+            on_incumbent(inc)
         except Exception:  # noqa: BLE001 - a user callback must not kill the solve
             logger.exception("on_incumbent callback failed")
+
+    greedy: dict[int, Scene] = {}
+    for i in reps:  # the hints, and every room's answer until CP-SAT has one
+        g = _greedy(subs[i])
+        if g is not None:
+            greedy[i] = g
+            house.offer(i, g, evaluate(subs[i], g).g)
+    emit()
 
     def attempt(i: int, sub_params: SolveParams, budget: float, cb: Callable[[Incumbent], None] | None,
                 hint_scene: Scene | None = None) -> Result:
@@ -109,73 +198,124 @@ def _solve_by_rooms(
             logger.exception("room %s: solving failed", problem.rooms[i].room_id)
             return Result(status="unknown", explanation=(f"solving failed: {type(exc).__name__}: {exc}",))
 
-    emit()
-    # time is shared in proportion to a room's model size (its candidate instances), and what a
-    # room leaves unused goes to the rooms after it
-    weight = [1.0 + sum(len(s.instances) for s in r.categories) for r in problem.rooms]
-    order = sorted(reps, key=lambda k: (weight[k], k))  # small rooms first: leftovers go to big ones
+    rank = ("proven_optimal", "optimal_within_gap", "feasible", "unknown")
     results: list[Result] = [Result(status="unknown")] * n
-    for pos, i in enumerate(order):
-        share = weight[i] / sum(weight[k] for k in order[pos:])
-        budget = max((tl - (time.perf_counter() - t0)) * share, 0.05)
-        sub_params = params
-        if params.deterministic:
-            det = params.det_time_limit if params.det_time_limit is not None else params.time_limit_s
-            sub_params = dataclasses.replace(params, det_time_limit=det * weight[i] / sum(weight[k] for k in reps))
 
-        def room_incumbent(inc: Incumbent, i: int = i) -> None:
-            with lock:
-                offer(i, inc.scene, inc.g_exact)
-                emit()
-
-        if stop.is_set():
-            res = Result(status="unknown", explanation=("stopped before this room was solved",))
-        else:
-            # the greedy answer computed above is the hint (saves _solve_whole a second greedy run)
-            first_hint = Scene((current[i],)) if params.hint and current[i] is not None else None
-            res = attempt(i, sub_params, budget, room_incumbent if on_incumbent else None, first_hint)
-        for j in members[i]:
-            results[j] = res
-        with lock:
-            offer(i, res.scene, res.g_exact)
-            if res.certified_lower_bound is not None:
-                set_bound(i, max(0.0, res.certified_lower_bound))
-            emit()
-    # second pass: the time the first pass left goes to the rooms still open, largest gap first,
-    # warm-started from their best answer; a room's bound only ever improves
-    open_rooms = sorted(
-        (i for i in reps if results[i].status not in ("proven_optimal", "optimal_within_gap", "infeasible")
-         and current[i] is not None),
-        key=lambda k: -(current_g[k] - bounds[k]),
-    )
-    for pos, i in enumerate(open_rooms):
-        left = tl - (time.perf_counter() - t0)
-        if left < 0.5 or params.deterministic or stop.is_set():
-            break
-        budget = left / (len(open_rooms) - pos)
-
-        def room_incumbent2(inc: Incumbent, i: int = i) -> None:
-            with lock:
-                offer(i, inc.scene, inc.g_exact)
-                emit()
-
-        res = attempt(i, params, budget, room_incumbent2 if on_incumbent else None, hint_scene=Scene((current[i],)))
+    def record(i: int, res: Result) -> None:
+        """Room i's result (of either pass): its answer, bound and the better of the statuses."""
         prev = results[i]
         with lock:
-            offer(i, res.scene, res.g_exact)
+            if house.offer(i, res.scene, res.g_exact):
+                from_cpsat[i] = True
+            elif res.scene is not None:
+                from_cpsat[i] = True  # CP-SAT answered (no better than the current answer)
             if res.certified_lower_bound is not None:
-                set_bound(i, res.certified_lower_bound)
+                house.set_bound(i, max(0.0, res.certified_lower_bound))
             emit()
-        # the better of the two passes' statuses (a first pass stopped without an answer is 'unknown',
-        # a warm-started second pass that finds one is 'feasible')
-        rank = ("proven_optimal", "optimal_within_gap", "feasible", "unknown")
-        merged_status = min(res.status, prev.status, key=lambda st: rank.index(st) if st in rank else len(rank))
-        merged = dataclasses.replace(
-            res, status=merged_status, incumbents=prev.incumbents + res.incumbents,
-            deterministic_time=prev.deterministic_time + res.deterministic_time,
-        )
+        if prev.status != "unknown" or prev.incumbents:
+            status = min(res.status, prev.status, key=lambda st: rank.index(st) if st in rank else len(rank))
+            res = dataclasses.replace(res, status=status, incumbents=prev.incumbents + res.incumbents,
+                                      deterministic_time=prev.deterministic_time + res.deterministic_time)
         for j in members[i]:
-            results[j] = merged
+            results[j] = res
+
+    def room_callback(i: int) -> Callable[[Incumbent], None] | None:
+        if on_incumbent is None:
+            return None
+
+        def cb(inc: Incumbent) -> None:
+            with lock:
+                house.offer(i, inc.scene, inc.g_exact)
+                emit()
+
+        return cb
+
+    # time is shared in proportion to a room's model size (its candidate instances), and what a
+    # room leaves unused goes to the rooms after it
+    weight = [ROOM_WEIGHT_BASE + sum(len(s.instances) for s in r.categories) for r in problem.rooms]
+    order = sorted(reps, key=lambda k: (weight[k], k))  # small rooms first: leftovers go to big ones
+    pool = _executor(params)
+    jobs = max(1, params.jobs) if pool is not None else 1
+
+    def run_pass(rooms: list[int], share_of: float, hints: bool) -> None:
+        """Solve ``rooms`` (in this order), each with ``share_of`` of its proportional share of the
+        time left, in this process or over the pool (``jobs`` rooms at a time)."""
+        from concurrent.futures import FIRST_COMPLETED, wait
+
+        queue = list(rooms)
+        flight: dict[Any, int] = {}
+        while queue or flight:
+            while queue and len(flight) < jobs and not stop.is_set():
+                i = queue.pop(0)
+                left = deadline - time.perf_counter()
+                if left <= 0.05 and not params.deterministic:
+                    results[i] = dataclasses.replace(results[i], explanation=(
+                        *results[i].explanation, "the time limit was reached before this room's search"))
+                    continue
+                w_all = weight[i] + sum(weight[k] for k in queue) + sum(weight[k] for k in flight.values())
+                lanes = min(jobs, 1 + len(queue) + len(flight))
+                budget = max(left * lanes * weight[i] / w_all * share_of, 0.05)
+                budget = min(budget, max(left, 0.05))
+                sub_params = params
+                if params.deterministic:
+                    det = params.det_time_limit if params.det_time_limit is not None else params.time_limit_s
+                    sub_params = dataclasses.replace(params, det_time_limit=det * weight[i] / sum(weight[k] for k in reps))
+                hint = None
+                if params.hint and house.current[i] is not None:
+                    hint = Scene((house.current[i],))  # type: ignore[arg-type]
+                logger.debug("room %s: %.2f s of %.2f s left", problem.rooms[i].room_id, budget, left)
+                if pool is None:
+                    record(i, attempt(i, sub_params, budget, room_callback(i), hint))
+                else:
+                    flight[pool.submit(_room_job, subs[i], sub_params, budget, hint)] = i
+            if stop.is_set() and not flight:
+                return
+            if flight:
+                finished, _ = wait(list(flight), return_when=FIRST_COMPLETED)
+                for fut in finished:
+                    i = flight.pop(fut)
+                    try:
+                        res = fut.result()
+                    except Exception as exc:  # noqa: BLE001 - one room's failure must not lose the others
+                        logger.exception("room %s: solving failed", problem.rooms[i].room_id)
+                        res = Result(status="unknown", explanation=(f"solving failed: {type(exc).__name__}: {exc}",))
+                    record(i, dataclasses.replace(res, problem=subs[i]))
+            elif not queue:
+                return
+
+    try:
+        # first pass: every room its CP-SAT answer (and, when it is quick, its proof)
+        run_pass(order, 1.0 if params.deterministic else FIRST_PASS_SHARE, True)
+        # second pass: the time left goes to the rooms still open, largest gap first, warm-started
+        # from their best answer; a room's bound only ever improves
+        if not params.deterministic and not stop.is_set():
+            open_rooms = sorted(
+                (i for i in reps if results[i].status not in ("proven_optimal", "infeasible")
+                 and house.current[i] is not None),
+                key=lambda k: -(house.g[k] - house.bounds[k]),
+            )
+            if deadline - time.perf_counter() > 0.5:
+                run_pass(open_rooms, 1.0, True)
+    finally:
+        _close(pool)
+    if stop.is_set():  # Ctrl-C or a stop request: the rooms not reached keep their greedy answer
+        for i in reps:
+            if results[i].status == "unknown" and not results[i].incumbents and not from_cpsat[i]:
+                for j in members[i]:
+                    results[j] = dataclasses.replace(results[j], explanation=(
+                        *results[j].explanation, "stopped before this room was solved"))
+    # a room without a CP-SAT answer gets the annealing baseline's (from its greedy answer), never
+    # the greedy answer alone
+    late = [i for i in reps if not from_cpsat[i] and results[i].status != "infeasible"]
+    for pos, i in enumerate(late):
+        if not stop.is_set():
+            # within what is left of the limit (at least a few hundred moves per room)
+            fb = _fallback(subs[i], params.seed, (deadline - time.perf_counter()) / (len(late) - pos),
+                           deterministic=params.deterministic)
+            if fb is not None:
+                house.offer(i, fb[0], fb[1].g)
+            results[i] = dataclasses.replace(results[i], explanation=(
+                *results[i].explanation, "no CP-SAT answer within its time: the annealing baseline's answer"))
     total_time = time.perf_counter() - t0
     det_time = sum(results[i].deterministic_time for i in reps)
     fp = "|".join(r.model_fingerprint for r in results)
@@ -191,36 +331,35 @@ def _solve_by_rooms(
         expl = tuple(line for r in results if r.status == "infeasible" for line in r.explanation)
         return Result(status="infeasible", explanation=expl, time_s=total_time, deterministic_time=det_time,
                       model_fingerprint=fingerprint, discretisation_error=errors, incumbents=n_inc, **common)
-    if any(c is None for c in current):
-        missing = [i for i, c in enumerate(current) if c is None]
+    if house.missing:
+        missing = [i for i, c in enumerate(house.current) if c is None]
         return Result(status="unknown", time_s=total_time, deterministic_time=det_time, incumbents=n_inc,
                       model_fingerprint=fingerprint, discretisation_error=errors,
                       explanation=tuple(f"room {problem.rooms[i].room_id}: "
                                         + ("; ".join(results[i].explanation) or "no answer found within the time limit")
                                         for i in missing),
                       **common)
-    scene = Scene(tuple(current))
-    ev = evaluate(problem, scene)
-    lb = min(sum(bounds), ev.g)
-    gap = ev.g - lb
-    # every room is certified against its own tolerance, so the house's is their sum
-    tol = sum(r.tolerance if r.tolerance is not None else params.abs_gap + params.rel_gap for r in results)
-    if all(r.status == "proven_optimal" for r in results) and gap <= tol:
-        status = "proven_optimal"
-    elif all(r.status in ("proven_optimal", "optimal_within_gap") for r in results) and gap <= tol:
-        status = "optimal_within_gap"
-    else:
-        status = "feasible"
+    scene = Scene(tuple(r for r in house.current if r is not None))
+    ev = evaluate(problem, scene)  # once: the exact G of the whole house
+    lb = min(house.lb_sum, ev.g)
+    gap, rel = gaps(ev.g, lb)
+    # the certificate is the house's: its gap relative to its exact G (no per-room sum of tolerances)
+    complete = all(r.status in ("proven_optimal", "optimal_within_gap") for r in results)
+    status = status_of(rel, complete, params.rel_gap)
     objs = [r.cpsat_objective for r in results]
     bnds = [r.cpsat_bound for r in results]
+    explanation = [f"room {problem.rooms[i].room_id}: {r.status}" + "".join(f"; {e}" for e in r.explanation)
+                   for i, r in enumerate(results) if r.status != "proven_optimal" or r.explanation]
+    if status != "proven_optimal" and rel is not None:
+        explanation.insert(0, f"the house's certified gap is {rel:.3%} of G (tolerance {params.rel_gap:.3%})")
     return Result(
         status=status,
-        tolerance=tol,
+        tolerance=params.rel_gap,
         g_exact=ev.g,
         terms=dict(ev.terms),
         certified_lower_bound=lb,
         gap_abs=gap,
-        gap_rel=gap / max(1.0, abs(ev.g)),
+        gap_rel=rel,
         time_s=total_time,
         deterministic_time=det_time,
         scene=scene,
@@ -232,8 +371,7 @@ def _solve_by_rooms(
         scale=max((r.scale for r in results), default=0),
         model_fingerprint=fingerprint,
         incumbents=n_inc,
-        explanation=tuple(f"room {problem.rooms[i].room_id}: {r.status}" + "".join(f"; {e}" for e in r.explanation)
-                          for i, r in enumerate(results) if r.status not in ("proven_optimal", "optimal_within_gap")),
+        explanation=tuple(explanation),
         **common,
     )
 
@@ -246,19 +384,15 @@ def _identical_rooms(subs: list[Problem]) -> list[list[int]]:
     """For every room, the indices of the rooms whose single-room problems are identical up to the
     room id and a translation of the polygon (the representative, the smallest index, first).
     Fitting is translation-invariant and the objective does not see positions, so one answer and
-    one certificate serve them all."""
-    import json
+    one certificate serve them all. (The key is the room's repr with its id blanked and its
+    polygon moved to the origin: a JSON dump of every room took 0.6 s per room at 25 rooms.)"""
 
     def key(sub: Problem) -> str:
-        d = sub.to_json_dict()
-        room = d["rooms"][0]
-        room["room_id"] = ""
-        pts = room["polygon"]
-        x0 = min(p[0] for p in pts)
-        y0 = min(p[1] for p in pts)
-        room["polygon"] = [[round(x - x0, 9), round(y - y0, 9)] for x, y in pts]
-        d["name"] = ""
-        return json.dumps(d, sort_keys=True)
+        room = sub.rooms[0]
+        x0 = min(x for x, _ in room.polygon)
+        y0 = min(y for _, y in room.polygon)
+        moved = tuple((round(x - x0, 9), round(y - y0, 9)) for x, y in room.polygon)
+        return repr(dataclasses.replace(room, room_id="", polygon=moved))
 
     keys = [key(sub) for sub in subs]
     first: dict[str, int] = {}

@@ -10,6 +10,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
+from cpscene.certificate import gaps, status_of
 from cpscene.log import logger
 from cpscene.problem import Problem
 from cpscene.scene import Scene
@@ -100,9 +101,10 @@ def _run(
                     improved = False
             if improved and on_incumbent is not None:
                 lb = min(bound / scale - total_error, exact)  # as in the Result: never above a feasible value
-                gap = exact - lb
+                gap, rel = gaps(exact, lb)
+                assert gap is not None and rel is not None
                 try:
-                    on_incumbent(Incumbent(exact, lb, gap, gap / max(1.0, abs(exact)), time.perf_counter() - t0, scene))
+                    on_incumbent(Incumbent(exact, lb, gap, rel, time.perf_counter() - t0, scene))
                 except Exception:  # noqa: BLE001 - a user callback must not kill the solve
                     logger.exception("on_incumbent callback failed")
 
@@ -140,34 +142,28 @@ def _run(
     )
 
 
-def _status(cpsat: str, objective: float | None, bound: float | None, scale: int, exact: float, lb: float,
-            params: SolveParams) -> str:
-    tol = params.abs_gap + params.rel_gap * max(1.0, abs(exact))
-    within = exact - lb <= tol
-    if cpsat == "OPTIMAL" and objective is not None and bound is not None:
-        closed = abs(objective - bound) * scale < 0.5
-        if within:
-            return "proven_optimal" if closed else "optimal_within_gap"
-    return "feasible"
-
-
 def _certified_result(out: _Outcome, value: float, model: Any, fp: str, t0: float, params: SolveParams,
-                      common: Mapping[str, Any], **extra: Any) -> Result:
+                      common: Mapping[str, Any], lower_bound: float | None = None, **extra: Any) -> Result:
     """The Result of a run with a verified answer; ``value`` is the exact objective the
-    certificate bounds (G, or J in joint mode), ``model`` the InstanceModel or JointModel."""
+    certificate bounds (G, or J in joint mode), ``model`` the InstanceModel or JointModel;
+    ``lower_bound`` a certified bound found otherwise (a refined model's), kept if higher.
+    The status follows ``cpscene.certificate.status_of``: the search is complete when CP-SAT
+    proved its surrogate optimal."""
     ev = out.best.evaluation
     assert ev is not None and out.best.scene is not None
     lb = (out.bound if out.bound is not None else -math.inf) - model.lower_bound_slack
+    if lower_bound is not None:
+        lb = max(lb, lower_bound)
     lb = min(lb, value)  # a valid lower bound never exceeds a feasible value (guards float noise)
-    gap = value - lb
+    gap, rel = gaps(value, lb)
     return Result(
-        tolerance=params.abs_gap + params.rel_gap * max(1.0, abs(value)),
-        status=_status(out.status, out.objective, out.bound, model.scale, value, lb, params),
+        tolerance=params.rel_gap,
+        status=status_of(rel, out.status == "OPTIMAL", params.rel_gap),
         g_exact=ev.g,
         terms=dict(ev.terms),
-        certified_lower_bound=lb,
+        certified_lower_bound=lb if math.isfinite(lb) else None,
         gap_abs=gap,
-        gap_rel=gap / max(1.0, abs(value)),
+        gap_rel=rel,
         time_s=time.perf_counter() - t0,
         deterministic_time=out.det_time,
         scene=out.best.scene,
@@ -196,6 +192,33 @@ def _greedy(problem: Problem) -> Scene | None:
     if res.scene is None or res.evaluation is None or not res.evaluation.feasible:
         return None
     return res.scene
+
+
+#: an answer CP-SAT did not improve on in time is the annealing baseline's (from the greedy
+#: answer) after at most this long, never the greedy answer alone.
+ANNEAL_FALLBACK_S = 0.5
+
+
+#: deterministic mode: the annealing fallback runs this many moves instead of reading the clock.
+ANNEAL_FALLBACK_MOVES = 20_000
+
+
+def _fallback(problem: Problem, seed: int, time_limit_s: float = ANNEAL_FALLBACK_S,
+              deterministic: bool = False) -> tuple[Scene, Evaluation] | None:
+    """The annealing baseline's answer (it starts from the greedy one), when it has one."""
+    from cpscene.baselines.anneal import solve_anneal
+
+    try:
+        if deterministic:
+            b = solve_anneal(problem, time_limit_s=3600.0, seed=seed, max_iterations=ANNEAL_FALLBACK_MOVES)
+        else:
+            b = solve_anneal(problem, time_limit_s=max(0.02, min(ANNEAL_FALLBACK_S, time_limit_s)), seed=seed)
+    except Exception:  # noqa: BLE001 - a failing fallback must never fail the solve
+        logger.exception("annealing fallback failed")
+        return None
+    if b.scene is None or b.evaluation is None or not b.feasible:
+        return None
+    return b.scene, b.evaluation
 
 
 def _errors(errors: Mapping[str, float], over: Mapping[str, float]) -> dict[str, float]:

@@ -13,7 +13,7 @@ from cpscene.problem import Problem
 from cpscene.scene import Scene
 from cpscene.solve.explain import _explain_by_rooms, explain_problem
 from cpscene.solve.result import Incumbent, Result, SolveParams
-from cpscene.solve.search import _certified_result, _errors, _greedy, _run
+from cpscene.solve.search import _certified_result, _errors, _fallback, _greedy, _Outcome, _run
 from cpscene.verify import Evaluation, evaluate
 
 
@@ -33,12 +33,14 @@ def _solve_whole(
     reasons = explain_problem(problem)
     if reasons:
         return Result(status="infeasible", explanation=tuple(reasons), time_s=time.perf_counter() - t0, **common)
-    im = build_instance_model(problem)
+    hint = (hint_scene if hint_scene is not None else _greedy(problem)) if params.hint or params.refine else None
+    # with a known answer the first model is already the finer surrogate around it (as fast to
+    # solve, and its bound is valid); the refinement rounds below re-centre it on better answers
+    refine = _refinement_around(problem, hint) if params.refine and hint is not None else None
+    im = build_instance_model(problem, refine=refine)
     fp = im.fingerprint()
-    if params.hint:
-        hint = hint_scene if hint_scene is not None else _greedy(problem)
-        if hint is not None:
-            im.add_hint(hint)
+    if params.hint and hint is not None:
+        im.add_hint(hint)
 
     def score(values: list[int]) -> tuple[float, Scene, Evaluation, Any] | None:
         sc = im.decode_values(values)
@@ -48,7 +50,10 @@ def _solve_whole(
             return None
         return ev.g, sc, ev, None
 
-    out = _run(im.model, im.variables, im.scale, im.lower_bound_slack, score, params, tl, on_incumbent, stop_event)
+    # the limit is the wall clock of this call: building the model and the hint took some of it
+    tl_run = tl if params.deterministic else max(0.05, tl - (time.perf_counter() - t0))
+    out = _run(im.model, im.variables, im.scale, im.lower_bound_slack, score, _search_params(params), tl_run,
+               on_incumbent, stop_event)
     if out.status == "INFEASIBLE":
         return Result(status="infeasible", explanation=tuple(_explain_by_rooms(problem, params)),
                       cpsat_status=out.status, time_s=time.perf_counter() - t0, model_fingerprint=fp,
@@ -56,7 +61,7 @@ def _solve_whole(
     if out.best.scene is None and out.status in ("OPTIMAL", "FEASIBLE"):
         # every incumbent broke the exact ceiling inside the relaxed rounding margin: re-solve with
         # the strict (rounded-up) ceiling for the answer; the relaxed model's bound stays valid.
-        strict = build_instance_model(problem, strict_ceiling=True, scale=im.scale)
+        strict = build_instance_model(problem, strict_ceiling=True, scale=im.scale, refine=refine)
 
         def score_strict(values: list[int]) -> tuple[float, Scene, Evaluation, Any] | None:
             sc = strict.decode_values(values)
@@ -69,9 +74,114 @@ def _solve_whole(
                     on_incumbent, stop_event)
         out = dataclasses.replace(out2, bound=out.bound, status="FEASIBLE", incumbents=out.incumbents + out2.incumbents,
                                   det_time=out.det_time + out2.det_time)
+    if (out.best.scene is None or out.best.evaluation is None) and out.status != "INFEASIBLE":
+        fb = _fallback(problem, params.seed, deterministic=params.deterministic) if hint is not None else None
+        if fb is not None:  # CP-SAT found nothing in time: the annealing answer, its bound CP-SAT's (or 0)
+            out.best.scene, out.best.evaluation, out.best.exact = fb[0], fb[1], fb[1].g
+            res = _certified_result(out, fb[1].g, im, fp, t0, params, common,
+                                    lower_bound=0.0 if out.bound is None else None)
+            return dataclasses.replace(res, explanation=(
+                "no CP-SAT answer within the time limit: the annealing baseline's answer", _what_limits(res, params)))
     if out.best.scene is None or out.best.evaluation is None:
         return Result(status="unknown", cpsat_status=out.status, time_s=time.perf_counter() - t0,
                       deterministic_time=out.det_time, model_fingerprint=fp, incumbents=out.incumbents,
                       discretisation_error=_errors(im.errors, im.over), scale=im.scale,
                       explanation=(f"no answer found within the time limit ({out.status})",), **common)
-    return _certified_result(out, out.best.evaluation.g, im, fp, t0, params, common)
+    res = _certified_result(out, out.best.evaluation.g, im, fp, t0, params, common)
+    if params.refine and res.status == "optimal_within_gap":
+        centre = evaluate(problem, hint).g if refine is not None and hint is not None else None
+        res = _refine(problem, im, out, res, params, t0 + tl, on_incumbent, stop_event, fp, t0, common, centre)
+    if res.status != "proven_optimal" and res.gap_rel is not None:
+        res = dataclasses.replace(res, explanation=(*res.explanation, _what_limits(res, params)))
+    return res
+
+
+#: refinement rounds after the first proof of the surrogate (each exact at the answer it starts from).
+REFINE_ROUNDS = 3
+
+
+def _search_params(params: SolveParams) -> SolveParams:
+    """CP-SAT's gap limits: with refinement, a quarter of the certificate's tolerance, so that the
+    search's own gap leaves room for the discretisation error in the certificate."""
+    if not params.refine:
+        return params
+    return dataclasses.replace(params, rel_gap=params.rel_gap / 4, abs_gap=0.0)
+
+
+def _refinement_around(problem: Problem, scene: Scene) -> Any:
+    """The :class:`~cpscene.models.instances.Refinement` centred on a verified answer (None if
+    the answer is not feasible)."""
+    from cpscene.models.instances import Refinement
+
+    ev = evaluate(problem, scene)
+    if not ev.feasible:
+        return None
+    return Refinement(g_cap=ev.g, anchors={rid: r.palette_distance for rid, r in ev.rooms.items()})
+
+
+def _refine(problem: Problem, im: Any, out: _Outcome, res: Result, params: SolveParams, deadline: float,
+            on_incumbent: Callable[[Incumbent], None] | None, stop_event: threading.Event | None, fp: str,
+            t0: float, common: dict[str, Any], centre: float | None) -> Result:
+    """CP-SAT proved its surrogate optimal but the certified gap is above the tolerance: the gap
+    is discretisation error. Re-solve a finer surrogate around the best answer
+    (:class:`~cpscene.models.instances.Refinement`: finer roundings, the windows its G allows,
+    breakpoints at its distances) with the time left, until the certificate holds, CP-SAT no
+    longer proves the refined model, or the time is up. Every refined bound is valid, so the
+    highest is kept; the answer is the best verified one over all rounds. ``centre`` is the exact
+    G of the answer the current model is centred on (None: the coarse model)."""
+    from cpscene.models.instances import build_instance_model
+
+    tight = _search_params(params)
+    lb = res.certified_lower_bound
+    det = out.det_time
+    incumbents = out.incumbents
+    for _ in range(REFINE_ROUNDS):
+        # deterministic mode reads no clock: only the deterministic limit below bounds the rounds
+        left = params.time_limit_s if params.deterministic else deadline - time.perf_counter()
+        if left < 0.05 or (stop_event is not None and stop_event.is_set()) or res.status == "proven_optimal":
+            break
+        assert out.best.scene is not None
+        if centre is not None and abs(out.best.exact - centre) <= 1e-15:
+            break  # the model is already centred on this answer: a new round would be the same model
+        centre = out.best.exact
+        refine = _refinement_around(problem, out.best.scene)
+        rim = build_instance_model(problem, refine=refine, scale=im.scale)
+        rim.add_hint(out.best.scene)
+
+        def score(values: list[int], rim: Any = rim) -> tuple[float, Scene, Evaluation, Any] | None:
+            sc = rim.decode_values(values)
+            e = evaluate(problem, sc)
+            return (e.g, sc, e, None) if e.feasible else None
+
+        run_params = tight
+        if params.deterministic:  # the rounds share the deterministic limit with the first run
+            det_left = (params.det_time_limit or params.time_limit_s) - det
+            if det_left < 0.05:
+                break
+            run_params = dataclasses.replace(tight, det_time_limit=det_left)
+        out_r = _run(rim.model, rim.variables, rim.scale, rim.lower_bound_slack, score, run_params,
+                     left if not params.deterministic else params.time_limit_s, on_incumbent, stop_event)
+        det += out_r.det_time
+        incumbents += out_r.incumbents
+        if out_r.bound is not None:
+            lb_r = out_r.bound - rim.lower_bound_slack
+            lb = lb_r if lb is None else max(lb, lb_r)
+        best = out_r.best if out_r.best.exact < out.best.exact else out.best
+        # the refined model's run decides whether the search is complete
+        out = dataclasses.replace(out_r, best=best, incumbents=incumbents, det_time=det)
+        im = rim
+        res = _certified_result(out, best.exact, rim, fp, t0, params, common, lower_bound=lb)
+        if out_r.status != "OPTIMAL":
+            break
+    return res
+
+
+def _what_limits(res: Result, params: SolveParams) -> str:
+    """Why the answer is not proven, in a sentence (the explanation of the status)."""
+    gap = f"the certified gap is {res.gap_rel:.3%} of G (tolerance {params.rel_gap:.3%})"
+    if res.status == "optimal_within_gap":
+        err = res.discretisation_error
+        worst = max((k for k in ("G1", "G2", "G3") if k in err), key=lambda k: err[k], default="G3")
+        return (f"{gap}: CP-SAT proved its integer surrogate optimal, so what remains is the surrogate's "
+                f"discretisation error (largest for {worst}: {err.get(worst, 0.0):.3g} worst case)")
+    return f"{gap}: the search stopped at the time limit before it was complete"
