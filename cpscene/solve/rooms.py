@@ -38,7 +38,7 @@ def room_subproblem(problem: Problem, index: int) -> Problem:
 
 #: in the first pass a room gets this share of its proportional time: every room gets a CP-SAT
 #: answer before any room spends the rest on its proof (the second pass).
-FIRST_PASS_SHARE = 0.75
+FIRST_PASS_SHARE = 0.9
 #: a room's time weight: this plus its number of candidate instances (the fixed part covers
 #: building the model and the presolve, which every room pays).
 ROOM_WEIGHT_BASE = 25.0

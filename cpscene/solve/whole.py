@@ -51,7 +51,8 @@ def _solve_whole(
         return ev.g, sc, ev, None
 
     # the limit is the wall clock of this call: building the model and the hint took some of it
-    tl_run = tl if params.deterministic else max(0.05, tl - (time.perf_counter() - t0))
+    # (the search keeps at least half of its budget, so a small room still gets its answer)
+    tl_run = tl if params.deterministic else max(0.05, 0.5 * tl, tl - (time.perf_counter() - t0))
     out = _run(im.model, im.variables, im.scale, im.lower_bound_slack, score, _search_params(params), tl_run,
                on_incumbent, stop_event)
     if out.status == "INFEASIBLE":
