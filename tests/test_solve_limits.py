@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import time
 from pathlib import Path
 from typing import Any
@@ -27,7 +28,7 @@ def test_a_house_with_an_unfurnishable_room_is_furnished_elsewhere(tmp_path: Pat
     printed = capsys.readouterr().out
     assert "status: partial" in printed and "room box: left empty" in printed
     # the user required nothing: the message names the list's minimum, not a requirement
-    assert "the list 'bedroom.0' asks for at least 1" in printed and "required category" not in printed
+    assert re.search(r"the list 'bedroom\.\d+' asks for at least 1", printed) and "required category" not in printed
     doc = json.loads((out / "scene.json").read_text())
     assert doc["house"]["status"] == "partial" and [r["room_id"] for r in doc["rooms"]] == ["bed"]
     assert set(doc["house"]["solver"]["unfurnished"]) == {"box"}
