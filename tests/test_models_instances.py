@@ -233,3 +233,26 @@ def test_exclusive_pairs_hold_in_the_model_exhaustive_and_verifier(seed: int) ->
     assert {a, b} <= placed
     assert "variant_conflict" in {v.code for v in evaluate(p, free_scene).violations}
 
+@pytest.mark.parametrize("scale", [3.3e6, 1e4, 50.0])
+def test_paper_tangents_stay_under_the_curve_and_close_to_it(scale: float) -> None:
+    """Every scaled tangent lies below scale * exp(-P / R3) at every integer P, and the max of the
+    tangents is within the tangent-spacing error of the curve where the curve is above one unit
+    (with integer slopes the lines of slope 0 left an error of about R3 / 2 units)."""
+    import math
+
+    import numpy as np
+
+    from cpscene.models.instances import paper_tangent
+
+    R3, pmax = 10_000, 200_000
+    step = R3 // 40
+    reach = int(R3 * math.log(max(2.0, scale))) + step
+    lines = {paper_tangent(scale, R3, p0, pmax) for p0 in [*range(0, min(pmax, reach) + 1, step), pmax]}
+    grid = np.arange(0, pmax + 1, dtype=np.float64)
+    f = scale * np.exp(-grid / R3)
+    best = np.full_like(grid, -np.inf)
+    for q, a, b in lines:
+        v = (a * grid + b) / q
+        assert (v <= f + 1e-9).all()
+        best = np.maximum(best, v)
+    assert float(np.max(f - np.maximum(best, 0.0))) <= max(1.0, 1e-3 * scale)

@@ -70,6 +70,32 @@ def segment_values(F0: int, num: int, q: int, b0: int, grid: Any) -> Any:
     return np.maximum(0.0, F0 + np.ceil(num * (grid - b0) / q))
 
 
+#: a paper-G3 tangent's slope is scaled to at least this many integer units: the line stays a
+#: tangent (b is recomputed for the rounded slope), only its touching point moves, by at most
+#: about R3 / (2 * TANGENT_SLOPE_UNITS) distance units.
+TANGENT_SLOPE_UNITS = 256
+
+
+def paper_tangent(scale: float, R3: float, p0: float, pmax: int) -> tuple[int, int, int]:
+    """(q, a, b) of the line ``q * y >= a * P + b`` under ``f(P) = scale * exp(-P / R3)`` near
+    its tangent at ``p0``: a = round(q * f'(p0)) with q a power of two such that
+    |a| >= TANGENT_SLOPE_UNITS (at most 2^30), and b = floor(min over real P in [0, pmax] of
+    q f(P) - a P), so the line never exceeds q f anywhere (an exact under-estimator whatever the
+    rounding of a). The minimum of the convex q f(P) - a P is at f'(P) = a / q."""
+    slope = -scale * math.exp(-p0 / R3) / R3
+    q = 1
+    while q < 2**30 and abs(q * slope) < TANGENT_SLOPE_UNITS:
+        q *= 2
+    a = int(round(q * slope))
+    if a < 0:
+        pstar = min(max(-R3 * math.log(-a * R3 / (q * scale)), 0.0), float(pmax))
+    else:
+        pstar = float(pmax)
+    low = q * scale * math.exp(-pstar / R3) - a * pstar
+    b = int(math.floor(low - 1e-6 * max(1.0, abs(low))))
+    return q, a, b
+
+
 def _segment_error(fv: Any, b0: int, b1: int) -> float:
     F0, num, q = segment_line(fv, b0, b1)
     grid = np.arange(b0, b1 + 1, dtype=np.float64)
@@ -637,7 +663,13 @@ class Builder:
         block.over["G3"] = max(0.0, float((Y - flo).max()) / self.S) * (1 + 1e-9) + 1e-12
 
     def g3_paper(self, blocks: Sequence[RoomBlock]) -> tuple[list[tuple[int, Any]], float, float]:
-        """exp(-sum_i D_i): convex decreasing in the total distance; tangent under-estimator."""
+        """exp(-sum_i D_i): convex decreasing in the total distance; tangent under-estimator.
+
+        Every tangent is written ``q * y >= a * P + b`` with its own multiplier q (a power of two
+        that makes |a| >= TANGENT_SLOPE_UNITS, so the slope keeps about four significant digits
+        instead of being rounded to an integer: slopes below 0.5 used to become 0, an error floor of
+        about R3 / (2 S)) and b the largest integer that keeps the line below the exact curve
+        for every real P >= 0 (:func:`paper_tangent`)."""
         m, form = self.m, self.form
         mu3 = form.weights.mu3
         if mu3 == 0:
@@ -648,21 +680,17 @@ class Builder:
         scale = self.S * mu3
         ptot = m.new_int_var(0, pmax, "P")
         m.add(ptot == sum(b.distance for b in blocks))
-        step = max(1, R3 // 20)
+        step = max(1, R3 // 40)
         reach = int(R3 * math.log(max(2.0, scale))) + step  # beyond it the term is below one unit
         pts = sorted({*range(0, min(pmax, reach) + 1, step), pmax})
-        lines = []
-        for p0 in pts:
-            v = scale * math.exp(-p0 / R3)
-            sl = round(-v / R3)
-            lines.append((sl, math.floor(v - sl * p0)))
+        lines = sorted({paper_tangent(scale, R3, p0, pmax) for p0 in pts})
         grid = np.arange(0, pmax + 1, dtype=np.float64)
         Y = np.zeros_like(grid)
-        for sl, ic in lines:
-            Y = np.maximum(Y, sl * grid + ic)
+        for q, a, b in lines:
+            Y = np.maximum(Y, np.ceil((a * grid + b) / q))
         y = m.new_int_var(0, int(Y.max()) + 1, "g3")
-        for sl, ic in lines:
-            m.add(y >= sl * ptot + ic)
+        for q, a, b in lines:
+            m.add(q * y >= a * ptot + b)
         # the exact total distance lies in [P - E, P] (rounded up)
         fhi = scale * np.exp(-np.maximum(0.0, grid - E) / R3)
         flo = scale * np.exp(-grid / R3)
