@@ -13,7 +13,7 @@ Sections and keys (all optional; defaults are the corrected cpscene formulation)
 ``[g2]`` variant (csr|magic_decorator), xi, level (tone|finish), smoothing, resolution,
     encoding (classes|transport|pairs)
 ``[g3]`` variant (corrected|paper), hue (circular|linear), distance (hsv|ciede2000),
-    w (3 floats), sigma, matching (nearest|weighted), resolution, pwl_breakpoints
+    w (3 floats), sigma, matching (nearest|weighted), fidelity, resolution, pwl_breakpoints
 ``[h]`` h2 (expectation|jaccard|paper), multilabel (sum|normalised), score_threshold, resolution
 ``[lists]`` similarity_threshold, max_cooccurrence, min_probability, max_categories
 ``[joint]`` h_weight
@@ -88,6 +88,9 @@ class G3Params:
     #: distance is the plain sum over target colours (the paper's sum over 5); weighted: the same
     #: with each target colour's term scaled by 5 * its pixel share.
     matching: Literal["nearest", "weighted"] = "nearest"
+    #: weight of the area-weighted palette fidelity in D_i (0: coverage only, the pre-0.2 G3):
+    #: D_i = coverage_i + fidelity * n_t * sum_u a_u min_t M(t, u) / A_ref_i (docs/formulation.md).
+    fidelity: float = 1.0
     #: integer units per 1.0 of palette distance M.
     resolution: int = 1000
     #: breakpoints of the piecewise-linear under-estimator of the exp transform.
@@ -251,6 +254,8 @@ def _check_ranges(obj: Any, where: str) -> None:
     if isinstance(obj, G3Params):
         if obj.sigma <= 0:
             bad("sigma", "sigma must be positive")
+        if obj.fidelity < 0:
+            bad("fidelity", "fidelity must be non-negative")
         if any(x < 0 for x in obj.w):
             bad("w", "channel weights must be non-negative")
         if obj.pwl_breakpoints < 2:

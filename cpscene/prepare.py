@@ -39,6 +39,8 @@ from cpscene.problem import (
     ListProblem,
     Problem,
     RoomProblem,
+    part_surfaces,
+    visible_surface,
 )
 from cpscene.scene import Scene
 
@@ -126,7 +128,18 @@ def instances_for(token: str, catalog: Catalog, model: CategoryModel) -> tuple[I
 
 
 def _instance_option(inst: Instance) -> InstanceOption:
-    return InstanceOption(inst.id, inst.width, inst.depth, inst.height, inst.floor, inst.classes)
+    surfaces = part_surfaces(inst.width, inst.depth, inst.height, inst.floor, tuple(p.cls for p in inst.parts))
+    return InstanceOption(inst.id, inst.width, inst.depth, inst.height, inst.floor, inst.classes, surfaces)
+
+
+def catalog_surface_ratio(catalog: Catalog | None = None) -> float:
+    """The median visible surface per m2 of footprint over the catalog's floor-standing
+    instances (the source of ``cpscene.problem.SURFACE_PER_FOOTPRINT``)."""
+    import statistics
+
+    cat = catalog or load_catalog()
+    return float(statistics.median(visible_surface(i.width, i.depth, i.height, True) / i.area
+                                   for i in cat if i.floor and i.area > 0))
 
 
 def _finish_options(finishes: Finishes, cls: str, catalog: Catalog | None = None) -> tuple[FinishOption, ...]:
@@ -408,6 +421,8 @@ __all__ = [
     "build_room_problem",
     "category_model_for",
     "fitting_options",
+
+    "catalog_surface_ratio",
     "instances_for",
     "occupation_target",
     "packaged_data",

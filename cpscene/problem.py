@@ -60,10 +60,46 @@ class InstanceOption:
     floor: bool
     #: distinct material classes of the instance's part slots (each gets one finish).
     classes: tuple[str, ...]
+    #: visible surface area (m2) of the parts of each class, parallel to ``classes``; empty means
+    #: the default model :func:`visible_surface` split equally over the classes.
+    surfaces: tuple[float, ...] = ()
 
     @property
     def area(self) -> float:
         return self.width * self.depth
+
+    def class_surfaces(self) -> dict[str, float]:
+        """Visible surface (m2) per part class (docs/formulation.md, "The room palette")."""
+        if self.surfaces:
+            return dict(zip(self.classes, self.surfaces, strict=True))
+        if not self.classes:
+            return {}
+        share = visible_surface(self.width, self.depth, self.height, self.floor) / len(self.classes)
+        return {k: share for k in self.classes}
+
+
+def visible_surface(width: float, depth: float, height: float, floor: bool) -> float:
+    """The visible surface of an instance's bounding box (m2): a floor-standing object shows its
+    top and four sides (``w d + 2 (w + d) h``; the bottom faces the floor), a wall or shelf object
+    (``floor = false``) its largest vertical face (``max(w, d) h``)."""
+    if floor:
+        return width * depth + 2.0 * (width + depth) * height
+    return max(width, depth) * height
+
+
+def part_surfaces(width: float, depth: float, height: float, floor: bool,
+                  slot_classes: tuple[str, ...]) -> tuple[float, ...]:
+    """Visible surface per distinct class of an instance's part slots (in first-seen order): the
+    box's :func:`visible_surface` shared equally among the part slots, so a class with two of the
+    four slots gets half of it."""
+    classes: list[str] = []
+    for k in slot_classes:
+        if k not in classes:
+            classes.append(k)
+    if not slot_classes:
+        return ()
+    share = visible_surface(width, depth, height, floor) / len(slot_classes)
+    return tuple(share * sum(1 for x in slot_classes if x == k) for k in classes)
 
 
 @dataclass(frozen=True)
@@ -118,11 +154,30 @@ class RoomProblem:
     #: which never hold such a pair).
     exclusive: tuple[tuple[str, str], ...] = ()
 
+    #: the fixed surface area (m2) that normalises the palette fidelity (0: the default
+    #: ``SURFACE_PER_FOOTPRINT * max(delta, 0.05) * area``, see :func:`surface_reference`).
+    surface_ref: float = 0.0
+
     def slot(self, category: str) -> CategorySlot:
         for s in self.categories:
             if s.category == category:
                 return s
         raise KeyError(category)
+
+
+#: visible surface per m2 of footprint of a typical floor-standing instance: the median of
+#: ``visible_surface / (w d)`` over the packaged catalog's 513 floor-standing instances is 5.78
+#: (``python -c "from cpscene.prepare import catalog_surface_ratio; print(catalog_surface_ratio())"``).
+SURFACE_PER_FOOTPRINT = 5.8
+
+
+def surface_reference(room: RoomProblem) -> float:
+    """The fixed per-room surface area (m2) that divides the area-weighted palette fidelity: the
+    surface the room's furniture shows at its target occupation, ``surface_ref`` when set, else
+    ``SURFACE_PER_FOOTPRINT * max(delta, 0.05) * area`` (at least 1e-6)."""
+    if room.surface_ref > 0:
+        return room.surface_ref
+    return max(1e-6, SURFACE_PER_FOOTPRINT * max(room.delta, 0.05) * room.area)
 
 
 @dataclass(frozen=True)
@@ -208,6 +263,7 @@ def _room_from_json(r: Mapping[str, Any]) -> RoomProblem:
                     InstanceOption(
                         i["id"], _finite(i["width"]), _finite(i["depth"]), _finite(i["height"]),
                         bool(i["floor"]), tuple(i["classes"]),
+                        tuple(_finite(x) for x in i.get("surfaces", ())),
                     )
                     for i in s["instances"]
                 ),
@@ -236,6 +292,8 @@ def _room_from_json(r: Mapping[str, Any]) -> RoomProblem:
         required=tuple(r.get("required", ())),
         forbidden=tuple(r.get("forbidden", ())),
         exclusive=tuple((str(a), str(b)) for a, b in r.get("exclusive", ())),
+
+        surface_ref=_finite(r.get("surface_ref", 0.0)),
     )
 
 
@@ -318,5 +376,9 @@ __all__ = [
     "ListRoom",
     "Problem",
     "RoomProblem",
+    "SURFACE_PER_FOOTPRINT",
+    "part_surfaces",
+    "surface_reference",
     "usable_instances",
+    "visible_surface",
 ]

@@ -25,7 +25,15 @@ from typing import Any
 from cpscene.errors import InputError
 from cpscene.formulation import Formulation
 from cpscene.geometry import rectangle_fits
-from cpscene.problem import CategorySlot, Colour, FinishOption, InstanceOption, Problem, RoomProblem
+from cpscene.problem import (
+    CategorySlot,
+    Colour,
+    FinishOption,
+    InstanceOption,
+    Problem,
+    RoomProblem,
+    surface_reference,
+)
 from cpscene.scene import Placement, RoomScene, Scene
 
 #: violation codes (``Violation.code``).
@@ -76,7 +84,7 @@ class RoomEvaluation:
     g2: float
     #: "cat_a|cat_b" -> weight * cost of that pair.
     pair_costs: dict[str, float]
-    #: D_i.
+    #: D_i (coverage plus fidelity).
     palette_distance: float
     #: d_it per target colour, in target order.
     target_distances: tuple[float, ...]
@@ -86,6 +94,10 @@ class RoomEvaluation:
     used_finishes: tuple[str, ...]
     #: HSV of the used colours, in the order of ``used_finishes``.
     used_colours: tuple[tuple[float, float, float], ...]
+    #: the fidelity part of D_i: g3.fidelity * n_t * sum_u a_u m_u / A_ref.
+    palette_fidelity: float = 0.0
+    #: visible surface (m2) of each used finish, in the order of ``used_finishes``.
+    used_areas: tuple[float, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -105,10 +117,12 @@ class Evaluation:
             "terms": dict(self.terms),
             "rooms": {
                 rid: {
-                    **{k: v for k, v in asdict(r).items() if k not in ("target_distances", "used_finishes", "used_colours")},
+                    **{k: v for k, v in asdict(r).items()
+                   if k not in ("target_distances", "used_finishes", "used_colours", "used_areas")},
                     "target_distances": list(r.target_distances),
                     "used_finishes": list(r.used_finishes),
                     "used_colours": [list(c) for c in r.used_colours],
+                    "used_areas": list(r.used_areas),
                 }
                 for rid, r in self.rooms.items()
             },
@@ -167,6 +181,27 @@ def palette_distances(
     return d, total
 
 
+def nearest_target_distance(targets: tuple[Colour, ...], colour: Colour, form: Formulation) -> float:
+    """m_u = min_t M(t, u): how far a surface colour is from the room's target palette (M_max
+    when the room has no target colour)."""
+    if not targets:
+        return max_colour_distance(form)
+    return min(colour_distance(t, colour, form) for t in targets)
+
+
+def palette_fidelity(room: RoomProblem, colours: list[Colour], areas: list[float], form: Formulation) -> float:
+    """The area-weighted fidelity part of D_i: ``g3.fidelity * n_t * sum_u a_u m_u / A_ref`` with
+    ``a_u`` the visible surface (m2) in colour u, ``m_u`` its distance to the nearest target
+    colour and ``A_ref`` the room's fixed :func:`~cpscene.problem.surface_reference` (so the term
+    is linear in the answer: a unit of off-palette surface always costs the same)."""
+    fid = form.g3.fidelity
+    if fid == 0 or not colours:
+        return 0.0
+    targets = room.target_palette
+    total = sum(a * nearest_target_distance(targets, c, form) for c, a in zip(colours, areas, strict=True))
+    return fid * max(len(targets), 1) * total / surface_reference(room)
+
+
 def g1_square(room: RoomProblem, occupation: float, form: Formulation) -> float:
     dev = occupation - room.delta
     if form.g1.variant == "sigma":
@@ -199,6 +234,8 @@ class RoomParts:
     used_finishes: tuple[str, ...]
     used_colours: tuple[tuple[float, float, float], ...]
     violations: tuple[Violation, ...]
+    palette_fidelity: float = 0.0
+    used_areas: tuple[float, ...] = ()
 
 
 def _finish_index(room: RoomProblem) -> dict[str, FinishOption]:
@@ -250,6 +287,7 @@ def evaluate_room(room: RoomProblem, scene: RoomScene | None, form: Formulation)
     area_sum = 0.0
     chosen: dict[str, tuple[int, InstanceOption | None, Mapping[str, str]]] = {}
     used: dict[str, Colour] = {}
+    used_area: dict[str, float] = {}
     for slot in room.categories:
         c = slot.category
         found = placements.get(c)
@@ -304,6 +342,8 @@ def evaluate_room(room: RoomProblem, scene: RoomScene | None, form: Formulation)
             src = next((x for x in room.finishes.get(k, ()) if x.name == fname), f)
             if src is not None and (inst is None or k in inst.classes):
                 used[src.name] = src.colour
+                surface = inst.class_surfaces().get(k, 0.0) if inst is not None else 0.0
+                used_area[src.name] = used_area.get(src.name, 0.0) + theta * surface
         chosen[c] = (theta, inst, p.finishes)
 
     vio.extend(exclusive_violations(room, {c: t for c, (t, _, _) in chosen.items()}))
@@ -336,9 +376,12 @@ def evaluate_room(room: RoomProblem, scene: RoomScene | None, form: Formulation)
 
     names = tuple(sorted(used))
     colours = [used[n] for n in names]
-    d, total = palette_distances(room.target_palette, colours, form)
+    areas = [used_area.get(n, 0.0) for n in names]
+    d, coverage = palette_distances(room.target_palette, colours, form)
+    fidelity = palette_fidelity(room, colours, areas, form)
     hsv = tuple(c.hsv for c in colours)
-    return RoomParts(occupation, sq, g2, pair_costs, d, total, names, hsv, tuple(vio))
+    return RoomParts(occupation, sq, g2, pair_costs, d, coverage + fidelity, names, hsv, tuple(vio),
+                     fidelity, tuple(areas))
 
 
 def exclusive_violations(room: RoomProblem, theta: Mapping[str, int]) -> list[Violation]:
@@ -386,6 +429,8 @@ def combine(problem: Problem, parts: list[RoomParts], extra: tuple[Violation, ..
             g3=None if g3_shares is None else g3_shares[i],
             used_finishes=p.used_finishes,
             used_colours=p.used_colours,
+            palette_fidelity=p.palette_fidelity,
+            used_areas=p.used_areas,
         )
         violations.extend(p.violations)
     return Evaluation(
@@ -429,5 +474,7 @@ __all__ = [
     "g1_square",
     "g3_combine",
     "max_colour_distance",
+    "nearest_target_distance",
     "palette_distances",
+    "palette_fidelity",
 ]

@@ -145,17 +145,23 @@ def test_hand_computed_g() -> None:
     # G3, w = (1, 1, 3), circular hue. Room a uses grey (0, 0, 0.5) and dark (0.1, 0.5, 0.3).
     #   t1 = (0, 0, 0.6):   to grey 3 * 0.1^2 = 0.03; to dark 0.1^2 + 0.5^2 + 3 * 0.3^2 = 0.53 -> 0.03
     #   t2 = (0.1, 0.5, 0.2): to grey 0.01 + 0.25 + 3 * 0.09 = 0.53; to dark 3 * 0.1^2 = 0.03 -> 0.03
-    #   D_a = 0.06. Room b uses nothing: D_b = 2 * M_max = 2 * (0.25 + 1 + 3) = 8.5.
+    #   coverage of a = 0.06. Room b uses nothing: D_b = 2 * M_max = 2 * (0.25 + 1 + 3) = 8.5.
+    # Fidelity of a: the sofa (2.0 x 1.0 x 0.8, floor) shows 2 + 2 * 3.0 * 0.8 = 6.8 m2 of grey, each
+    #   table (1.0 x 0.5 x 0.4) 0.5 + 2 * 1.5 * 0.4 = 1.7 m2 of dark (3.4 m2 for two); both colours
+    #   are 0.03 from their nearest target; A_ref = 5.8 * 0.2 * 12 = 13.92 m2; n_t = 2:
+    #   2 * (6.8 * 0.03 + 3.4 * 0.03) / 13.92 = 0.612 / 13.92 = 0.04396551724137931.
     assert a.target_distances == pytest.approx((0.03, 0.03), abs=1e-12)
-    assert a.palette_distance == pytest.approx(0.06, abs=1e-12)
+    assert a.used_areas == pytest.approx((6.8, 3.4), abs=1e-12)
+    assert a.palette_fidelity == pytest.approx(0.612 / 13.92, abs=1e-12)
+    assert a.palette_distance == pytest.approx(0.10396551724137931, abs=1e-12)
     assert b.palette_distance == pytest.approx(8.5, abs=1e-12)
-    # corrected, sigma3 = 1: G3 = ((1 - e^-0.06) + (1 - e^-8.5)) / 2
-    #   = (0.0582354664157513 + 0.9997965316309898) / 2 = 0.5290159990233706
-    g3 = ((1 - math.exp(-0.06)) + (1 - math.exp(-8.5))) / 2
-    assert g3 == pytest.approx(0.5290159990233706, abs=1e-12)
+    # corrected, sigma3 = 1: G3 = ((1 - e^-0.10396551724137931) + (1 - e^-8.5)) / 2
+    #   = (0.09874362530858949 + 0.9997965316309898) / 2 = 0.5492700784697895
+    g3 = ((1 - math.exp(-0.10396551724137931)) + (1 - math.exp(-8.5))) / 2
+    assert g3 == pytest.approx(0.5492700784697895, abs=1e-12)
     assert ev.terms["G3"] == pytest.approx(g3, abs=1e-12)
-    # G = (0.003125 + 0.5 + 0.5290159990233706) / 3 = 0.3440469996744569
-    assert ev.g == pytest.approx(0.3440469996744569, abs=1e-9)
+    # G = (0.003125 + 0.5 + 0.5492700784697895) / 3 = 0.3507983594899298
+    assert ev.g == pytest.approx(0.3507983594899298, abs=1e-9)
     assert ev.g == pytest.approx(ev.terms["mu1*G1"] + ev.terms["mu2*G2"] + ev.terms["mu3*G3"], abs=1e-15)
     assert a.g1 + b.g1 == pytest.approx(ev.terms["G1"])
     assert a.g3 is not None and b.g3 is not None
@@ -168,13 +174,17 @@ def test_variants_by_hand() -> None:
     # sigma G1: ((0.05 / 0.1)^2 + (-0.1 / 0.05)^2) / 4 = (0.25 + 4) / 4 = 1.0625
     ev = evaluate(fixture_problem(Formulation().replace(**{"g1.variant": "sigma"})), fixture_scene())
     assert ev.terms["G1"] == pytest.approx(1.0625, abs=1e-12)
-    # paper G3: exp(-(0.06 + 8.5)) = exp(-8.56)
+    # paper G3: exp(-(0.10396551724137931 + 8.5)) = exp(-8.60396551724137931)
     ev = evaluate(fixture_problem(Formulation().replace(**{"g3.variant": "paper"})), fixture_scene())
-    assert ev.terms["G3"] == pytest.approx(math.exp(-8.56), abs=1e-15)
+    assert ev.terms["G3"] == pytest.approx(math.exp(-8.60396551724137931), abs=1e-15)
     assert ev.rooms["a"].g3 is None
+    # fidelity off: D_a is the coverage 0.06 alone (the G3 before the room palette)
+    ev = evaluate(fixture_problem(Formulation().replace(**{"g3.fidelity": 0.0})), fixture_scene())
+    assert ev.rooms["a"].palette_distance == pytest.approx(0.06, abs=1e-12)
+    assert ev.g == pytest.approx(0.3440469996744569, abs=1e-9)
     # weighted matching, weights 0.5 / 0.5 over 2 colours: 2 * 0.5 * 0.03 * 2 = 0.06 (unchanged);
     # room b, weights 0.8 / 0.2: 2 * (0.8 + 0.2) * 4.25 = 8.5 (unchanged); change a's weights:
-    form = Formulation().replace(**{"g3.matching": "weighted"})
+    form = Formulation().replace(**{"g3.matching": "weighted", "g3.fidelity": 0.0})
     ev = evaluate(fixture_problem(form), fixture_scene())
     assert ev.rooms["a"].palette_distance == pytest.approx(0.06, abs=1e-12)
     p = fixture_problem(form)
@@ -371,7 +381,7 @@ def test_json_round_trip_and_cli(tmp_path) -> None:  # type: ignore[no-untyped-d
     sf.write_text(json.dumps(bad.to_json_dict()))
     assert main(["verify", str(pf), str(sf)]) == 3
     ev = evaluate(Problem.from_json_dict(json.loads(pf.read_text())), fixture_scene())
-    assert ev.g == pytest.approx(0.3440469996744569, abs=1e-9)
+    assert ev.g == pytest.approx(0.3507983594899298, abs=1e-9)
     d = ev.to_json_dict()
     assert json.loads(json.dumps(d))["terms"]["G2"] == pytest.approx(0.5)
 
@@ -388,7 +398,7 @@ def test_committed_fixture_files_match() -> None:
     assert problem.rooms == fixture_problem().rooms
     assert problem.formulation == Formulation()
     assert scene.to_json_dict() == fixture_scene().to_json_dict()
-    assert evaluate(problem, scene).g == pytest.approx(0.3440469996744569, abs=1e-9)
+    assert evaluate(problem, scene).g == pytest.approx(0.3507983594899298, abs=1e-9)
 
 
 def test_cli_house_file_goes_through_prepare(tmp_path, monkeypatch) -> None:  # type: ignore[no-untyped-def]

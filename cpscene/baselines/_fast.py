@@ -23,7 +23,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cpscene.problem import CategorySlot, InstanceOption, Problem, RoomProblem, usable_instances
+from cpscene.problem import (
+    CategorySlot,
+    InstanceOption,
+    Problem,
+    RoomProblem,
+    surface_reference,
+    usable_instances,
+)
 from cpscene.scene import Placement, RoomScene, Scene
 from cpscene.verify import colour_distance, max_colour_distance
 
@@ -52,6 +59,8 @@ class SlotData:
     farea: list[float]
     #: class indices (into FastRoom.classes) of each usable instance.
     cls: list[tuple[int, ...]]
+    #: visible surface (m2) of each usable instance per class, parallel to ``cls``.
+    surf: list[tuple[float, ...]]
 
 
 class FastRoom:
@@ -84,17 +93,26 @@ class FastRoom:
         else:
             self.tweights = np.ones(len(t), dtype=float)
         self.d_empty = float(self.mmax * self.tweights.sum())
+        #: m_u = min_t M(t, u) per colour, and the fidelity's factor fidelity * n_t / A_ref.
+        self.mnear = self.mdist.min(axis=0) if len(t) else np.full(len(colours), self.mmax)
+        self.fid = form.g3.fidelity * max(len(t), 1) / surface_reference(room)
         self.slots: list[SlotData] = []
         for s in room.categories:
             insts = usable_instances(room, s)
             lo, hi = effective_bounds(room, s, len(insts))
+            surfs = [i.class_surfaces() for i in insts]
             self.slots.append(
                 SlotData(
                     s, lo, hi, insts,
                     [i.area if i.floor else 0.0 for i in insts],
                     [tuple(cidx[k] for k in i.classes) for i in insts],
+                    [tuple(sf[k] for k in i.classes) for i, sf in zip(insts, surfs, strict=True)],
                 )
             )
+        #: an upper bound on D_i (every target at M_max plus the largest fidelity).
+        self.d_max = self.d_empty + self.fid * sum(
+            sd.hi * max((sum(sf) for sf in sd.surf), default=0.0) for sd in self.slots
+        ) * float(self.mnear.max(initial=0.0))
         sidx = {s.category: i for i, s in enumerate(room.categories)}
         #: (slot a, slot b, weight, {(class a, class b): matrix[fa, fb]}).
         self.pairs: list[tuple[int, int, float, dict[tuple[int, int], np.ndarray]]] = []
@@ -141,13 +159,16 @@ class FastRoom:
         """(a_i, D_i, occupied area): a_i excludes G3 for the paper variant."""
         area = 0.0
         used: set[int] = set()
+        fidelity = 0.0
         for i, (t, j, fs) in enumerate(st.items):
             if t <= 0:
                 continue
             sd = self.slots[i]
             area += t * sd.farea[j]
-            for k, f in zip(sd.cls[j], fs, strict=True):
-                used.add(self.fglob[k][f])
+            for k, f, sf in zip(sd.cls[j], fs, sd.surf[j], strict=True):
+                u = self.fglob[k][f]
+                used.add(u)
+                fidelity += t * sf * float(self.mnear[u])
         dev = (area / self.room.area - self.room.delta) / self.g1_sigma
         g2 = 0.0
         for a, b, wgt, tabs in self.pairs:
@@ -165,6 +186,7 @@ class FastRoom:
                         c += float(m[fa[xa], fb[xb]])
             g2 += wgt * c
         d = float(self.mdist[:, sorted(used)].min(axis=1) @ self.tweights) if used else self.d_empty
+        d += self.fid * fidelity
         a_i = self.c1 * dev * dev + self.c2 * g2
         if not self.paper:
             a_i += self.c3 * (1.0 - math.exp(-d / self.sigma3))

@@ -31,7 +31,7 @@ from cpscene.geometry import rectangle_fits
 from cpscene.problem import CategorySlot, Colour, InstanceOption, Problem, RoomProblem
 from cpscene.scene import Placement, RoomScene, Scene
 from cpscene.synthetic import slot_options
-from cpscene.verify import Evaluation, evaluate, g1_square, palette_distances
+from cpscene.verify import Evaluation, evaluate, g1_square, palette_distances, palette_fidelity
 
 
 def slot_placements(room: RoomProblem, slot: CategorySlot) -> Iterator[Placement]:
@@ -83,6 +83,8 @@ class _Option:
     area: float
     inst: InstanceOption | None
     finishes: frozenset[str]
+    #: the placement's share of the palette fidelity (additive over placements).
+    fidelity: float = 0.0
 
 
 def room_candidates(room: RoomProblem, form: Formulation) -> list[tuple[float, float, float, RoomScene]]:
@@ -96,6 +98,7 @@ def room_candidates(room: RoomProblem, form: Formulation) -> list[tuple[float, f
     """
     slots = list(room.categories)
     names = {s.category for s in slots}
+    colour_of = {f.name: f.colour for k in sorted(room.finishes) for f in room.finishes[k]}
     if any(c not in names for c in room.required):
         return []
     per_slot: list[list[_Option]] = []
@@ -112,7 +115,10 @@ def room_candidates(room: RoomProblem, form: Formulation) -> list[tuple[float, f
             if not rectangle_fits(room.polygon, inst.width, inst.depth):
                 continue
             area = p.theta * inst.area if inst.floor else 0.0
-            opts.append(_Option(p, area, inst, frozenset(p.finishes.values())))
+            surf = inst.class_surfaces()
+            fid = palette_fidelity(room, [colour_of[p.finishes[k]] for k in inst.classes],
+                                   [p.theta * surf[k] for k in inst.classes], form)
+            opts.append(_Option(p, area, inst, frozenset(p.finishes.values()), fid))
         if not opts:
             return []
         per_slot.append(opts)
@@ -154,6 +160,7 @@ def room_candidates(room: RoomProblem, form: Formulation) -> list[tuple[float, f
         if d is None:
             d = palette_distances(room.target_palette, [colours[u] for u in sorted(used)], form)[1]
             d_cache[used] = d
+        d += sum(o.fidelity for o in opts)
         g2 = 0.0
         for ia, ib, table in pair_tables:
             g2 += table.get((combo[ia], combo[ib]), 0.0)

@@ -32,10 +32,11 @@ from cpscene.problem import (
     InstanceOption,
     Problem,
     RoomProblem,
+    surface_reference,
     usable_instances,
 )
 from cpscene.scene import Placement, RoomScene, Scene
-from cpscene.verify import colour_distance, max_colour_distance
+from cpscene.verify import colour_distance, max_colour_distance, nearest_target_distance
 
 #: fine sub-grid of the occupation sum (units per G1 resolution unit).
 OCC_FINE = 100
@@ -156,6 +157,10 @@ def interchangeable_groups(room: RoomProblem, cands: Sequence[InstanceOption], f
         if i.floor and room.area > 0:
             key += (int(math.floor(CEILING_RES * i.area / room.area)), int(math.ceil(CEILING_RES * i.area / room.area)),
                     int(round(rf * i.area / room.area)))
+        if form.g3.fidelity > 0 and form.weights.mu3 > 0:
+            # the palette fidelity reads each class's visible surface (to 1 cm2; the error of
+            # sharing the representative's coefficient is part of the stated G3 error)
+            key += tuple(sorted((k, round(a, 4)) for k, a in i.class_surfaces().items()))
         if not merge:
             key += (i.id,)
         groups.setdefault(key, []).append(i)
@@ -266,7 +271,7 @@ class Builder:
             elif s.theta_min > 0:
                 m.add(present == 1)
             n: list[Any] = []
-            if any(i.floor for i in cands):
+            if any(i.floor for i in cands) or (cands and self.form.g3.fidelity > 0 and self.form.weights.mu3 > 0):
                 if len(cands) == 1:
                     n = [theta]
                 else:
@@ -603,6 +608,9 @@ class Builder:
                     m.add_bool_or([empty.Not(), used[nm].Not()])
             dmax += worst_val
             derr += worst_err
+        fmax, ferr = self._fidelity(block, terms, rnd)
+        dmax += fmax
+        derr += ferr
         dvar = m.new_int_var(0, max(dmax, 0), f"D[{rid}]")
         m.add(dvar == sum(terms)) if terms else m.add(dvar == 0)
         block.distance = dvar
@@ -610,6 +618,56 @@ class Builder:
         block.distance_error = derr
         if form.g3.variant == "corrected":
             self._g3_corrected(block)
+
+    def _fidelity(self, block: RoomBlock, terms: list[Any], rnd: Any) -> tuple[int, float]:
+        """The area-weighted fidelity ``g3.fidelity * n_t * sum_u a_u m_u / A_ref`` in D units:
+        per slot and part class an integer ``fid == sum_j c_jf n_j`` enforced by the chosen
+        finish f (0 when the class is absent), with ``c_jf`` the rounded fidelity of one copy of
+        offered instance j in finish f (rounded down for the corrected G3, up for the paper one,
+        over the whole interchangeable group of j). Returns (upper bound, worst-case rounding
+        error), both in D units; appends the variables to ``terms``."""
+        m, form, room = self.m, self.form, block.room
+        if form.g3.fidelity == 0 or form.weights.mu3 == 0:
+            return 0, 0.0
+        R3 = form.g3.resolution * G3_FINE
+        targets = room.target_palette
+        fmul = R3 * form.g3.fidelity * max(len(targets), 1) / surface_reference(room)
+        near = {f.name: nearest_target_distance(targets, f.colour, form) for fs in room.finishes.values() for f in fs}
+        up = form.g3.variant == "paper"
+        fmax = 0
+        ferr = 0.0
+        for sv in block.slots:
+            if not sv.cands:
+                continue
+            counts = sv.n if sv.n else [sv.theta]
+            tmax = sv.slot.theta_max
+            for k, yk in sv.y.items():
+                rows: list[tuple[Any, dict[str, int]]] = []
+                worst = 0.0
+                for j, cnt in enumerate(counts):
+                    if k not in sv.cands[j].classes:
+                        continue
+                    group = sv.groups[j] if sv.groups else [sv.cands[j]]
+                    surf = [g.class_surfaces()[k] for g in group]
+                    coef: dict[str, int] = {}
+                    for fname in yk:
+                        exact = [fmul * a * near[fname] for a in surf]
+                        c = math.ceil(max(exact) - 1e-9) if up else math.floor(min(exact) + 1e-9)
+                        worst = max(worst, max(abs(c - e) for e in exact))
+                        coef[fname] = int(c)
+                    rows.append((cnt, coef))
+                top = tmax * max((c for _, cf in rows for c in cf.values()), default=0)
+                if top <= 0:
+                    continue
+                fv = m.new_int_var(0, top, f"fid[{room.room_id},{sv.slot.category},{k}]")
+                for fname, yv in yk.items():
+                    expr = sum(cf[fname] * cnt for cnt, cf in rows if cf[fname])
+                    m.add(fv == expr).only_enforce_if(yv)
+                m.add(fv <= top * sum(yk.values()))
+                terms.append(fv)
+                fmax += top
+                ferr += tmax * worst
+        return fmax, ferr
 
     def _g3_corrected(self, block: RoomBlock) -> None:
         m, form = self.m, self.form
