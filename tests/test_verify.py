@@ -503,3 +503,33 @@ def test_verify_command_uses_the_style_a_scene_json_records(tmp_path) -> None:  
     path.write_text(json.dumps(doc), encoding="utf-8")
     again, _ = load_problem_and_scene(str(house_path), str(path), None)
     assert evaluate(again, scene).g == pytest.approx(ev.g, abs=1e-12)
+
+
+def test_verify_command_uses_the_formulation_a_scene_json_records(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """`cpscene verify HOUSE SCENE` re-scores under the formulation the scene.json records
+    (house.formulation_values), not under the default; --formulation still overrides it."""
+    import json
+    from pathlib import Path
+
+    from cpscene.baselines.greedy import solve_greedy
+    from cpscene.commands.verify import load_problem_and_scene
+    from cpscene.formulation import load_formulation
+    from cpscene.house import load_house
+    from cpscene.prepare import build_list_problem, build_problem
+
+    house_path = Path(__file__).resolve().parent.parent / "instances" / "examples" / "two-bedroom.json"
+    house = load_house(house_path)
+    form = load_formulation("paper-g3-sign")
+    lp = build_list_problem(house, form)
+    problem = build_problem(house, {r.room_id: r.options[0].id for r in lp.rooms}, form, style="sample:coffee",
+                            list_problem=lp)
+    scene, ev = solve_greedy(problem)
+    doc = scene.to_json_dict()
+    doc["house"] = {"style": "sample:coffee", "formulation": form.name, "formulation_values": form.to_dict()}
+    path = tmp_path / "scene.json"
+    path.write_text(json.dumps(doc), encoding="utf-8")
+    again, _ = load_problem_and_scene(str(house_path), str(path), None)
+    assert again.formulation == form
+    assert evaluate(again, scene).g == pytest.approx(ev.g, abs=1e-12)
+    default, _ = load_problem_and_scene(str(house_path), str(path), "cpscene")
+    assert evaluate(default, scene).g != pytest.approx(ev.g, abs=1e-6)

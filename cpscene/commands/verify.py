@@ -29,7 +29,8 @@ def register(subparsers: Any) -> None:
     p.add_argument("problem", metavar="HOUSE_OR_PROBLEM.json", help="a house file or a prepared problem JSON")
     p.add_argument("scene", metavar="SCENE.json", help="the scene to verify")
     p.add_argument("--formulation", "-f", default=None,
-                   help="formulation name or .toml path (default: the problem's own, or cpscene)")
+                   help="formulation name or .toml path (default: the problem's own, else the one "
+                        "the scene.json records, else cpscene)")
     p.add_argument("--style", default=None,
                    help="style of a house file's target palettes (image, sample:NAME); default: the style "
                         "the scene.json records, else the house's own")
@@ -92,12 +93,13 @@ def load_problem_and_scene(
     from cpscene.house import parse_house
 
     house = parse_house(data, source=problem_path, default_name=Path(problem_path).stem)
+    form = load_formulation(formulation) if formulation is not None else recorded_formulation(scene_data, scene_path)
     if style is None:
         # a scene.json written by `cpscene solve` records the style it was solved against
         recorded = scene_data.get("house", {}).get("style") if isinstance(scene_data, dict) else None
         style = recorded if isinstance(recorded, str) else None
     _check_recorded_data(scene_data, bundle, scene_path)
-    problem = build_problem_for_scene(house, scene, load_formulation(formulation), style=style, data=bundle)
+    problem = build_problem_for_scene(house, scene, form, style=style, data=bundle)
     return problem, scene
 
 
@@ -114,6 +116,21 @@ def _check_recorded_data(scene_data: Any, bundle: Any, scene_path: str) -> None:
         files = ", ".join(f"--{s.get('kind')} {s.get('path')}" for s in recorded.get("user", []) if isinstance(s, dict))
         logger.warning("%s was prepared with other data (%s); verify with the same files: %s", scene_path,
                        recorded.get("mode"), files or "the packaged data (no --catalog / --corpus)")
+
+
+def recorded_formulation(scene_data: Any, where: str) -> Any:
+    """The formulation a scene.json written by ``cpscene solve`` records
+    (``house.formulation_values``, every weight and variant), else the default ``cpscene``."""
+    from cpscene.formulation import Formulation, load_formulation
+
+    house = scene_data.get("house") if isinstance(scene_data, dict) else None
+    values = house.get("formulation_values") if isinstance(house, dict) else None
+    if isinstance(values, dict):
+        try:
+            return Formulation.from_dict(values, f"{where}: house.formulation_values")
+        except InputError as exc:
+            raise InputError(f"the scene's recorded formulation is not valid: {exc}", where) from exc
+    return load_formulation(None)
 
 
 def format_evaluation(ev: Any) -> str:
