@@ -208,6 +208,7 @@ def build_room_problem(
     palette: Sequence[Colour],
     model: CategoryModel | None = None,
     data: DataBundle | None = None,
+    palette_source: Mapping[str, Any] | None = None,
 ) -> RoomProblem:
     """The instance-stage problem of one room for one of its list options."""
     d = data or packaged_data()
@@ -258,6 +259,7 @@ def build_room_problem(
         required=required,
         forbidden=tuple(room.forbidden),
         exclusive=tuple(m.conflicts(option.categories)),
+        palette_source=dict(palette_source or {}),
     )
 
 
@@ -325,18 +327,22 @@ def fitting_options(
     return kept or tuple(options)
 
 
-def _palettes(house: House, palettes: Mapping[str, Any] | None, style: Any) -> dict[str, tuple[Colour, ...]]:
+def _palettes(
+    house: House, palettes: Mapping[str, Any] | None, style: Any
+) -> tuple[dict[str, tuple[Colour, ...]], dict[str, dict[str, Any]]]:
+    """Per room its target colours and where they came from (``{}`` for given palettes)."""
+    sources: dict[str, dict[str, Any]] = {}
     if palettes is None:
-        from cpscene.style import target_palettes
+        from cpscene.style import target_palettes_with_sources
 
-        palettes = target_palettes(house, style)
+        palettes, sources = target_palettes_with_sources(house, style)
     out: dict[str, tuple[Colour, ...]] = {}
     for r in house.rooms:
         if r.id not in palettes:
             raise InputError(f"no target palette for room {r.id!r}")
         p = palettes[r.id]
         out[r.id] = tuple(p.colours) if hasattr(p, "colours") else tuple(p)  # type: ignore[arg-type]
-    return out
+    return out, sources
 
 
 def _option(list_problem: ListProblem, room_id: str, option_id: str) -> ListOption:
@@ -363,10 +369,11 @@ def build_problem(
     """The instance-stage Problem for ``choice`` (room id -> list option id)."""
     f = resolve_formulation(formulation)
     lp = list_problem or build_list_problem(house, f, data=data)
-    pals = _palettes(house, palettes, style)
+    pals, sources = _palettes(house, palettes, style)
     m = category_model_for(f, data)
     rooms = tuple(
-        build_room_problem(r, _option(lp, r.id, choice[r.id]), f, pals[r.id], m, data) for r in house.rooms
+        build_room_problem(r, _option(lp, r.id, choice[r.id]), f, pals[r.id], m, data, palette_source=sources.get(r.id))
+        for r in house.rooms
     )
     logger.debug("prepared %s: %d rooms", house.name, len(rooms))
     return Problem(name=house.name, rooms=rooms, formulation=f)
@@ -384,12 +391,13 @@ def build_room_options(
     """Every list option of every room as a RoomProblem (for the joint mode)."""
     f = resolve_formulation(formulation)
     lp = list_problem or build_list_problem(house, f, data=data)
-    pals = _palettes(house, palettes, style)
+    pals, sources = _palettes(house, palettes, style)
     m = category_model_for(f, data)
     out: dict[str, dict[str, RoomProblem]] = {}
     for lr in lp.rooms:
         room = house.room(lr.room_id)
-        out[lr.room_id] = {o.id: build_room_problem(room, o, f, pals[room.id], m, data) for o in lr.options}
+        out[lr.room_id] = {o.id: build_room_problem(room, o, f, pals[room.id], m, data, palette_source=sources.get(room.id))
+                           for o in lr.options}
     return lp, out
 
 

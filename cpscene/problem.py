@@ -157,6 +157,9 @@ class RoomProblem:
     #: the fixed surface area (m2) that normalises the palette fidelity (0: the default
     #: ``SURFACE_PER_FOOTPRINT * max(delta, 0.05) * area``, see :func:`surface_reference`).
     surface_ref: float = 0.0
+    #: where the target palette came from (``cpscene.style.target_palettes_with_sources``:
+    #: ``kind`` image / type_image / template / hybrid / room_style / palette, ...); for reports.
+    palette_source: Mapping[str, Any] = field(default_factory=dict)
 
     def slot(self, category: str) -> CategorySlot:
         for s in self.categories:
@@ -294,6 +297,7 @@ def _room_from_json(r: Mapping[str, Any]) -> RoomProblem:
         exclusive=tuple((str(a), str(b)) for a, b in r.get("exclusive", ())),
 
         surface_ref=_finite(r.get("surface_ref", 0.0)),
+        palette_source=dict(r.get("palette_source") or {}),
     )
 
 

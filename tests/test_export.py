@@ -85,6 +85,22 @@ def test_scene_json_validates_against_its_schema() -> None:
     json.loads(json.dumps(doc, allow_nan=False))
 
 
+def test_scene_json_records_where_each_target_palette_came_from() -> None:
+    p, _, result = solved()
+    hybrid = {"kind": "hybrid", "of": [
+        {"kind": "template", "template": "corpus:FloorPlan201", "template_room": "FloorPlan301",
+         "room_type": "bedroom", "library": "corpus"},
+        {"kind": "image", "image": "sample:coffee", "room_type": "living_room"}]}
+    rooms = (dataclasses.replace(p.rooms[0], palette_source=hybrid), *p.rooms[1:])
+    doc = scene_document(dataclasses.replace(p, rooms=rooms), result)
+    assert doc["rooms"][0]["target_source"] == hybrid
+    assert doc["rooms"][1]["target_source"] == {}
+    assert validation_errors(doc, load_schema()) == []
+    bad = copy.deepcopy(doc)
+    bad["rooms"][0]["target_source"]["kind"] = "guess"
+    assert validation_errors(bad, load_schema())
+
+
 def test_scene_json_agrees_with_jsonschema_when_installed() -> None:
     jsonschema = pytest.importorskip("jsonschema")
     p, _, result = solved()

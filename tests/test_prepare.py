@@ -65,8 +65,13 @@ def test_group_tables_are_normalised(problem) -> None:  # type: ignore[no-untype
 
 
 def test_target_palettes_have_five_colours(problem) -> None:  # type: ignore[no-untyped-def]
+    """An image gives five colours; a corpus template room as many as its finishes have (1-5)."""
     for rp in problem.rooms:
-        assert len(rp.target_palette) == 5
+        kinds = {rp.palette_source.get("kind")} | {s.get("kind") for s in rp.palette_source.get("of", ())}
+        assert rp.palette_source, rp.room_id
+        assert 1 <= len(rp.target_palette) <= 5
+        if kinds <= {"image", "room_style"}:
+            assert len(rp.target_palette) == 5
 
 
 def test_occupation_target_multilabel_mean_and_max() -> None:

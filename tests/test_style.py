@@ -255,7 +255,7 @@ def test_structured3d_layout(tmp_path: Path) -> None:
 def test_house_image_room_style_and_explicit_palette(tmp_path: Path) -> None:
     img = save(flat((10, 120, 10)), tmp_path / "green.png")
     h = house()
-    pals = target_palettes(h, img)
+    pals = target_palettes(h, {"image": img, "per_type": False})
     assert all(p.to_json_dict()["colors"][0]["rgb"] == [10, 120, 10] for p in pals.values())
     red = save(flat((200, 0, 0)), tmp_path / "red.png")
     h2 = House("h2", (Room("b", ("bedroom",), h.rooms[0].polygon, style=red), h.rooms[0]))
@@ -268,6 +268,33 @@ def test_house_image_room_style_and_explicit_palette(tmp_path: Path) -> None:
         StyleSpec.parse({"query_type": "garage"})
     with pytest.raises(InputError, match="0-255"):
         StyleSpec.parse([[300, 0, 0]])
+
+
+def test_one_image_gives_per_type_palettes_from_the_embedded_library(tmp_path: Path) -> None:
+    """The image stands for the living room; the kitchen and the bedroom take the palettes of the
+    nearest corpus template house; the kitchen + living room mixes both (hybrid D); the sources
+    say so."""
+    from cpscene.style import target_palettes_with_sources
+    from cpscene.style.library import corpus_template
+
+    img = save(flat((10, 120, 10)), tmp_path / "green.png")
+    h = house()
+    pals, src = target_palettes_with_sources(h, img)
+    tpl = corpus_template(extract_palette(img), "living_room", ("bedroom", "kitchen", "living_room"))
+    assert tpl is not None
+    assert src["k"] == {"kind": "template", "template": tpl.id, "template_room": tpl.rooms["kitchen"].id,
+                        "room_type": "kitchen", "library": "corpus"}
+    assert src["b"]["kind"] == "template" and src["b"]["template_room"] == tpl.rooms["bedroom"].id
+    assert pals["k"] == tpl.rooms["kitchen"].palette and pals["b"] == tpl.rooms["bedroom"].palette
+    assert pals["k"] != pals["b"]
+    assert src["kl"]["kind"] == "hybrid"
+    assert [s["room_type"] for s in src["kl"]["of"]] == ["kitchen", "living_room"]
+    assert src["kl"]["of"][1] == {"kind": "image", "image": img, "room_type": "living_room"}
+    assert pals["kl"] == hybrid_palette(pals["k"], extract_palette(img))
+    # the query type moves the image to another type
+    pals2, src2 = target_palettes_with_sources(h, {"image": img, "query_type": "bedroom"})
+    assert src2["b"] == {"kind": "image", "image": img, "room_type": "bedroom"}
+    assert pals2["b"].to_json_dict()["colors"][0]["rgb"] == [10, 120, 10]
 
 
 # ------------------------------------------------------------------ CLI

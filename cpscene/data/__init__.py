@@ -13,7 +13,8 @@ from typing import Any
 
 from cpscene.errors import DataError
 
-DATA_FILES: tuple[str, ...] = ("corpus.json", "catalog.json", "finishes.json", "annotations.json", "thor.json")
+DATA_FILES: tuple[str, ...] = ("corpus.json", "catalog.json", "finishes.json", "annotations.json", "thor.json",
+                              "templates.json")
 
 
 @cache

@@ -44,6 +44,7 @@ OUTPUT_FILES: tuple[str, ...] = (
     "finishes.json",
     "annotations.json",
     "thor.json",
+    "templates.json",
     "LICENSE-procthor.txt",
     "NOTICE",
 )
@@ -52,8 +53,9 @@ DOWNLOAD_TIMEOUT = 300.0  #: seconds
 NOTICE_TEXT = f"""cpscene packaged data
 =====================
 
-The files corpus.json, catalog.json, finishes.json, annotations.json and thor.json in this folder are
-derived from the JSON files in procthor/databases/ of the PyPI wheel {PACKAGE}=={VERSION}
+The files corpus.json, catalog.json, finishes.json, annotations.json, thor.json and
+templates.json in this folder are derived from the JSON files in procthor/databases/ of the
+PyPI wheel {PACKAGE}=={VERSION}
 (sha256 {PINNED_SHA256}),
 Copyright 2022 Allen Institute for AI, licensed under the Apache License, Version 2.0
 (see LICENSE-procthor.txt). The scene metadata in that wheel comes from AI2-THOR
@@ -61,7 +63,8 @@ Copyright 2022 Allen Institute for AI, licensed under the Apache License, Versio
 
 MODIFIED: these files are not the original files. cpscene filtered, re-categorised,
 aggregated and re-encoded them (see docs/data.md and cpscene/data/derive.py); the finish
-colours are curated by cpscene, not taken from the source.
+colours are curated by cpscene, not taken from the source, and templates.json holds palettes
+cpscene computed from those colours (cpscene/style/library.py).
 Regenerate them with `cpscene data build`.
 """
 
@@ -144,10 +147,23 @@ def render(sources: dict[str, Any], licence: str) -> dict[str, bytes]:
         derived = derive(sources)
     except (KeyError, TypeError, ValueError, AttributeError) as exc:
         raise DataError(f"wheel databases have an unexpected structure: {type(exc).__name__}: {exc}") from exc
+    derived["templates.json"] = _templates(derived)
     out = {name: dumps(obj) for name, obj in derived.items()}
     out["LICENSE-procthor.txt"] = licence.encode("utf-8")
     out["NOTICE"] = NOTICE_TEXT.encode("utf-8")
     return out
+
+
+def _templates(derived: dict[str, Any]) -> Any:
+    """The embedded template library (``cpscene.style.library``) from the derived corpus, catalog
+    and finishes."""
+    from cpscene.catalog import catalog_from_json
+    from cpscene.corpus import corpus_from_json
+    from cpscene.finishes import finishes_from_json
+    from cpscene.style.library import derive_room_palettes
+
+    return derive_room_palettes(corpus_from_json(derived["corpus.json"]), catalog_from_json(derived["catalog.json"]),
+                                finishes_from_json(derived["finishes.json"]))
 
 
 def build(

@@ -114,6 +114,7 @@ def _room_json(room: RoomProblem, rv: ResultView, layout: RoomLayout) -> dict[st
         "forbidden": list(room.forbidden),
         "placements": placements,
         "target_palette": [colour_json(c, weight=True) for c in room.target_palette],
+        "target_source": dict(room.palette_source),
         "achieved_palette": achieved,
     }
     if ev is not None:
@@ -125,6 +126,7 @@ def _room_json(room: RoomProblem, rv: ResultView, layout: RoomLayout) -> dict[st
             "delta": room.delta,
             "deviation": ev.deviation,
             "palette_distance": ev.palette_distance,
+            "palette_fidelity": ev.palette_fidelity,
             "target_distances": list(ev.target_distances),
             "pair_costs": dict(sorted(ev.pair_costs.items())),
         }

@@ -664,6 +664,12 @@ class Builder:
                     expr = sum(cf[fname] * cnt for cnt, cf in rows if cf[fname])
                     m.add(fv == expr).only_enforce_if(yv)
                 m.add(fv <= top * sum(yk.values()))
+                if not up:
+                    # valid for every finish (the cheapest one bounds the others): a linear cut
+                    # that gives the LP relaxation the area times the nearest reachable distance
+                    cut = sum(min(cf.values()) * cnt for cnt, cf in rows if min(cf.values()))
+                    if not isinstance(cut, int):
+                        m.add(fv >= cut)
                 terms.append(fv)
                 fmax += top
                 ferr += tmax * worst

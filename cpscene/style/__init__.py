@@ -55,7 +55,12 @@ from cpscene.style.image import MAX_PIXELS, SAMPLE_PIXELS, image_pixels, load_im
 from cpscene.style.image import SAMPLE_PREFIX as SAMPLE_PREFIX
 from cpscene.style.image import _sample_names as _sample_names  # cpscene.service.request
 from cpscene.style.palette import Palette, make_colour, palette_from_rgb, palette_from_rgb255
-from cpscene.style.targets import StyleSpec, TargetPalettes, target_palettes
+from cpscene.style.targets import (
+    StyleSpec,
+    TargetPalettes,
+    target_palettes,
+    target_palettes_with_sources,
+)
 from cpscene.style.templates import (
     TemplateImage,
     TemplateLibrary,
@@ -88,4 +93,5 @@ __all__ = [
     "palette_from_rgb255",
     "palette_of",
     "target_palettes",
+    "target_palettes_with_sources",
 ]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
 from cpscene.errors import InputError
@@ -127,12 +128,41 @@ def extract_palette(
 
     Returns fewer than ``k`` colours when the image has fewer distinct colours.
     """
-    import numpy as np
 
     if isinstance(k, bool) or not isinstance(k, int) or k < 1:
         raise InputError(f"k must be a positive integer, got {k!r}", "k")
     rgb = image_pixels(image_or_path)
     x, w = _histogram(rgb)
+    return _cluster(x, w, k, seed)
+
+
+def extract_surface_palette(colours: Sequence[Colour], areas: Sequence[float], k: int = 5, seed: int = 0) -> Palette:
+    """The ``k``-colour palette of a set of surfaces (the paper's p_i(o) of a furnished room):
+    the same weighted k-means in CIELAB as :func:`extract_palette`, on the surfaces' colours
+    weighted by their areas instead of an image's histogram bins. Surfaces of one colour are
+    merged first; fewer than ``k`` distinct colours give fewer colours."""
+    import numpy as np
+
+    if isinstance(k, bool) or not isinstance(k, int) or k < 1:
+        raise InputError(f"k must be a positive integer, got {k!r}", "k")
+    acc: dict[tuple[float, ...], float] = {}
+    for c, a in zip(colours, areas, strict=True):
+        if a > 0:
+            key = tuple(round(float(v), 9) for v in c.lab)
+            acc[key] = acc.get(key, 0.0) + float(a)
+    if not acc:
+        raise InputError("no surface with a positive area", "surfaces")
+    keys = sorted(acc)
+    x = np.array(keys, dtype=np.float64)
+    w = np.array([acc[key] for key in keys], dtype=np.float64)
+    return _cluster(x, w, k, seed)
+
+
+def _cluster(x: NDArray[np.float64], w: NDArray[np.float64], k: int, seed: int) -> Palette:
+    """Weighted k-means (Chang start plus k-means++ restarts, then Weiszfeld steps) of CIELAB
+    points ``x`` with weights ``w``."""
+    import numpy as np
+
     kk = min(k, len(x))
     if kk == len(x):
         centres = x.copy()

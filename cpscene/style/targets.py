@@ -29,7 +29,11 @@ class StyleSpec:
     - ``templates``: a template library folder; with ``query_type`` (the room type the
       user's image shows; default: the type of the first room with its own style, else any
       type), the closest template house supplies the other room types' palettes;
-    - ``palette``: an explicit palette used where nothing more specific applies.
+    - ``palette``: an explicit palette used where nothing more specific applies;
+    - ``per_type`` (default true): without a ``templates`` folder, the house image stands for
+      ``query_type`` (default ``living_room``) and the other room types take the palettes of the
+      nearest template house of the embedded corpus library (:mod:`cpscene.style.library`);
+      false keeps one palette for every room.
     """
 
     image: str | None = None
@@ -38,6 +42,7 @@ class StyleSpec:
     query_type: str | None = None
     palette: Palette | None = None
     k: int = 5
+    per_type: bool = True
 
     @classmethod
     def parse(cls, value: Any, where: str = "style") -> StyleSpec:
@@ -58,7 +63,7 @@ class StyleSpec:
             return cls(palette=_explicit(value, where))
         if not isinstance(value, Mapping):
             raise InputError(f"a style is an image, a palette or a table, got {type(value).__name__}", where)
-        allowed = {"image", "rooms", "templates", "query_type", "palette", "k"}
+        allowed = {"image", "rooms", "templates", "query_type", "palette", "k", "per_type"}
         unknown = set(value) - allowed
         if unknown:
             raise InputError(f"unknown key(s) {sorted(unknown)}; allowed: {sorted(allowed)}", where)
@@ -75,7 +80,11 @@ class StyleSpec:
         if qt is not None:
             qt = _room_type(qt, f"{where}.query_type")
         pal = value.get("palette")
+        per_type = value.get("per_type", True)
+        if not isinstance(per_type, bool):
+            raise InputError("'per_type' must be true or false", f"{where}.per_type")
         return cls(
+            per_type=per_type,
             image=value.get("image"),
             rooms=dict(rooms),
             templates=value.get("templates"),
@@ -103,14 +112,29 @@ def _room_type(name: str, where: str) -> str:
     return t
 
 
+#: the room type the user's single image stands for when the style names none.
+DEFAULT_QUERY_TYPE = "living_room"
+
+
 def target_palettes(house: House, style: Any = None) -> dict[str, Palette]:
-    """One target palette per room id.
+    """One target palette per room id (:func:`target_palettes_with_sources` without the sources)."""
+    return target_palettes_with_sources(house, style)[0]
+
+
+def target_palettes_with_sources(house: House, style: Any = None) -> tuple[dict[str, Palette], dict[str, dict[str, Any]]]:
+    """One target palette per room id, and per room where it came from.
 
     Per room, the first that applies: the room's own ``style``; ``style.rooms[room id]``;
-    else per label: ``style.rooms[type]``, the matched template house's palette of that type,
-    the house image (``style.image`` or ``house.style``), the explicit ``style.palette``.
-    A room with several labels and no own reference gets the hybrid D of its labels'
-    palettes. Raises :class:`InputError` when a room has no reference at all.
+    else per label: ``style.rooms[type]``, the matched template house's palette of that type
+    (a ``templates`` folder, else the embedded corpus library when ``per_type``), the house image
+    (``style.image`` or ``house.style``), the explicit ``style.palette``. A room with several
+    labels and no own reference gets the hybrid D of its labels' palettes. Raises
+    :class:`InputError` when a room has no reference at all.
+
+    A source is a dict with ``kind`` one of ``room_style``, ``image``, ``type_image``,
+    ``template``, ``palette``, ``hybrid`` and, as they apply, ``image``, ``room_type``,
+    ``template`` (the template house id), ``template_room`` (its room or image standing for the
+    type), ``library`` (``corpus`` or the folder) and ``of`` (a hybrid's label sources).
     """
     spec = StyleSpec.parse(style)
     k = spec.k
@@ -126,8 +150,12 @@ def target_palettes(house: House, style: Any = None) -> dict[str, Palette]:
 
     house_image = spec.image or house.style
     house_palette = palette_of(house_image, k) if house_image else spec.palette
+    house_source: dict[str, Any] = {"kind": "image", "image": house_image} if house_image else {"kind": "palette"}
 
     by_type: dict[str, Palette] = {t: palette_of(img, k) for t, img in type_images.items()}
+    type_source: dict[str, dict[str, Any]] = {t: {"kind": "type_image", "image": img, "room_type": t}
+                                              for t, img in type_images.items()}
+    house_types = tuple(sorted({lab for r in house.rooms for lab in r.labels}))
     if spec.templates:
         library = load_templates(spec.templates)
         query_type = spec.query_type
@@ -150,16 +178,37 @@ def target_palettes(house: House, style: Any = None) -> dict[str, Palette]:
                              "or style.rooms)", "style.templates")
         m = match_template(library, query, query_type, k)
         logger.info("style template: house %s (distance %.4f to %s)", m.house, m.distance, m.image)
+        images = {t.room_type: t.path for t in library.of_house(m.house)}
         for t, p in m.palettes.items():
-            by_type.setdefault(t, p)
+            if t not in by_type:
+                by_type[t] = p
+                type_source[t] = ({"kind": "type_image", "image": None, "room_type": t} if t == query_type else
+                                  {"kind": "template", "template": m.house, "template_room": images.get(t),
+                                   "room_type": t, "library": spec.templates})
+    elif spec.per_type and house_image and house_palette is not None:
+        from cpscene.style.library import corpus_template
+
+        query_type = spec.query_type or DEFAULT_QUERY_TYPE
+        tpl = corpus_template(house_palette, query_type, house_types)
+        if tpl is not None:
+            logger.info("style template: %s (distance %.4f to the %s image)", tpl.id, tpl.distance, query_type)
+            for t, cr in tpl.rooms.items():
+                if t in by_type or t == query_type:
+                    continue
+                by_type[t] = cr.palette
+                type_source[t] = {"kind": "template", "template": tpl.id, "template_room": cr.id,
+                                  "room_type": t, "library": "corpus"}
 
     out: dict[str, Palette] = {}
+    sources: dict[str, dict[str, Any]] = {}
     for room in house.rooms:
         ref = own(room)
         if ref:
             out[room.id] = palette_of(ref, k)
+            sources[room.id] = {"kind": "room_style", "image": ref}
             continue
         label_palettes = []
+        label_sources = []
         for label in room.labels:
             lp = by_type.get(label, house_palette)
             if lp is None:
@@ -169,12 +218,14 @@ def target_palettes(house: House, style: Any = None) -> dict[str, Palette]:
                     f"rooms.{room.id}",
                 )
             label_palettes.append(lp)
-        out[room.id] = (
-            label_palettes[0]
-            if len(label_palettes) == 1
-            else hybrid_palette(label_palettes[0], label_palettes[1], *label_palettes[2:])
-        )
-    return out
+            label_sources.append(type_source.get(label, {**house_source, "room_type": label}))
+        if len(label_palettes) == 1:
+            out[room.id] = label_palettes[0]
+            sources[room.id] = label_sources[0]
+        else:
+            out[room.id] = hybrid_palette(label_palettes[0], label_palettes[1], *label_palettes[2:])
+            sources[room.id] = {"kind": "hybrid", "of": label_sources}
+    return out, sources
 
 
 #: the name the architecture document uses for the result of :func:`target_palettes`.
