@@ -175,12 +175,19 @@ SURFACE_PER_FOOTPRINT = 5.8
 
 
 def surface_reference(room: RoomProblem) -> float:
-    """The fixed per-room surface area (m2) that divides the area-weighted palette fidelity: the
-    surface the room's furniture shows at its target occupation, ``surface_ref`` when set, else
-    ``SURFACE_PER_FOOTPRINT * max(delta, 0.05) * area`` (at least 1e-6)."""
+    """The fixed per-room surface area (m2) that divides the area-weighted palette fidelity:
+    ``surface_ref`` when set, else the surface a typical furnishing at the target occupation
+    shows, ``SURFACE_PER_FOOTPRINT * max(delta, 0.05) * area``, plus the least surface the room's
+    required slots must show (``theta_min`` copies of the slot's candidate with the smallest
+    visible surface): a bathroom's toilet or a kitchen's fridge alone can show more surface than
+    the footprint estimate of a small room allows (at least 1e-6)."""
     if room.surface_ref > 0:
         return room.surface_ref
-    return max(1e-6, SURFACE_PER_FOOTPRINT * max(room.delta, 0.05) * room.area)
+    forced = sum(
+        s.theta_min * min(sum(i.class_surfaces().values()) for i in s.instances)
+        for s in room.categories if s.theta_min > 0 and s.instances
+    )
+    return max(1e-6, SURFACE_PER_FOOTPRINT * max(room.delta, 0.05) * room.area + forced)
 
 
 @dataclass(frozen=True)

@@ -20,6 +20,7 @@ from cpscene.problem import (
     Problem,
     RoomProblem,
     part_surfaces,
+    surface_reference,
     visible_surface,
 )
 from cpscene.scene import Placement, RoomScene, Scene
@@ -107,7 +108,10 @@ def test_the_optimum_moves_to_the_on_palette_finish() -> None:
     ev_red = evaluate(p1, red)
     area = visible_surface(2.0, 1.0, 0.8, True)
     m = nearest_target_distance(p1.rooms[0].target_palette, hsv_colour(0.0, 0.9, 0.6), p1.formulation)
-    assert ev_red.rooms["r"].palette_fidelity == pytest.approx(2 * area * m / (5.8 * 0.15 * 16.0), rel=1e-12)
+    # A_ref = 5.8 * 0.15 * 16 (the footprint estimate) + 2.56 + 1.44 + 6.8 (the required lamp, plant
+    # and sofa: 0.16 + 2 * 0.8 * 1.5, 0.16 + 2 * 0.8 * 0.8, 2 + 2 * 3 * 0.8) = 13.92 + 10.8 = 24.72
+    assert surface_reference(p1.rooms[0]) == pytest.approx(24.72, rel=1e-12)
+    assert ev_red.rooms["r"].palette_fidelity == pytest.approx(2 * area * m / 24.72, rel=1e-12)
     assert evaluate(p1, grey).g < ev_red.g - 1e-6
     scene1, _ = solve_exhaustive(p1)
     assert scene1.rooms[0].placement("sofa").finishes == {"fabric": "fabric_grey"}  # type: ignore[union-attr]

@@ -138,10 +138,19 @@ def segment_breakpoints(fv: Any, max_segments: int) -> list[int]:
         tol *= 1.5
 
 
+#: the breakpoints of the G3 transform are searched on a grid of at most this many points (the
+#: segments' lines and their exact error are then computed on the full integer grid).
+BREAKPOINT_GRID = 50_000
+
+
 @functools.lru_cache(maxsize=64)
 def _g3_breakpoints(scale: float, r3sig: float, dmax: int, max_segments: int) -> list[int]:
-    fv = scale * (1.0 - np.exp(-np.arange(0, dmax + 1, dtype=np.float64) / r3sig))
-    return segment_breakpoints(fv, max_segments)
+    step = max(1, dmax // BREAKPOINT_GRID)
+    pts = np.arange(0, dmax + 1, step, dtype=np.float64)
+    fv = scale * (1.0 - np.exp(-pts / r3sig))
+    coarse = segment_breakpoints(fv, max_segments)
+    out = sorted({min(dmax, b * step) for b in coarse} | {0, dmax})
+    return out if dmax > 0 else [0]
 
 
 def interchangeable_groups(room: RoomProblem, cands: Sequence[InstanceOption], form: Formulation,
