@@ -17,6 +17,7 @@ Sections and keys (all optional; defaults are the corrected cpscene formulation)
 ``[h]`` h2 (expectation|jaccard|paper), multilabel (sum|normalised), score_threshold, resolution
 ``[lists]`` similarity_threshold, max_cooccurrence, min_probability, max_categories
 ``[joint]`` h_weight
+``[coherence]`` variant (off|family), strength, weight
 """
 
 from __future__ import annotations
@@ -124,6 +125,17 @@ class ListParams:
 
 
 @dataclass(frozen=True)
+class CoherenceParams:
+    #: off: rooms are independent; family: a category present in several rooms of the house costs
+    #: ``strength`` for every instance family beyond the first (G4, docs/formulation.md).
+    variant: Literal["off", "family"] = "off"
+    #: nats per extra family; None: derived from the corpus (cpscene.coherence.family_strength).
+    strength: float | None = None
+    #: weight of G4 in G (G = mu1 G1 + mu2 G2 + mu3 G3 + weight G4).
+    weight: float = 1.0 / 3.0
+
+
+@dataclass(frozen=True)
 class JointParams:
     #: weight of H against G in the joint mode objective (minimise G - h_weight * H).
     h_weight: float = 0.1
@@ -140,6 +152,15 @@ class Formulation:
     h: HParams = field(default_factory=HParams)
     lists: ListParams = field(default_factory=ListParams)
     joint: JointParams = field(default_factory=JointParams)
+    coherence: CoherenceParams = field(default_factory=CoherenceParams)
+
+    @property
+    def coherent(self) -> bool:
+        """Whether G4 couples the rooms (variant on, positive weight and strength)."""
+        c = self.coherence
+        if c.variant == "off" or c.weight == 0:
+            return False
+        return c.strength is None or c.strength > 0
 
     # ----------------------------------------------------------------- loading
     @classmethod
@@ -260,6 +281,11 @@ def _check_ranges(obj: Any, where: str) -> None:
             bad("w", "channel weights must be non-negative")
         if obj.pwl_breakpoints < 2:
             bad("pwl_breakpoints", "at least 2 breakpoints")
+    if isinstance(obj, CoherenceParams):
+        if obj.weight < 0:
+            bad("weight", "the coherence weight must be non-negative")
+        if obj.strength is not None and obj.strength < 0:
+            bad("strength", "the coherence strength must be non-negative")
     if isinstance(obj, ListParams):
         if not -1 <= obj.similarity_threshold <= 1:
             bad("similarity_threshold", "a cosine similarity is in [-1, 1]")
@@ -307,6 +333,7 @@ def load_formulation(name_or_path: str | Path | None = None) -> Formulation:
 
 __all__ = [
     "FORMULATIONS_DIR",
+    "CoherenceParams",
     "Formulation",
     "G1Params",
     "G2Params",

@@ -20,6 +20,7 @@ from functools import lru_cache
 from typing import Any
 
 from cpscene.catalog import Catalog, Instance
+from cpscene.coherence import instance_family
 from cpscene.data.bundle import DataBundle, packaged_data
 from cpscene.errors import InputError
 from cpscene.finishes import Finishes
@@ -129,7 +130,8 @@ def instances_for(token: str, catalog: Catalog, model: CategoryModel) -> tuple[I
 
 def _instance_option(inst: Instance) -> InstanceOption:
     surfaces = part_surfaces(inst.width, inst.depth, inst.height, inst.floor, tuple(p.cls for p in inst.parts))
-    return InstanceOption(inst.id, inst.width, inst.depth, inst.height, inst.floor, inst.classes, surfaces)
+    return InstanceOption(inst.id, inst.width, inst.depth, inst.height, inst.floor, inst.classes, surfaces,
+                          instance_family(inst.id))
 
 
 def catalog_surface_ratio(catalog: Catalog | None = None) -> float:
@@ -137,7 +139,7 @@ def catalog_surface_ratio(catalog: Catalog | None = None) -> float:
     instances (the source of ``cpscene.problem.SURFACE_PER_FOOTPRINT``)."""
     import statistics
 
-    cat = catalog or load_catalog()
+    cat = catalog or packaged_data().catalog
     return float(statistics.median(visible_surface(i.width, i.depth, i.height, True) / i.area
                                    for i in cat if i.floor and i.area > 0))
 

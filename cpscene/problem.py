@@ -63,10 +63,16 @@ class InstanceOption:
     #: visible surface area (m2) of the parts of each class, parallel to ``classes``; empty means
     #: the default model :func:`visible_surface` split equally over the classes.
     surfaces: tuple[float, ...] = ()
+    #: the instance family (one asset geometry in several default materials); "" means the id.
+    family: str = ""
 
     @property
     def area(self) -> float:
         return self.width * self.depth
+
+    @property
+    def family_id(self) -> str:
+        return self.family or self.id
 
     def class_surfaces(self) -> dict[str, float]:
         """Visible surface (m2) per part class (docs/formulation.md, "The room palette")."""
@@ -274,6 +280,7 @@ def _room_from_json(r: Mapping[str, Any]) -> RoomProblem:
                         i["id"], _finite(i["width"]), _finite(i["depth"]), _finite(i["height"]),
                         bool(i["floor"]), tuple(i["classes"]),
                         tuple(_finite(x) for x in i.get("surfaces", ())),
+                        str(i.get("family", "")),
                     )
                     for i in s["instances"]
                 ),

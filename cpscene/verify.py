@@ -236,6 +236,8 @@ class RoomParts:
     violations: tuple[Violation, ...]
     palette_fidelity: float = 0.0
     used_areas: tuple[float, ...] = ()
+    #: (category, instance family) of every present placement (G4).
+    families: tuple[tuple[str, str], ...] = ()
 
 
 def _finish_index(room: RoomProblem) -> dict[str, FinishOption]:
@@ -380,8 +382,31 @@ def evaluate_room(room: RoomProblem, scene: RoomScene | None, form: Formulation)
     d, coverage = palette_distances(room.target_palette, colours, form)
     fidelity = palette_fidelity(room, colours, areas, form)
     hsv = tuple(c.hsv for c in colours)
+    families = tuple(sorted((c, inst.family_id) for c, (t, inst, _) in chosen.items() if t >= 1 and inst is not None))
     return RoomParts(occupation, sq, g2, pair_costs, d, coverage + fidelity, names, hsv, tuple(vio),
-                     fidelity, tuple(areas))
+                     fidelity, tuple(areas), families)
+
+
+def coherence_strength(form: Formulation) -> float:
+    """G4's nats per extra instance family: ``coherence.strength``, else the corpus-derived one."""
+    if form.coherence.strength is not None:
+        return form.coherence.strength
+    from cpscene.coherence import family_strength
+
+    return family_strength()
+
+
+def g4_value(families: list[tuple[tuple[str, str], ...]], form: Formulation) -> float:
+    """G4 = strength / n_r * sum over categories of (number of instance families the house uses
+    for it - 1)^+ (0 unless the formulation is coherent)."""
+    if not form.coherent:
+        return 0.0
+    used: dict[str, set[str]] = {}
+    for fam in families:
+        for c, f in fam:
+            used.setdefault(c, set()).add(f)
+    extra = sum(len(fs) - 1 for fs in used.values() if len(fs) > 1)
+    return coherence_strength(form) * extra / max(len(families), 1)
 
 
 def exclusive_violations(room: RoomProblem, theta: Mapping[str, int]) -> list[Violation]:
@@ -412,7 +437,11 @@ def combine(problem: Problem, parts: list[RoomParts], extra: tuple[Violation, ..
         "mu2*G2": w.mu2 * G2,
         "mu3*G3": w.mu3 * G3,
     }
-    g = terms["mu1*G1"] + terms["mu2*G2"] + terms["mu3*G3"]
+    if form.coherent:
+        G4 = g4_value([p.families for p in parts], form)
+        terms["G4"] = G4
+        terms["mu4*G4"] = form.coherence.weight * G4
+    g = terms["mu1*G1"] + terms["mu2*G2"] + terms["mu3*G3"] + terms.get("mu4*G4", 0.0)
     rooms: dict[str, RoomEvaluation] = {}
     violations: list[Violation] = list(extra)
     for i, (room, p) in enumerate(zip(problem.rooms, parts, strict=True)):
@@ -467,12 +496,14 @@ __all__ = [
     "RoomParts",
     "Violation",
     "colour_distance",
+    "coherence_strength",
     "combine",
     "evaluate",
     "evaluate_room",
     "exclusive_violations",
     "g1_square",
     "g3_combine",
+    "g4_value",
     "max_colour_distance",
     "nearest_target_distance",
     "palette_distances",

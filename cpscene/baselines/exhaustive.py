@@ -4,7 +4,8 @@ A room's answer is a choice per slot of ``theta`` and, when ``theta >= 1``, an i
 finish per part class of that instance (``enumerate_room_answers``). Hard constraints are
 checked by :func:`cpscene.verify.evaluate_room`, the same code that verifies any answer.
 
-G separates by room except for G3 ``paper``::
+G separates by room except for G3 ``paper`` and the coherence term G4 (for G4 every feasible answer
+of every room is kept and the product over rooms is enumerated)::
 
     G = sum_i a_i + mu3 * T(D_1, ..., D_n)
     a_i = mu1 * sq_i / (2 n) + mu2 * G2_i   (+ mu3 * (1 - exp(-D_i / sigma3)) / n, corrected)
@@ -31,7 +32,14 @@ from cpscene.geometry import rectangle_fits
 from cpscene.problem import CategorySlot, Colour, InstanceOption, Problem, RoomProblem
 from cpscene.scene import Placement, RoomScene, Scene
 from cpscene.synthetic import slot_options
-from cpscene.verify import Evaluation, evaluate, g1_square, palette_distances, palette_fidelity
+from cpscene.verify import (
+    Evaluation,
+    evaluate,
+    g1_square,
+    g4_value,
+    palette_distances,
+    palette_fidelity,
+)
 
 
 def slot_placements(room: RoomProblem, slot: CategorySlot) -> Iterator[Placement]:
@@ -169,6 +177,13 @@ def room_candidates(room: RoomProblem, form: Formulation) -> list[tuple[float, f
     return out
 
 
+def families(room: RoomProblem, answer: RoomScene) -> tuple[tuple[str, str], ...]:
+    """(category, instance family) of every present placement of a room's answer (G4)."""
+    fam = {i.id: i.family_id for s in room.categories for i in s.instances}
+    return tuple(sorted((p.category, fam[p.instance_id]) for p in answer.placements
+                        if p.theta >= 1 and p.instance_id is not None))
+
+
 def solve_exhaustive(problem: Problem, max_states: int = 2_000_000) -> tuple[Scene, Evaluation]:
     """The exact optimum of G over all feasible answers.
 
@@ -185,6 +200,7 @@ def solve_exhaustive(problem: Problem, max_states: int = 2_000_000) -> tuple[Sce
     w = form.weights
     n = max(len(problem.rooms), 1)
     paper = form.g3.variant == "paper"
+    coupled = form.coherent and len(problem.rooms) > 1
     fronts: list[list[tuple[float, float, RoomScene]]] = []
     reasons: list[str] = []
     for room, size in zip(problem.rooms, sizes, strict=True):
@@ -198,7 +214,10 @@ def solve_exhaustive(problem: Problem, max_states: int = 2_000_000) -> tuple[Sce
             if not paper:
                 a += w.mu3 * (1.0 - math.exp(-d / form.g3.sigma)) / n
             items.append((a, d, idx))
-        front = _pareto(items) if paper else [min(items, key=lambda t: (t[0], t[2]))]
+        if coupled:  # G4 couples the rooms through their instance families: keep every answer
+            front = items
+        else:
+            front = _pareto(items) if paper else [min(items, key=lambda t: (t[0], t[2]))]
         fronts.append([(a, d, answers[i][3]) for a, d, i in front])
     if reasons:
         raise InfeasibleError(f"problem {problem.name!r} has no feasible answer", reasons)
@@ -211,6 +230,8 @@ def solve_exhaustive(problem: Problem, max_states: int = 2_000_000) -> tuple[Sce
         val = sum(c[0] for c in combo)
         if paper:
             val += w.mu3 * math.exp(-sum(c[1] for c in combo))
+        if coupled:
+            val += form.coherence.weight * g4_value([families(problem.rooms[i], c[2]) for i, c in enumerate(combo)], form)
         if val < best_val - 1e-15:
             best_val = val
             best_combo = combo

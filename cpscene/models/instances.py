@@ -170,6 +170,8 @@ def interchangeable_groups(room: RoomProblem, cands: Sequence[InstanceOption], f
             # the palette fidelity reads each class's visible surface (to 1 cm2; the error of
             # sharing the representative's coefficient is part of the stated G3 error)
             key += tuple(sorted((k, round(a, 4)) for k, a in i.class_surfaces().items()))
+        if form.coherent:
+            key += (i.family_id,)  # G4 reads the family
         if not merge:
             key += (i.id,)
         groups.setdefault(key, []).append(i)
@@ -233,7 +235,12 @@ def scale_for(total: float) -> int:
 
 
 def choose_scale(rooms: Sequence[RoomProblem], form: Formulation, n_rooms: int) -> int:
-    return scale_for(sum(upper_bounds(r, form, n_rooms) for r in rooms) + form.weights.mu3 + 1e-9)
+    total = sum(upper_bounds(r, form, n_rooms) for r in rooms) + form.weights.mu3 + 1e-9
+    if form.coherent:
+        from cpscene.verify import coherence_strength
+
+        total += form.coherence.weight * coherence_strength(form) * sum(len(r.categories) for r in rooms) / max(1, n_rooms)
+    return scale_for(total)
 
 
 class Builder:
@@ -771,6 +778,47 @@ class Builder:
         over = max(0.0, float((Y - flo).max()) / self.S)
         return [(1, y)], float(err.max()) * (1 + 1e-9) + 1e-12, over * (1 + 1e-9) + 1e-12
 
+    def coherence(self, blocks: Sequence[RoomBlock]) -> tuple[list[tuple[int, Any]], float, float]:
+        """G4 = strength / n_r * sum_c (families used for category c - 1)^+, exactly: per
+        category present in two or more blocks and per instance family a literal ``u_f`` implied
+        by every chosen instance of that family, one literal ``a_c <= sum_f u_f``, and the cost
+        ``coef * (sum_f u_f - a_c)`` (minimisation sets a_c = 1 whenever a family is used). The
+        coefficient is rounded down; returns (terms, worst-case error, lower-bound slack)."""
+        m, form = self.m, self.form
+        if not form.coherent:
+            return [], 0.0, 0.0
+        from cpscene.verify import coherence_strength
+
+        exact = self.S * form.coherence.weight * coherence_strength(form) / self.n_rooms
+        coef = int(math.floor(exact + 1e-9))
+        by_cat: dict[str, list[SlotVars]] = {}
+        for blk in blocks:
+            for sv in blk.slots:
+                if sv.cands:
+                    by_cat.setdefault(sv.slot.category, []).append(sv)
+        terms: list[tuple[int, Any]] = []
+        err = 0.0
+        rooms_of = {id(sv): blk.room.room_id for blk in blocks for sv in blk.slots}
+        for c, svs in sorted(by_cat.items()):
+            if len({rooms_of[id(sv)] for sv in svs}) < 2 or coef <= 0:
+                continue
+            fams: dict[str, list[Any]] = {}
+            for sv in svs:
+                for cand, xv in zip(sv.cands, sv.x, strict=True):
+                    fams.setdefault(cand.family_id, []).append(xv)
+            us = []
+            for f, xs in sorted(fams.items()):
+                u = m.new_bool_var(f"fam[{c},{f}]")
+                for xv in xs:
+                    m.add_implication(xv, u)
+                us.append(u)
+            a = m.new_bool_var(f"fam_any[{c}]")
+            m.add(a <= sum(us))
+            terms.extend((coef, u) for u in us)
+            terms.append((-coef, a))
+            err += (exact - coef) * max(0, min(len(us), len(svs)) - 1) / self.S
+        return terms, err * (1 + 1e-9) + 1e-12, 1e-12
+
     # -------------------------------------------------------------- decode
     def decode_block(self, block: RoomBlock, values: Sequence[int]) -> RoomScene:
         def val(v: Any) -> int:
@@ -885,6 +933,9 @@ def build_instance_model(problem: Problem, *, strict_ceiling: bool = False, scal
         over["G3"] = sum(blk.over.get("G3", 0.0) for blk in blocks)
     else:
         terms, errors["G3"], over["G3"] = b.g3_paper(blocks)
+        objective.extend(terms)
+    if form.coherent:
+        terms, errors["G4"], over["G4"] = b.coherence(blocks)
         objective.extend(terms)
     model.minimize(sum(c * v for c, v in objective))
     return InstanceModel(problem, model, b, blocks, S, errors, over, strict_ceiling)

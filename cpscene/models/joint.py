@@ -160,6 +160,9 @@ def build_joint_model(jp: JointProblem) -> JointModel:
     else:
         terms, errors["G3"], over["G3"] = b.g3_paper([blk for row in blocks for blk in row])
         objective.extend(terms)
+    if form.coherent:  # the inactive options' instance literals are 0
+        terms, errors["G4"], over["G4"] = b.coherence([blk for row in blocks for blk in row])
+        objective.extend(terms)
     # H: every option's and option pair's contribution to h_weight * H rounded to 1 / S
     h_terms: list[tuple[int, Any]] = []
     n_coef = 0

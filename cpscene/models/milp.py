@@ -349,6 +349,8 @@ def _room_block(
 
 def build_milp(problem: Problem, *, g2_mode: G2Mode = "auto") -> MilpModel:
     """The SCIP MILP of ``problem`` (see the module docstring)."""
+    if problem.formulation.coherent:
+        raise InputError("the MILP baseline does not encode the coherence term G4 (coherence.variant)", "milp")
     s = pywraplp.Solver.CreateSolver("SCIP")
     if s is None:
         raise InputError("SCIP is not available in this OR-Tools build", "milp")

@@ -21,8 +21,9 @@ from cpscene.verify import evaluate
 
 def separable(problem: Problem) -> bool:
     """Whether G is a sum of independent per-room terms (true unless G3 is the paper's
-    ``exp(-sum_i D_i)``, which couples the rooms)."""
-    return problem.formulation.g3.variant != "paper" or problem.formulation.weights.mu3 == 0
+    ``exp(-sum_i D_i)`` or the coherence term G4 is on: both couple the rooms)."""
+    form = problem.formulation
+    return (form.g3.variant != "paper" or form.weights.mu3 == 0) and not form.coherent
 
 
 def room_subproblem(problem: Problem, index: int) -> Problem:
