@@ -84,7 +84,7 @@ class RoomEvaluation:
     g2: float
     #: "cat_a|cat_b" -> weight * cost of that pair.
     pair_costs: dict[str, float]
-    #: D_i (coverage plus fidelity).
+    #: D_i, the coverage of the target palette by the used colours.
     palette_distance: float
     #: d_it per target colour, in target order.
     target_distances: tuple[float, ...]
@@ -94,7 +94,8 @@ class RoomEvaluation:
     used_finishes: tuple[str, ...]
     #: HSV of the used colours, in the order of ``used_finishes``.
     used_colours: tuple[tuple[float, float, float], ...]
-    #: the fidelity part of D_i: g3.fidelity * n_t * sum_u a_u m_u / A_ref.
+    #: F_i, the area-weighted fidelity: g3.fidelity * n_t * sum_u a_u m_u / A_ref (added to G3
+    #: linearly, outside the exp transform).
     palette_fidelity: float = 0.0
     #: visible surface (m2) of each used finish, in the order of ``used_finishes``.
     used_areas: tuple[float, ...] = ()
@@ -190,7 +191,7 @@ def nearest_target_distance(targets: tuple[Colour, ...], colour: Colour, form: F
 
 
 def palette_fidelity(room: RoomProblem, colours: list[Colour], areas: list[float], form: Formulation) -> float:
-    """The area-weighted fidelity part of D_i: ``g3.fidelity * n_t * sum_u a_u m_u / A_ref`` with
+    """The area-weighted fidelity F_i of G3: ``g3.fidelity * n_t * sum_u a_u m_u / A_ref`` with
     ``a_u`` the visible surface (m2) in colour u, ``m_u`` its distance to the nearest target
     colour and ``A_ref`` the room's fixed :func:`~cpscene.problem.surface_reference` (so the term
     is linear in the answer: a unit of off-palette surface always costs the same)."""
@@ -211,12 +212,15 @@ def g1_square(room: RoomProblem, occupation: float, form: Formulation) -> float:
     return dev * dev
 
 
-def g3_combine(distances: list[float], form: Formulation) -> tuple[float, list[float] | None]:
-    """G3 from the rooms' D_i, and the per-room shares (corrected only)."""
+def g3_combine(distances: list[float], form: Formulation,
+               fidelities: list[float] | None = None) -> tuple[float, list[float] | None]:
+    """G3 from the rooms' coverage D_i and fidelity F_i, and the per-room shares (corrected only):
+    corrected ``1/n_r sum_i (1 - exp(-D_i / sigma3) + F_i)``, paper ``exp(-sum_i D_i) + 1/n_r sum_i F_i``."""
     n = max(len(distances), 1)
+    fid = fidelities if fidelities is not None else [0.0] * len(distances)
     if form.g3.variant == "paper":
-        return math.exp(-sum(distances)), None
-    shares = [(1.0 - math.exp(-d / form.g3.sigma)) / n for d in distances]
+        return math.exp(-sum(distances)) + sum(fid) / n, None
+    shares = [(1.0 - math.exp(-d / form.g3.sigma) + f) / n for d, f in zip(distances, fid, strict=True)]
     return sum(shares), shares
 
 
@@ -383,7 +387,7 @@ def evaluate_room(room: RoomProblem, scene: RoomScene | None, form: Formulation)
     fidelity = palette_fidelity(room, colours, areas, form)
     hsv = tuple(c.hsv for c in colours)
     families = tuple(sorted((c, inst.family_id) for c, (t, inst, _) in chosen.items() if t >= 1 and inst is not None))
-    return RoomParts(occupation, sq, g2, pair_costs, d, coverage + fidelity, names, hsv, tuple(vio),
+    return RoomParts(occupation, sq, g2, pair_costs, d, coverage, names, hsv, tuple(vio),
                      fidelity, tuple(areas), families)
 
 
@@ -427,7 +431,7 @@ def combine(problem: Problem, parts: list[RoomParts], extra: tuple[Violation, ..
     g1_shares = [p.squared_deviation / (2 * n) for p in parts]
     G1 = sum(g1_shares)
     G2 = sum(p.g2 for p in parts)
-    G3, g3_shares = g3_combine([p.palette_distance for p in parts], form)
+    G3, g3_shares = g3_combine([p.palette_distance for p in parts], form, [p.palette_fidelity for p in parts])
     w = form.weights
     terms = {
         "G1": G1,

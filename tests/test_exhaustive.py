@@ -96,7 +96,7 @@ def test_fast_room_path_agrees_with_evaluate_room(variant: str) -> None:
     form = Formulation().replace(**{"g3.variant": variant, "g1.variant": "sigma"})
     problem = random_problem(5, 2, 3, 2, 2, 2, formulation=form)
     for room in problem.rooms:
-        fast = {_key(rs): (sq, g2, d) for sq, g2, d, rs in room_candidates(room, form)}
+        fast = {_key(rs): (sq, g2, d, fid) for sq, g2, d, fid, rs in room_candidates(room, form)}
         feasible = 0
         for rs in enumerate_room_answers(room):
             parts = evaluate_room(room, rs, form)
@@ -104,10 +104,11 @@ def test_fast_room_path_agrees_with_evaluate_room(variant: str) -> None:
                 assert _key(rs) not in fast
                 continue
             feasible += 1
-            sq, g2, d = fast[_key(rs)]
+            sq, g2, d, fid = fast[_key(rs)]
             assert sq == pytest.approx(parts.squared_deviation, abs=1e-12)
             assert g2 == pytest.approx(parts.g2, abs=1e-12)
             assert d == pytest.approx(parts.palette_distance, abs=1e-12)
+            assert fid == pytest.approx(parts.palette_fidelity, abs=1e-12)
         assert feasible == len(fast) > 0
 
 

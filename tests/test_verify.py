@@ -153,15 +153,16 @@ def test_hand_computed_g() -> None:
     assert a.target_distances == pytest.approx((0.03, 0.03), abs=1e-12)
     assert a.used_areas == pytest.approx((6.8, 3.4), abs=1e-12)
     assert a.palette_fidelity == pytest.approx(0.612 / 13.92, abs=1e-12)
-    assert a.palette_distance == pytest.approx(0.10396551724137931, abs=1e-12)
+    assert a.palette_distance == pytest.approx(0.06, abs=1e-12)
     assert b.palette_distance == pytest.approx(8.5, abs=1e-12)
-    # corrected, sigma3 = 1: G3 = ((1 - e^-0.10396551724137931) + (1 - e^-8.5)) / 2
-    #   = (0.09874362530858949 + 0.9997965316309898) / 2 = 0.5492700784697895
-    g3 = ((1 - math.exp(-0.10396551724137931)) + (1 - math.exp(-8.5))) / 2
-    assert g3 == pytest.approx(0.5492700784697895, abs=1e-12)
+    # corrected, sigma3 = 1, the fidelity added outside the transform:
+    #   G3 = ((1 - e^-0.06) + 0.04396551724137931 + (1 - e^-8.5)) / 2
+    #      = (0.0582354664157513 + 0.04396551724137931 + 0.9997965316309898) / 2 = 0.55099875764406
+    g3 = ((1 - math.exp(-0.06)) + 0.04396551724137931 + (1 - math.exp(-8.5))) / 2
+    assert g3 == pytest.approx(0.55099875764406, abs=1e-12)
     assert ev.terms["G3"] == pytest.approx(g3, abs=1e-12)
-    # G = (0.003125 + 0.5 + 0.5492700784697895) / 3 = 0.3507983594899298
-    assert ev.g == pytest.approx(0.3507983594899298, abs=1e-9)
+    # G = (0.003125 + 0.5 + 0.55099875764406) / 3 = 0.35137458588135334
+    assert ev.g == pytest.approx(0.35137458588135334, abs=1e-9)
     assert ev.g == pytest.approx(ev.terms["mu1*G1"] + ev.terms["mu2*G2"] + ev.terms["mu3*G3"], abs=1e-15)
     assert a.g1 + b.g1 == pytest.approx(ev.terms["G1"])
     assert a.g3 is not None and b.g3 is not None
@@ -174,13 +175,13 @@ def test_variants_by_hand() -> None:
     # sigma G1: ((0.05 / 0.1)^2 + (-0.1 / 0.05)^2) / 4 = (0.25 + 4) / 4 = 1.0625
     ev = evaluate(fixture_problem(Formulation().replace(**{"g1.variant": "sigma"})), fixture_scene())
     assert ev.terms["G1"] == pytest.approx(1.0625, abs=1e-12)
-    # paper G3: exp(-(0.10396551724137931 + 8.5)) = exp(-8.60396551724137931)
+    # paper G3: exp(-(0.06 + 8.5)) + the rooms' mean fidelity 0.04396551724137931 / 2
     ev = evaluate(fixture_problem(Formulation().replace(**{"g3.variant": "paper"})), fixture_scene())
-    assert ev.terms["G3"] == pytest.approx(math.exp(-8.60396551724137931), abs=1e-15)
+    assert ev.terms["G3"] == pytest.approx(math.exp(-8.56) + 0.04396551724137931 / 2, abs=1e-15)
     assert ev.rooms["a"].g3 is None
-    # fidelity off: D_a is the coverage 0.06 alone (the G3 before the room palette)
+    # fidelity off: the G3 before the room palette
     ev = evaluate(fixture_problem(Formulation().replace(**{"g3.fidelity": 0.0})), fixture_scene())
-    assert ev.rooms["a"].palette_distance == pytest.approx(0.06, abs=1e-12)
+    assert ev.rooms["a"].palette_fidelity == 0.0
     assert ev.g == pytest.approx(0.3440469996744569, abs=1e-9)
     # weighted matching, weights 0.5 / 0.5 over 2 colours: 2 * 0.5 * 0.03 * 2 = 0.06 (unchanged);
     # room b, weights 0.8 / 0.2: 2 * (0.8 + 0.2) * 4.25 = 8.5 (unchanged); change a's weights:
@@ -234,6 +235,8 @@ def test_g3_sign_paper_prefers_far_corrected_prefers_near() -> None:
     assert d_near < d_far
     assert evaluate(p, near).terms["G3"] < evaluate(p, far).terms["G3"]
     p, near, far = _two_palette_problem("paper")
+    # the sign alone (the fidelity, added to both variants, would pull the far colour back)
+    p = dataclasses.replace(p, formulation=p.formulation.replace(**{"g3.fidelity": 0.0}))
     assert evaluate(p, near).terms["G3"] > evaluate(p, far).terms["G3"]
 
 
@@ -381,7 +384,7 @@ def test_json_round_trip_and_cli(tmp_path) -> None:  # type: ignore[no-untyped-d
     sf.write_text(json.dumps(bad.to_json_dict()))
     assert main(["verify", str(pf), str(sf)]) == 3
     ev = evaluate(Problem.from_json_dict(json.loads(pf.read_text())), fixture_scene())
-    assert ev.g == pytest.approx(0.3507983594899298, abs=1e-9)
+    assert ev.g == pytest.approx(0.35137458588135334, abs=1e-9)
     d = ev.to_json_dict()
     assert json.loads(json.dumps(d))["terms"]["G2"] == pytest.approx(0.5)
 
@@ -398,7 +401,7 @@ def test_committed_fixture_files_match() -> None:
     assert problem.rooms == fixture_problem().rooms
     assert problem.formulation == Formulation()
     assert scene.to_json_dict() == fixture_scene().to_json_dict()
-    assert evaluate(problem, scene).g == pytest.approx(0.3507983594899298, abs=1e-9)
+    assert evaluate(problem, scene).g == pytest.approx(0.35137458588135334, abs=1e-9)
 
 
 def test_cli_house_file_goes_through_prepare(tmp_path, monkeypatch) -> None:  # type: ignore[no-untyped-def]

@@ -109,10 +109,7 @@ class FastRoom:
                     [tuple(sf[k] for k in i.classes) for i, sf in zip(insts, surfs, strict=True)],
                 )
             )
-        #: an upper bound on D_i (every target at M_max plus the largest fidelity).
-        self.d_max = self.d_empty + self.fid * sum(
-            sd.hi * max((sum(sf) for sf in sd.surf), default=0.0) for sd in self.slots
-        ) * float(self.mnear.max(initial=0.0))
+
         sidx = {s.category: i for i, s in enumerate(room.categories)}
         #: (slot a, slot b, weight, {(class a, class b): matrix[fa, fb]}).
         self.pairs: list[tuple[int, int, float, dict[tuple[int, int], np.ndarray]]] = []
@@ -156,7 +153,8 @@ class FastRoom:
         return self.occupation_area(st) <= self.limit
 
     def parts(self, st: RoomState) -> tuple[float, float, float]:
-        """(a_i, D_i, occupied area): a_i excludes G3 for the paper variant."""
+        """(a_i, D_i, occupied area): a_i holds the fidelity share of G3, and the coverage share
+        except for the paper variant."""
         area = 0.0
         used: set[int] = set()
         fidelity = 0.0
@@ -186,8 +184,7 @@ class FastRoom:
                         c += float(m[fa[xa], fb[xb]])
             g2 += wgt * c
         d = float(self.mdist[:, sorted(used)].min(axis=1) @ self.tweights) if used else self.d_empty
-        d += self.fid * fidelity
-        a_i = self.c1 * dev * dev + self.c2 * g2
+        a_i = self.c1 * dev * dev + self.c2 * g2 + self.c3 * self.fid * fidelity
         if not self.paper:
             a_i += self.c3 * (1.0 - math.exp(-d / self.sigma3))
         return a_i, d, area

@@ -95,9 +95,9 @@ class _Option:
     fidelity: float = 0.0
 
 
-def room_candidates(room: RoomProblem, form: Formulation) -> list[tuple[float, float, float, RoomScene]]:
-    """``(squared_deviation, g2, D, answer)`` of every feasible answer of one room, in
-    enumeration order.
+def room_candidates(room: RoomProblem, form: Formulation) -> list[tuple[float, float, float, float, RoomScene]]:
+    """``(squared_deviation, g2, D, F, answer)`` of every feasible answer of one room (D the
+    palette coverage, F the fidelity), in enumeration order.
 
     A fast path of :func:`cpscene.verify.evaluate_room`: the enumeration only produces
     in-domain placements, so the checks left are footprint, forbidden, required, exclusive
@@ -154,7 +154,7 @@ def room_candidates(room: RoomProblem, form: Formulation) -> list[tuple[float, f
         for f in room.finishes[k]:
             colours.setdefault(f.name, f.colour)
     d_cache: dict[frozenset[str], float] = {}
-    out: list[tuple[float, float, float, RoomScene]] = []
+    out: list[tuple[float, float, float, float, RoomScene]] = []
     exclusive = [(index[a], index[b]) for a, b in room.exclusive if a in index and b in index]
     for combo in itertools.product(*(range(len(o)) for o in per_slot)):
         opts = [per_slot[i][x] for i, x in enumerate(combo)]
@@ -168,12 +168,12 @@ def room_candidates(room: RoomProblem, form: Formulation) -> list[tuple[float, f
         if d is None:
             d = palette_distances(room.target_palette, [colours[u] for u in sorted(used)], form)[1]
             d_cache[used] = d
-        d += sum(o.fidelity for o in opts)
+        fid = sum(o.fidelity for o in opts)
         g2 = 0.0
         for ia, ib, table in pair_tables:
             g2 += table.get((combo[ia], combo[ib]), 0.0)
         scene = RoomScene(room.room_id, room.list_id, tuple(o.placement for o in opts))
-        out.append((g1_square(room, occupation, form), g2, d, scene))
+        out.append((g1_square(room, occupation, form), g2, d, fid, scene))
     return out
 
 
@@ -209,8 +209,8 @@ def solve_exhaustive(problem: Problem, max_states: int = 2_000_000) -> tuple[Sce
             reasons.append(f"room {room.room_id}: no feasible answer among {size}")
             continue
         items: list[tuple[float, float, int]] = []
-        for idx, (sq, g2, d, _) in enumerate(answers):
-            a = w.mu1 * sq / (2 * n) + w.mu2 * g2
+        for idx, (sq, g2, d, fid, _) in enumerate(answers):
+            a = w.mu1 * sq / (2 * n) + w.mu2 * g2 + w.mu3 * fid / n
             if not paper:
                 a += w.mu3 * (1.0 - math.exp(-d / form.g3.sigma)) / n
             items.append((a, d, idx))
@@ -218,7 +218,7 @@ def solve_exhaustive(problem: Problem, max_states: int = 2_000_000) -> tuple[Sce
             front = items
         else:
             front = _pareto(items) if paper else [min(items, key=lambda t: (t[0], t[2]))]
-        fronts.append([(a, d, answers[i][3]) for a, d, i in front])
+        fronts.append([(a, d, answers[i][4]) for a, d, i in front])
     if reasons:
         raise InfeasibleError(f"problem {problem.name!r} has no feasible answer", reasons)
     combos = math.prod(len(f) for f in fronts)

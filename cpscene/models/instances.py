@@ -218,14 +218,21 @@ class RoomBlock:
 
 
 def upper_bounds(room: RoomProblem, form: Formulation, n_rooms: int) -> float:
-    """A cheap upper bound on the room's weighted G1 + G2 share and its G3 weight."""
+    """A cheap upper bound on the room's weighted G1 + G2 share and its G3 fidelity (the coverage
+    part of G3 is at most mu3 over the house)."""
     sig2 = room.sigma**2 if form.g1.variant == "sigma" and room.sigma > 0 else 1.0
     dev = max(room.delta, room.ceiling - room.delta) + 0.05
     g1 = form.weights.mu1 * dev * dev / (2 * n_rooms * sig2)
     g2 = 0.0
     for gp in room.group_pairs:
         g2 += form.weights.mu2 * gp.weight * sum(max(t.values(), default=0.0) for t in gp.cost.values())
-    return g1 + g2
+    fid = 0.0
+    if form.g3.fidelity > 0 and form.weights.mu3 > 0:
+        most = sum(s.theta_max * max((sum(i.class_surfaces().values()) for i in s.instances), default=0.0)
+                   for s in room.categories)
+        fid = (form.weights.mu3 / n_rooms * form.g3.fidelity * max(len(room.target_palette), 1)
+               * most * max_colour_distance(form) / surface_reference(room))
+    return g1 + g2 + fid
 
 
 def scale_for(total: float) -> int:
@@ -624,9 +631,6 @@ class Builder:
                     m.add_bool_or([empty.Not(), used[nm].Not()])
             dmax += worst_val
             derr += worst_err
-        fmax, ferr = self._fidelity(block, terms, rnd)
-        dmax += fmax
-        derr += ferr
         dvar = m.new_int_var(0, max(dmax, 0), f"D[{rid}]")
         m.add(dvar == sum(terms)) if terms else m.add(dvar == 0)
         block.distance = dvar
@@ -634,24 +638,25 @@ class Builder:
         block.distance_error = derr
         if form.g3.variant == "corrected":
             self._g3_corrected(block)
+        self._fidelity(block)
 
-    def _fidelity(self, block: RoomBlock, terms: list[Any], rnd: Any) -> tuple[int, float]:
-        """The area-weighted fidelity ``g3.fidelity * n_t * sum_u a_u m_u / A_ref`` in D units:
-        per slot and part class an integer ``fid == sum_j c_jf n_j`` enforced by the chosen
-        finish f (0 when the class is absent), with ``c_jf`` the rounded fidelity of one copy of
-        offered instance j in finish f (rounded down for the corrected G3, up for the paper one,
-        over the whole interchangeable group of j). Returns (upper bound, worst-case rounding
-        error), both in D units; appends the variables to ``terms``."""
+    def _fidelity(self, block: RoomBlock) -> None:
+        """The area-weighted fidelity F_i of G3 (``mu3 / n_r * g3.fidelity * n_t * sum_u a_u m_u /
+        A_ref``), linear in the objective: per slot and part class an integer ``fid`` with
+        ``fid >= sum_j c_jf n_j`` enforced by the chosen finish f (minimisation makes it exact),
+        ``c_jf`` the objective units of one copy of offered instance j in finish f rounded down over
+        j's interchangeable group, and the cut ``fid >= sum_j min_f c_jf n_j`` (valid whatever the
+        finish) for the LP relaxation. The error is recorded under ``G3F``."""
         m, form, room = self.m, self.form, block.room
         if form.g3.fidelity == 0 or form.weights.mu3 == 0:
-            return 0, 0.0
-        R3 = form.g3.resolution * G3_FINE
+            block.errors["G3F"] = block.over["G3F"] = 0.0
+            return
         targets = room.target_palette
-        fmul = R3 * form.g3.fidelity * max(len(targets), 1) / surface_reference(room)
+        fmul = (self.S * form.weights.mu3 / self.n_rooms * form.g3.fidelity * max(len(targets), 1)
+                / surface_reference(room))
         near = {f.name: nearest_target_distance(targets, f.colour, form) for fs in room.finishes.values() for f in fs}
-        up = form.g3.variant == "paper"
-        fmax = 0
-        ferr = 0.0
+        err = 0.0
+        tables = 0
         for sv in block.slots:
             if not sv.cands:
                 continue
@@ -668,7 +673,7 @@ class Builder:
                     coef: dict[str, int] = {}
                     for fname in yk:
                         exact = [fmul * a * near[fname] for a in surf]
-                        c = math.ceil(max(exact) - 1e-9) if up else math.floor(min(exact) + 1e-9)
+                        c = math.floor(min(exact) + 1e-9)
                         worst = max(worst, max(abs(c - e) for e in exact))
                         coef[fname] = int(c)
                     rows.append((cnt, coef))
@@ -678,18 +683,17 @@ class Builder:
                 fv = m.new_int_var(0, top, f"fid[{room.room_id},{sv.slot.category},{k}]")
                 for fname, yv in yk.items():
                     expr = sum(cf[fname] * cnt for cnt, cf in rows if cf[fname])
-                    m.add(fv == expr).only_enforce_if(yv)
-                m.add(fv <= top * sum(yk.values()))
-                if not up:
-                    # valid for every finish (the cheapest one bounds the others): a linear cut
-                    # that gives the LP relaxation the area times the nearest reachable distance
-                    cut = sum(min(cf.values()) * cnt for cnt, cf in rows if min(cf.values()))
-                    if not isinstance(cut, int):
-                        m.add(fv >= cut)
-                terms.append(fv)
-                fmax += top
-                ferr += tmax * worst
-        return fmax, ferr
+                    if not isinstance(expr, int):
+                        m.add(fv >= expr).only_enforce_if(yv)
+                cut = sum(min(cf.values()) * cnt for cnt, cf in rows if min(cf.values()))
+                if not isinstance(cut, int):
+                    m.add(fv >= cut)
+                block.objective.append((1, fv))
+                err += tmax * worst
+                tables += 1
+        block.errors["G3F"] = err / self.S * (1 + 1e-9) + 1e-12
+        # a coefficient is floor(exact + 1e-9): at most 1e-9 units above the exact value per copy
+        block.over["G3F"] = 1e-9 * tables / self.S
 
     def _g3_corrected(self, block: RoomBlock) -> None:
         m, form = self.m, self.form
@@ -926,8 +930,8 @@ def build_instance_model(problem: Problem, *, strict_ceiling: bool = False, scal
     b = Builder(model, form, n, S, strict_ceiling)
     blocks = [b.room_block(r) for r in problem.rooms]
     objective: list[tuple[int, Any]] = [t for blk in blocks for t in blk.objective]
-    errors = {t: sum(blk.errors.get(t, 0.0) for blk in blocks) for t in ("G1", "G2")}
-    over = {t: sum(blk.over.get(t, 0.0) for blk in blocks) for t in ("G1", "G2")}
+    errors = {t: sum(blk.errors.get(t, 0.0) for blk in blocks) for t in ("G1", "G2", "G3F")}
+    over = {t: sum(blk.over.get(t, 0.0) for blk in blocks) for t in ("G1", "G2", "G3F")}
     if form.g3.variant == "corrected":
         errors["G3"] = sum(blk.errors.get("G3", 0.0) for blk in blocks)
         over["G3"] = sum(blk.over.get("G3", 0.0) for blk in blocks)

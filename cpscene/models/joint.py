@@ -152,8 +152,8 @@ def build_joint_model(jp: JointProblem) -> JointModel:
         lits.append(row)
         blocks.append([b.room_block(rp, lit) for (_, rp), lit in zip(jr.options, row, strict=True)])
     objective: list[tuple[int, Any]] = [t for row in blocks for blk in row for t in blk.objective]
-    errors = {t: sum(max(blk.errors.get(t, 0.0) for blk in row) for row in blocks) for t in ("G1", "G2")}
-    over = {t: sum(max(blk.over.get(t, 0.0) for blk in row) for row in blocks) for t in ("G1", "G2")}
+    errors = {t: sum(max(blk.errors.get(t, 0.0) for blk in row) for row in blocks) for t in ("G1", "G2", "G3F")}
+    over = {t: sum(max(blk.over.get(t, 0.0) for blk in row) for row in blocks) for t in ("G1", "G2", "G3F")}
     if form.g3.variant == "corrected":
         errors["G3"] = sum(max(blk.errors.get("G3", 0.0) for blk in row) for row in blocks)
         over["G3"] = sum(max(blk.over.get("G3", 0.0) for blk in row) for row in blocks)

@@ -303,8 +303,8 @@ def _room_block(
                 s.Add(dv <= mtu + (fr.mmax - mtu) * (1 - uv))
             d_t = dv
         d_terms.append(float(fr.tweights[t]) * d_t)
-    # fidelity: per slot, class and finish w = (sum_j c_j n_j) * y exactly (three inequalities
-    # linearise the product of a bounded integer sum and a binary)
+    # fidelity (linear in G3): per slot, class and finish w >= (sum_j c_j n_j) - top (1 - y), which
+    # minimisation makes exact
     for i, sv in enumerate(out):
         if sv is None or fr.fid == 0:
             continue
@@ -320,14 +320,12 @@ def _room_block(
                 expr = s.Sum([nv * c for nv, c in coefs])
                 wv = s.NumVar(0.0, top, f"{pre}_fid{i}_{k}_{f}")
                 s.Add(wv >= expr - top * (1 - yv))
-                s.Add(wv <= expr)
-                s.Add(wv <= top * yv)
-                d_terms.append(wv)
+                objective.append((wv, fr.c3))
     d_expr = s.Sum(d_terms)
     if fr.paper:
         paper_d.append(d_expr)
         return out
-    bps = phi_breakpoints(fr.d_max, fr.sigma3, max(pwl, 2))
+    bps = phi_breakpoints(fr.d_empty, fr.sigma3, max(pwl, 2))
     # incremental (delta) formulation: D = sum_k delta_k, segment k filled only after k - 1 is full
     lens = [b - a for a, b in zip(bps, bps[1:], strict=False)]
     slopes = [
@@ -362,7 +360,7 @@ def build_milp(problem: Problem, *, g2_mode: G2Mode = "auto") -> MilpModel:
     for r, fr in enumerate(fp.rooms):
         slots.append(_room_block(s, r, fr, g2_mode, problem.formulation.g3.pwl_breakpoints, objective, errors, paper_d))
     if fp.paper:
-        s_max = sum(fr.d_max for fr in fp.rooms)
+        s_max = sum(fr.d_empty for fr in fp.rooms)
         pts = list(np.linspace(0.0, s_max, PAPER_TANGENTS)) if s_max > 0 else [0.0]
         e = s.NumVar(0.0, s.infinity(), "paper_e")
         total_d = s.Sum(paper_d)
