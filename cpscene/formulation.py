@@ -10,10 +10,11 @@ Sections and keys (all optional; defaults are the corrected cpscene formulation)
 ``[weights]`` mu1, mu2, mu3 (instance level G), lambda (list level H2)
 ``[g1]`` variant (squared|sigma), encoding (tangents|product|coarse), resolution,
     ceiling, ceiling_sigmas, delta (mean|median), multilabel (mean|max)
-``[g2]`` variant (csr|magic_decorator), xi, level (tone|finish), smoothing, resolution,
+``[g2]`` variant (csr|magic_decorator), xi, level (tone|finish), smoothing, shift, resolution,
     encoding (classes|transport|pairs)
 ``[g3]`` variant (corrected|paper), hue (circular|linear), distance (hsv|ciede2000),
-    w (3 floats), sigma, matching (nearest|weighted), fidelity, resolution, pwl_breakpoints
+    w (3 floats), sigma, matching (nearest|weighted), fidelity, resolution, pwl_breakpoints,
+    hybrid (matched|literal)
 ``[h]`` h2 (expectation|jaccard|paper), multilabel (sum|normalised), score_threshold, resolution
 ``[lists]`` similarity_threshold, max_cooccurrence, min_probability, max_categories
 ``[joint]`` h_weight
@@ -69,6 +70,9 @@ class G2Params:
     level: Literal["tone", "finish"] = "tone"
     #: additive smoothing of the co-occurrence counts.
     smoothing: float = 0.5
+    #: shift every cost table so that its best pair costs 0 (false: the paper's -log(g2 + xi), under
+    #: which leaving a grouped object out is cheaper than any material for it).
+    shift: bool = True
     #: integer units per 1.0 of cost.
     resolution: int = 1000
     #: CP-SAT encoding of the pair costs (all exact, docs/solver.md): one literal per finish pair
@@ -96,6 +100,10 @@ class G3Params:
     resolution: int = 1000
     #: breakpoints of the piecewise-linear under-estimator of the exp transform.
     pwl_breakpoints: int = 64
+    #: the hybrid palette D of a multi-label room: colours matched by optimal assignment with the
+    #: formulation's hue rule (matched), or as printed: colour i with colour i (palettes ordered by
+    #: weight) and the RMS on every channel including hue (literal).
+    hybrid: Literal["matched", "literal"] = "matched"
 
 
 @dataclass(frozen=True)
@@ -238,6 +246,10 @@ def _coerce(tp: Any, value: Any, where: str) -> Any:
         if not isinstance(value, list | tuple) or len(value) != len(args):
             raise InputError(f"expected a list of {len(args)} numbers", where)
         return tuple(_coerce(a, v, f"{where}[{i}]") for i, (a, v) in enumerate(zip(args, value, strict=True)))
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise InputError(f"expected true or false, got {value!r}", where)
+        return value
     if tp is float:
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise InputError(f"expected a number, got {value!r}", where)

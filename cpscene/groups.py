@@ -609,11 +609,13 @@ def _smoothed_counts(cat_a: str, cat_b: str, cls_a: str, cls_b: str, finishes_a:
     return counts, sum(counts.values()) + params.smoothing * len(dom_a) * len(dom_b)
 
 
-def _normalise(g2: Mapping[tuple[str, str], float], xi: float) -> dict[tuple[str, str], float]:
+def _normalise(g2: Mapping[tuple[str, str], float], xi: float, shift: bool = True) -> dict[tuple[str, str], float]:
+    """``-log(g2 + xi)`` minus its minimum (``shift``), else as printed with the values below 0
+    (at most ``log(1 + xi)`` in magnitude, for a pair seen in every co-occurrence) set to 0."""
     cost = {k: -math.log(v + xi) for k, v in g2.items()}
     if not cost:
         return {}
-    low = min(cost.values())
+    low = min(cost.values()) if shift else 0.0
     return {k: max(0.0, c - low) for k, c in cost.items()}
 
 
@@ -635,18 +637,18 @@ def g2_cost_table(cat_a: str, cat_b: str, cls_a: str, cls_b: str, finishes_a: Se
         if cls_a != cls_b:
             return {}
         g2 = {(fa.name, fb.name): 1.0 if fa.name == fb.name else 0.0 for fa in finishes_a for fb in finishes_b}
-        return _normalise(g2, params.xi)
+        return _normalise(g2, params.xi, params.shift)
     from cpscene.catalog import material_class
 
     g2 = g2_values(cat_a, cat_b, cls_a, cls_b, finishes_a, finishes_b, params, stats=stats)
     if material_class(cls_a) == cls_a and material_class(cls_b) == cls_b:
-        return _normalise(g2, params.xi)
+        return _normalise(g2, params.xi, params.shift)
     # A part-specific slot offers only the part's own finishes (its measured colour): the
     # costs are relative to the best material pair of the class pair's whole domain, so a
     # measured pair that the corpus rarely shows costs more than a frequent one.
     counts, total = _smoothed_counts(cat_a, cat_b, cls_a, cls_b, finishes_a, finishes_b, params, stats)
     best = (max(counts.values(), default=0) + params.smoothing) / total if total > 0 else 0.0
-    low = -math.log(best + params.xi)
+    low = -math.log(best + params.xi) if params.shift else 0.0
     return {k: max(0.0, -math.log(v + params.xi) - low) for k, v in g2.items()}
 
 

@@ -330,14 +330,15 @@ def fitting_options(
 
 
 def _palettes(
-    house: House, palettes: Mapping[str, Any] | None, style: Any
+    house: House, palettes: Mapping[str, Any] | None, style: Any, formulation: Formulation | None = None
 ) -> tuple[dict[str, tuple[Colour, ...]], dict[str, dict[str, Any]]]:
     """Per room its target colours and where they came from (``{}`` for given palettes)."""
     sources: dict[str, dict[str, Any]] = {}
     if palettes is None:
         from cpscene.style import target_palettes_with_sources
 
-        palettes, sources = target_palettes_with_sources(house, style)
+        hybrid = formulation.g3.hybrid if formulation is not None else "matched"
+        palettes, sources = target_palettes_with_sources(house, style, hybrid=hybrid)
     out: dict[str, tuple[Colour, ...]] = {}
     for r in house.rooms:
         if r.id not in palettes:
@@ -371,7 +372,7 @@ def build_problem(
     """The instance-stage Problem for ``choice`` (room id -> list option id)."""
     f = resolve_formulation(formulation)
     lp = list_problem or build_list_problem(house, f, data=data)
-    pals, sources = _palettes(house, palettes, style)
+    pals, sources = _palettes(house, palettes, style, f)
     m = category_model_for(f, data)
     rooms = tuple(
         build_room_problem(r, _option(lp, r.id, choice[r.id]), f, pals[r.id], m, data, palette_source=sources.get(r.id))
@@ -393,7 +394,7 @@ def build_room_options(
     """Every list option of every room as a RoomProblem (for the joint mode)."""
     f = resolve_formulation(formulation)
     lp = list_problem or build_list_problem(house, f, data=data)
-    pals, sources = _palettes(house, palettes, style)
+    pals, sources = _palettes(house, palettes, style, f)
     m = category_model_for(f, data)
     out: dict[str, dict[str, RoomProblem]] = {}
     for lr in lp.rooms:

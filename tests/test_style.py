@@ -309,3 +309,26 @@ def test_cli_json(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert out.read_text().lstrip().startswith("<?xml")
     assert main(["palette", str(tmp_path / "nope.png")]) == 2
     assert "nope.png" in capsys.readouterr().err
+
+
+def test_literal_hybrid_pairs_colour_i_with_colour_i() -> None:
+    """The printed D: colour i of p with colour i of q (both ordered by weight), RMS on h, s, v."""
+    p = palette_from_rgb([(1.0, 0.0, 0.0), (0.0, 0.0, 1.0)], [0.6, 0.4])  # red 0.6, blue 0.4
+    q = palette_from_rgb([(0.0, 0.0, 1.0), (1.0, 0.0, 0.0)], [0.6, 0.4])  # blue 0.6, red 0.4
+    lit = hybrid_palette(p, q, hue="linear", matching="ordered")
+    hues = sorted(round(c.hsv[0], 6) for c in lit.colours)
+    # red (h 0) with blue (h 2/3) twice: sqrt((0 + (2/3)^2) / 2) = 0.471405
+    assert hues == [0.471405, 0.471405]
+    matched = hybrid_palette(p, q)
+    assert sorted(round(c.hsv[0], 6) for c in matched.colours) == [0.0, 0.666667]
+
+
+def test_unshifted_g2_table_is_the_printed_cost() -> None:
+    import math
+
+    from cpscene.groups import _normalise
+
+    g2 = {("a", "x"): 0.5, ("a", "y"): 0.0}
+    assert _normalise(g2, 1e-5, shift=False) == {("a", "x"): -math.log(0.5 + 1e-5), ("a", "y"): -math.log(1e-5)}
+    shifted = _normalise(g2, 1e-5)
+    assert min(shifted.values()) == 0.0

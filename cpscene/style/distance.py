@@ -140,13 +140,15 @@ def _mix_hues(hues: Sequence[float], sats: Sequence[float]) -> float:
     return (math.atan2(sy, sx) / (2 * math.pi)) % 1.0
 
 
-def hybrid_palette(p: Palette, q: Palette, *more: Palette, hue: Hue = "circular") -> Palette:
+def hybrid_palette(p: Palette, q: Palette, *more: Palette, hue: Hue = "circular",
+                   matching: Matching = "assignment") -> Palette:
     """The paper's D(p, q) after matching: RMS of s and v, circular mean of hue.
 
     Colours are matched by optimal assignment on the HSV distance (every further palette is
     matched against ``p``). Per matched group: s = sqrt(mean s^2), v = sqrt(mean v^2) as
     printed, h = the saturation-weighted circular mean of the hues (``hue="linear"``: the
     RMS of h as printed), weight = the mean weight. RGB and CIELAB follow from the HSV.
+    ``matching="ordered"`` pairs colour i with colour i (the printed D, palettes ordered by weight).
     """
     import numpy as np
     from skimage.color import hsv2rgb
@@ -154,7 +156,7 @@ def hybrid_palette(p: Palette, q: Palette, *more: Palette, hue: Hue = "circular"
     groups: dict[int, list[Colour]] = {i: [c] for i, c in enumerate(p.colours)}
     extra: list[list[Colour]] = []
     for other in (q, *more):
-        pairs = match_palettes(p, other, hue=hue)
+        pairs = match_palettes(p, other, hue=hue, matching=matching)
         seen_p: set[int] = set()
         for i, j in pairs:
             if i in seen_p:  # a leftover of `other` paired again with p[i]: its own group

@@ -121,7 +121,8 @@ def target_palettes(house: House, style: Any = None) -> dict[str, Palette]:
     return target_palettes_with_sources(house, style)[0]
 
 
-def target_palettes_with_sources(house: House, style: Any = None) -> tuple[dict[str, Palette], dict[str, dict[str, Any]]]:
+def target_palettes_with_sources(house: House, style: Any = None, *, hybrid: str = "matched"
+                                 ) -> tuple[dict[str, Palette], dict[str, dict[str, Any]]]:
     """One target palette per room id, and per room where it came from.
 
     Per room, the first that applies: the room's own ``style``; ``style.rooms[room id]``;
@@ -135,6 +136,8 @@ def target_palettes_with_sources(house: House, style: Any = None) -> tuple[dict[
     ``template``, ``palette``, ``hybrid`` and, as they apply, ``image``, ``room_type``,
     ``template`` (the template house id), ``template_room`` (its room or image standing for the
     type), ``library`` (``corpus`` or the folder) and ``of`` (a hybrid's label sources).
+    ``hybrid`` is the formulation's ``g3.hybrid``: ``matched`` (optimal assignment, circular hue)
+    or ``literal`` (colour i with colour i, RMS on every channel, as printed).
     """
     spec = StyleSpec.parse(style)
     k = spec.k
@@ -223,7 +226,11 @@ def target_palettes_with_sources(house: House, style: Any = None) -> tuple[dict[
             out[room.id] = label_palettes[0]
             sources[room.id] = label_sources[0]
         else:
-            out[room.id] = hybrid_palette(label_palettes[0], label_palettes[1], *label_palettes[2:])
+            if hybrid == "literal":
+                out[room.id] = hybrid_palette(label_palettes[0], label_palettes[1], *label_palettes[2:],
+                                              hue="linear", matching="ordered")
+            else:
+                out[room.id] = hybrid_palette(label_palettes[0], label_palettes[1], *label_palettes[2:])
             sources[room.id] = {"kind": "hybrid", "of": label_sources}
     return out, sources
 
