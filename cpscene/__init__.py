@@ -47,6 +47,7 @@ _LAZY: dict[str, str] = {
     "Palette": "cpscene.style",
     "extract_palette": "cpscene.style",
     "target_palettes": "cpscene.style",
+    "target_palettes_with_sources": "cpscene.style",
     # the two problems and their preparation
     "Problem": "cpscene.problem",
     "ListProblem": "cpscene.problem",
@@ -120,5 +121,6 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs
     from cpscene.style import Palette as Palette
     from cpscene.style import extract_palette as extract_palette
     from cpscene.style import target_palettes as target_palettes
+    from cpscene.style import target_palettes_with_sources as target_palettes_with_sources
     from cpscene.verify import Evaluation as Evaluation
     from cpscene.verify import evaluate as evaluate
