@@ -81,3 +81,15 @@ def test_coherent_model_brackets_the_exhaustive_optimum(seed: int) -> None:
     assert "G4" in err
     assert res.certified_lower_bound <= best.g + 1e-12 <= res.g_exact + 2e-12
     assert res.g_exact <= best.g + err["total"] + err["lower_bound_slack"] + 1e-12
+
+
+@pytest.mark.parametrize("seed", range(2))
+def test_coupled_decomposition_bound_is_valid(seed: int) -> None:
+    """The non-deterministic path: rooms without G4 first (their bounds add up to a bound on the
+    coupled optimum), then the coupled whole model warm-started from them."""
+    p = shared_families(random_problem(seed, n_rooms=1, n_categories=2, n_instances=2, n_finishes=2, formulation=COHERENT))
+    _, best = solve_exhaustive(p)
+    res = solve_problem(p, SolveParams(mode="instances", workers=1, time_limit_s=10, rel_gap=0.0, abs_gap=0.0))
+    assert res.g_exact is not None and res.certified_lower_bound is not None
+    assert res.certified_lower_bound <= best.g + 1e-12 <= res.g_exact + 2e-12
+    assert any("coupled (G4)" in line for line in res.explanation)

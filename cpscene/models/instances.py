@@ -785,9 +785,9 @@ class Builder:
     def coherence(self, blocks: Sequence[RoomBlock]) -> tuple[list[tuple[int, Any]], float, float]:
         """G4 = strength / n_r * sum_c (families used for category c - 1)^+, exactly: per
         category present in two or more blocks and per instance family a literal ``u_f`` implied
-        by every chosen instance of that family, one literal ``a_c <= sum_f u_f``, and the cost
-        ``coef * (sum_f u_f - a_c)`` (minimisation sets a_c = 1 whenever a family is used). The
-        coefficient is rounded down; returns (terms, worst-case error, lower-bound slack)."""
+        by every chosen instance of that family, an integer ``e_c >= sum_f u_f - 1, >= 0`` and the
+        cost ``coef * e_c``. The coefficient is rounded down; returns (terms, worst-case error,
+        lower-bound slack)."""
         m, form = self.m, self.form
         if not form.coherent:
             return [], 0.0, 0.0
@@ -816,10 +816,11 @@ class Builder:
                 for xv in xs:
                     m.add_implication(xv, u)
                 us.append(u)
-            a = m.new_bool_var(f"fam_any[{c}]")
-            m.add(a <= sum(us))
-            terms.extend((coef, u) for u in us)
-            terms.append((-coef, a))
+            # the extra families e >= sum u - 1, e >= 0 (minimisation makes it exact); a positive
+            # coefficient, so an open search's bound never goes below 0 through this term
+            e = m.new_int_var(0, max(0, len(us) - 1), f"fam_extra[{c}]")
+            m.add(e >= sum(us) - 1)
+            terms.append((coef, e))
             err += (exact - coef) * max(0, min(len(us), len(svs)) - 1) / self.S
         return terms, err * (1 + 1e-9) + 1e-12, 1e-12
 

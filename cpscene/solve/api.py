@@ -12,6 +12,7 @@ from typing import Any
 from cpscene.errors import InfeasibleError, InputError
 from cpscene.formulation import Formulation
 from cpscene.problem import Problem
+from cpscene.solve.coupled import relaxed, solve_coupled
 from cpscene.solve.joint import solve_joint
 from cpscene.solve.result import Incumbent, Result, SolveParams
 from cpscene.solve.rooms import _solve_by_rooms, separable
@@ -38,6 +39,9 @@ def solve_problem(
         raise InputError(f"time limit must be positive, got {tl}", "time_limit_s")
     if params.decompose and len(problem.rooms) > 1 and separable(problem):
         return _solve_by_rooms(problem, params, tl, on_incumbent, stop_event)
+    if params.decompose and len(problem.rooms) > 1 and separable(relaxed(problem)) and not params.deterministic:
+        # only G4 couples the rooms: the rooms without it bound the coupled optimum from below
+        return solve_coupled(problem, params, tl, on_incumbent, stop_event)
     return _solve_whole(problem, params, tl, on_incumbent, stop_event)
 
 

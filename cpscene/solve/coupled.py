@@ -1,0 +1,75 @@
+"""Coupled objectives solved with a decomposition bound (docs/solver.md, "Coupled objectives").
+
+The coherence term G4 >= 0 couples the rooms. Its house is solved in two steps within the time
+limit: first every room on its own without G4 (``_solve_by_rooms`` on the relaxed problem, half of
+the time), whose certified bounds add up to a lower bound on the coupled optimum (dropping a
+non-negative term can only lower the optimum); then the coupled whole-house model, warm-started
+from that answer, for the time left. The answer is the better of the two under the exact coupled
+G, and the certified lower bound the larger of the two bounds.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import threading
+import time
+from collections.abc import Callable
+
+from cpscene.problem import Problem
+from cpscene.solve.result import Incumbent, Result, SolveParams
+from cpscene.verify import evaluate
+
+#: the share of the time limit the separable first step gets.
+FIRST_SHARE = 0.5
+
+
+def relaxed(problem: Problem) -> Problem:
+    """The problem without the coupling term G4 (a separable lower bound of the coupled G)."""
+    return dataclasses.replace(problem, formulation=problem.formulation.replace(**{"coherence.variant": "off"}))
+
+
+def solve_coupled(
+    problem: Problem,
+    params: SolveParams,
+    tl: float,
+    on_incumbent: Callable[[Incumbent], None] | None,
+    stop_event: threading.Event | None,
+) -> Result:
+    from cpscene.solve.rooms import _solve_by_rooms
+    from cpscene.solve.whole import _solve_whole
+
+    t0 = time.perf_counter()
+    first = _solve_by_rooms(relaxed(problem), params, FIRST_SHARE * tl, None, stop_event)
+    if first.status == "infeasible":
+        return dataclasses.replace(first, problem=problem)
+    left = max(tl - (time.perf_counter() - t0), 0.1 * tl)
+    whole = _solve_whole(problem, params, left, on_incumbent, stop_event, hint_scene=first.scene)
+    candidates = []
+    if whole.scene is not None and whole.evaluation is not None:
+        candidates.append((whole.evaluation.g, whole.scene, whole.evaluation))
+    if first.scene is not None:
+        ev = evaluate(problem, first.scene)
+        if ev.feasible:
+            candidates.append((ev.g, first.scene, ev))
+    if not candidates:
+        return dataclasses.replace(whole, time_s=time.perf_counter() - t0)
+    g, scene, ev = min(candidates, key=lambda c: c[0])
+    bounds = [b for b in (whole.certified_lower_bound, first.certified_lower_bound) if b is not None]
+    lb = min(max(bounds), g) if bounds else -math.inf
+    gap = g - lb
+    tol = params.abs_gap + params.rel_gap * max(1.0, abs(g))
+    status = "proven_optimal" if gap <= tol else "feasible"
+    note = (f"coupled (G4): bound = max(whole model {whole.certified_lower_bound}, rooms without G4 "
+            f"{first.certified_lower_bound})")
+    base = whole if whole.scene is not None else first
+    return dataclasses.replace(
+        base, status=status, g_exact=g, terms=dict(ev.terms), certified_lower_bound=lb, gap_abs=gap,
+        gap_rel=gap / max(1.0, abs(g)), scene=scene, evaluation=ev, tolerance=tol, problem=problem,
+        time_s=time.perf_counter() - t0, incumbents=first.incumbents + whole.incumbents,
+        deterministic_time=first.deterministic_time + whole.deterministic_time,
+        explanation=(*base.explanation, note),
+    )
+
+
+__all__ = ["relaxed", "solve_coupled"]
