@@ -32,6 +32,7 @@ CHANGES: dict[str, dict[str, Any]] = {
     "paper": {"g3.variant": "paper", "g3.hue": "linear", "h.h2": "paper", "g2.shift": False, "g3.fidelity": 0.0,
               "g3.hybrid": "literal"},
     "coherence": {"coherence.variant": "family"},
+    "paper-g3-sign-no-fidelity": {"g3.variant": "paper", "g3.fidelity": 0.0},
 }
 
 
