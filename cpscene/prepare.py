@@ -129,7 +129,7 @@ def instances_for(token: str, catalog: Catalog, model: CategoryModel) -> tuple[I
 
 
 def _instance_option(inst: Instance) -> InstanceOption:
-    surfaces = part_surfaces(inst.width, inst.depth, inst.height, inst.floor, tuple(p.cls for p in inst.parts))
+    surfaces = part_surfaces(inst.width, inst.depth, inst.height, inst.floor, tuple(p.key for p in inst.parts))
     return InstanceOption(inst.id, inst.width, inst.depth, inst.height, inst.floor, inst.classes, surfaces,
                           instance_family(inst.id))
 

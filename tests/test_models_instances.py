@@ -214,7 +214,9 @@ def test_exclusive_pairs_hold_in_the_model_exhaustive_and_verifier(seed: int) ->
     CP-SAT answer and the exhaustive optimum never place both, they agree on G, and the
     verifier flags the unconstrained optimum, which places both (these seeds are the first
     four where it does)."""
-    base = random_problem(seed, n_rooms=1, n_categories=2, n_instances=2, n_finishes=2)
+    # the seeds were found under the coverage-only G3 (with the fidelity the unconstrained optimum moves)
+    base = random_problem(seed, n_rooms=1, n_categories=2, n_instances=2, n_finishes=2,
+                          formulation=Formulation().replace(**{"g3.fidelity": 0.0}))
     room = base.rooms[0]
     slots = tuple(dataclasses.replace(s, theta_min=0) for s in room.categories)
     a, b = slots[0].category, slots[1].category
