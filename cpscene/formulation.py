@@ -10,13 +10,15 @@ Sections and keys (all optional; defaults are the corrected cpscene formulation)
 ``[weights]`` mu1, mu2, mu3 (instance level G), lambda (list level H2)
 ``[g1]`` variant (squared|sigma), encoding (tangents|product|coarse), resolution,
     ceiling, ceiling_sigmas, delta (mean|median), multilabel (mean|max)
-``[g2]`` variant (csr|magic_decorator), xi, level (tone|finish), smoothing, resolution,
+``[g2]`` variant (csr|magic_decorator), xi, level (tone|finish), smoothing, shift, resolution,
     encoding (classes|transport|pairs)
 ``[g3]`` variant (corrected|paper), hue (circular|linear), distance (hsv|ciede2000),
-    w (3 floats), sigma, matching (nearest|weighted), resolution, pwl_breakpoints
+    w (3 floats), sigma, matching (nearest|weighted), fidelity, resolution, pwl_breakpoints,
+    hybrid (matched|literal)
 ``[h]`` h2 (expectation|jaccard|paper), multilabel (sum|normalised), score_threshold, resolution
 ``[lists]`` similarity_threshold, max_cooccurrence, min_probability, max_categories
 ``[joint]`` h_weight
+``[coherence]`` variant (off|family), strength, weight
 """
 
 from __future__ import annotations
@@ -68,6 +70,9 @@ class G2Params:
     level: Literal["tone", "finish"] = "tone"
     #: additive smoothing of the co-occurrence counts.
     smoothing: float = 0.5
+    #: shift every cost table so that its best pair costs 0 (false: the paper's -log(g2 + xi), under
+    #: which leaving a grouped object out is cheaper than any material for it).
+    shift: bool = True
     #: integer units per 1.0 of cost.
     resolution: int = 1000
     #: CP-SAT encoding of the pair costs (all exact, docs/solver.md): one literal per finish pair
@@ -88,10 +93,17 @@ class G3Params:
     #: distance is the plain sum over target colours (the paper's sum over 5); weighted: the same
     #: with each target colour's term scaled by 5 * its pixel share.
     matching: Literal["nearest", "weighted"] = "nearest"
+    #: weight of the area-weighted palette fidelity in D_i (0: coverage only, the pre-0.2 G3):
+    #: D_i = coverage_i + fidelity * n_t * sum_u a_u min_t M(t, u) / A_ref_i (docs/formulation.md).
+    fidelity: float = 1.0
     #: integer units per 1.0 of palette distance M.
     resolution: int = 1000
     #: breakpoints of the piecewise-linear under-estimator of the exp transform.
     pwl_breakpoints: int = 64
+    #: the hybrid palette D of a multi-label room: colours matched by optimal assignment with the
+    #: formulation's hue rule (matched), or as printed: colour i with colour i (palettes ordered by
+    #: weight) and the RMS on every channel including hue (literal).
+    hybrid: Literal["matched", "literal"] = "matched"
 
 
 @dataclass(frozen=True)
@@ -121,6 +133,17 @@ class ListParams:
 
 
 @dataclass(frozen=True)
+class CoherenceParams:
+    #: off: rooms are independent; family: a category present in several rooms of the house costs
+    #: ``strength`` for every instance family beyond the first (G4, docs/formulation.md).
+    variant: Literal["off", "family"] = "off"
+    #: nats per extra family; None: derived from the corpus (cpscene.coherence.family_strength).
+    strength: float | None = None
+    #: weight of G4 in G (G = mu1 G1 + mu2 G2 + mu3 G3 + weight G4).
+    weight: float = 1.0 / 3.0
+
+
+@dataclass(frozen=True)
 class JointParams:
     #: weight of H against G in the joint mode objective (minimise G - h_weight * H).
     h_weight: float = 0.1
@@ -137,6 +160,15 @@ class Formulation:
     h: HParams = field(default_factory=HParams)
     lists: ListParams = field(default_factory=ListParams)
     joint: JointParams = field(default_factory=JointParams)
+    coherence: CoherenceParams = field(default_factory=CoherenceParams)
+
+    @property
+    def coherent(self) -> bool:
+        """Whether G4 couples the rooms (variant on, positive weight and strength)."""
+        c = self.coherence
+        if c.variant == "off" or c.weight == 0:
+            return False
+        return c.strength is None or c.strength > 0
 
     # ----------------------------------------------------------------- loading
     @classmethod
@@ -214,6 +246,10 @@ def _coerce(tp: Any, value: Any, where: str) -> Any:
         if not isinstance(value, list | tuple) or len(value) != len(args):
             raise InputError(f"expected a list of {len(args)} numbers", where)
         return tuple(_coerce(a, v, f"{where}[{i}]") for i, (a, v) in enumerate(zip(args, value, strict=True)))
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise InputError(f"expected true or false, got {value!r}", where)
+        return value
     if tp is float:
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise InputError(f"expected a number, got {value!r}", where)
@@ -251,10 +287,17 @@ def _check_ranges(obj: Any, where: str) -> None:
     if isinstance(obj, G3Params):
         if obj.sigma <= 0:
             bad("sigma", "sigma must be positive")
+        if obj.fidelity < 0:
+            bad("fidelity", "fidelity must be non-negative")
         if any(x < 0 for x in obj.w):
             bad("w", "channel weights must be non-negative")
         if obj.pwl_breakpoints < 2:
             bad("pwl_breakpoints", "at least 2 breakpoints")
+    if isinstance(obj, CoherenceParams):
+        if obj.weight < 0:
+            bad("weight", "the coherence weight must be non-negative")
+        if obj.strength is not None and obj.strength < 0:
+            bad("strength", "the coherence strength must be non-negative")
     if isinstance(obj, ListParams):
         if not -1 <= obj.similarity_threshold <= 1:
             bad("similarity_threshold", "a cosine similarity is in [-1, 1]")
@@ -302,6 +345,7 @@ def load_formulation(name_or_path: str | Path | None = None) -> Formulation:
 
 __all__ = [
     "FORMULATIONS_DIR",
+    "CoherenceParams",
     "Formulation",
     "G1Params",
     "G2Params",

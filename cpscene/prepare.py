@@ -20,6 +20,7 @@ from functools import lru_cache
 from typing import Any
 
 from cpscene.catalog import Catalog, Instance
+from cpscene.coherence import instance_family
 from cpscene.data.bundle import DataBundle, packaged_data
 from cpscene.errors import InputError
 from cpscene.finishes import Finishes
@@ -39,6 +40,8 @@ from cpscene.problem import (
     ListProblem,
     Problem,
     RoomProblem,
+    part_surfaces,
+    visible_surface,
 )
 from cpscene.scene import Scene
 
@@ -126,7 +129,19 @@ def instances_for(token: str, catalog: Catalog, model: CategoryModel) -> tuple[I
 
 
 def _instance_option(inst: Instance) -> InstanceOption:
-    return InstanceOption(inst.id, inst.width, inst.depth, inst.height, inst.floor, inst.classes)
+    surfaces = part_surfaces(inst.width, inst.depth, inst.height, inst.floor, tuple(p.key for p in inst.parts))
+    return InstanceOption(inst.id, inst.width, inst.depth, inst.height, inst.floor, inst.classes, surfaces,
+                          instance_family(inst.id))
+
+
+def catalog_surface_ratio(catalog: Catalog | None = None) -> float:
+    """The median visible surface per m2 of footprint over the catalog's floor-standing
+    instances (the source of ``cpscene.problem.SURFACE_PER_FOOTPRINT``)."""
+    import statistics
+
+    cat = catalog or packaged_data().catalog
+    return float(statistics.median(visible_surface(i.width, i.depth, i.height, True) / i.area
+                                   for i in cat if i.floor and i.area > 0))
 
 
 def _finish_options(finishes: Finishes, cls: str, catalog: Catalog | None = None) -> tuple[FinishOption, ...]:
@@ -195,6 +210,7 @@ def build_room_problem(
     palette: Sequence[Colour],
     model: CategoryModel | None = None,
     data: DataBundle | None = None,
+    palette_source: Mapping[str, Any] | None = None,
 ) -> RoomProblem:
     """The instance-stage problem of one room for one of its list options."""
     d = data or packaged_data()
@@ -245,6 +261,7 @@ def build_room_problem(
         required=required,
         forbidden=tuple(room.forbidden),
         exclusive=tuple(m.conflicts(option.categories)),
+        palette_source=dict(palette_source or {}),
     )
 
 
@@ -312,18 +329,23 @@ def fitting_options(
     return kept or tuple(options)
 
 
-def _palettes(house: House, palettes: Mapping[str, Any] | None, style: Any) -> dict[str, tuple[Colour, ...]]:
+def _palettes(
+    house: House, palettes: Mapping[str, Any] | None, style: Any, formulation: Formulation | None = None
+) -> tuple[dict[str, tuple[Colour, ...]], dict[str, dict[str, Any]]]:
+    """Per room its target colours and where they came from (``{}`` for given palettes)."""
+    sources: dict[str, dict[str, Any]] = {}
     if palettes is None:
-        from cpscene.style import target_palettes
+        from cpscene.style import target_palettes_with_sources
 
-        palettes = target_palettes(house, style)
+        hybrid = formulation.g3.hybrid if formulation is not None else "matched"
+        palettes, sources = target_palettes_with_sources(house, style, hybrid=hybrid)
     out: dict[str, tuple[Colour, ...]] = {}
     for r in house.rooms:
         if r.id not in palettes:
             raise InputError(f"no target palette for room {r.id!r}")
         p = palettes[r.id]
         out[r.id] = tuple(p.colours) if hasattr(p, "colours") else tuple(p)  # type: ignore[arg-type]
-    return out
+    return out, sources
 
 
 def _option(list_problem: ListProblem, room_id: str, option_id: str) -> ListOption:
@@ -350,10 +372,11 @@ def build_problem(
     """The instance-stage Problem for ``choice`` (room id -> list option id)."""
     f = resolve_formulation(formulation)
     lp = list_problem or build_list_problem(house, f, data=data)
-    pals = _palettes(house, palettes, style)
+    pals, sources = _palettes(house, palettes, style, f)
     m = category_model_for(f, data)
     rooms = tuple(
-        build_room_problem(r, _option(lp, r.id, choice[r.id]), f, pals[r.id], m, data) for r in house.rooms
+        build_room_problem(r, _option(lp, r.id, choice[r.id]), f, pals[r.id], m, data, palette_source=sources.get(r.id))
+        for r in house.rooms
     )
     logger.debug("prepared %s: %d rooms", house.name, len(rooms))
     return Problem(name=house.name, rooms=rooms, formulation=f)
@@ -371,12 +394,13 @@ def build_room_options(
     """Every list option of every room as a RoomProblem (for the joint mode)."""
     f = resolve_formulation(formulation)
     lp = list_problem or build_list_problem(house, f, data=data)
-    pals = _palettes(house, palettes, style)
+    pals, sources = _palettes(house, palettes, style, f)
     m = category_model_for(f, data)
     out: dict[str, dict[str, RoomProblem]] = {}
     for lr in lp.rooms:
         room = house.room(lr.room_id)
-        out[lr.room_id] = {o.id: build_room_problem(room, o, f, pals[room.id], m, data) for o in lr.options}
+        out[lr.room_id] = {o.id: build_room_problem(room, o, f, pals[room.id], m, data, palette_source=sources.get(room.id))
+                           for o in lr.options}
     return lp, out
 
 
@@ -408,6 +432,8 @@ __all__ = [
     "build_room_problem",
     "category_model_for",
     "fitting_options",
+
+    "catalog_surface_ratio",
     "instances_for",
     "occupation_target",
     "packaged_data",

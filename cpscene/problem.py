@@ -60,10 +60,52 @@ class InstanceOption:
     floor: bool
     #: distinct material classes of the instance's part slots (each gets one finish).
     classes: tuple[str, ...]
+    #: visible surface area (m2) of the parts of each class, parallel to ``classes``; empty means
+    #: the default model :func:`visible_surface` split equally over the classes.
+    surfaces: tuple[float, ...] = ()
+    #: the instance family (one asset geometry in several default materials); "" means the id.
+    family: str = ""
 
     @property
     def area(self) -> float:
         return self.width * self.depth
+
+    @property
+    def family_id(self) -> str:
+        return self.family or self.id
+
+    def class_surfaces(self) -> dict[str, float]:
+        """Visible surface (m2) per part class (docs/formulation.md, "The room palette")."""
+        if self.surfaces:
+            return dict(zip(self.classes, self.surfaces, strict=True))
+        if not self.classes:
+            return {}
+        share = visible_surface(self.width, self.depth, self.height, self.floor) / len(self.classes)
+        return {k: share for k in self.classes}
+
+
+def visible_surface(width: float, depth: float, height: float, floor: bool) -> float:
+    """The visible surface of an instance's bounding box (m2): a floor-standing object shows its
+    top and four sides (``w d + 2 (w + d) h``; the bottom faces the floor), a wall or shelf object
+    (``floor = false``) its largest vertical face (``max(w, d) h``)."""
+    if floor:
+        return width * depth + 2.0 * (width + depth) * height
+    return max(width, depth) * height
+
+
+def part_surfaces(width: float, depth: float, height: float, floor: bool,
+                  slot_classes: tuple[str, ...]) -> tuple[float, ...]:
+    """Visible surface per distinct class of an instance's part slots (in first-seen order): the
+    box's :func:`visible_surface` shared equally among the part slots, so a class with two of the
+    four slots gets half of it."""
+    classes: list[str] = []
+    for k in slot_classes:
+        if k not in classes:
+            classes.append(k)
+    if not slot_classes:
+        return ()
+    share = visible_surface(width, depth, height, floor) / len(slot_classes)
+    return tuple(share * sum(1 for x in slot_classes if x == k) for k in classes)
 
 
 @dataclass(frozen=True)
@@ -118,11 +160,40 @@ class RoomProblem:
     #: which never hold such a pair).
     exclusive: tuple[tuple[str, str], ...] = ()
 
+    #: the fixed surface area (m2) that normalises the palette fidelity (0: the default
+    #: ``SURFACE_PER_FOOTPRINT * max(delta, 0.05) * area``, see :func:`surface_reference`).
+    surface_ref: float = 0.0
+    #: where the target palette came from (``cpscene.style.target_palettes_with_sources``:
+    #: ``kind`` image / type_image / template / hybrid / room_style / palette, ...); for reports.
+    palette_source: Mapping[str, Any] = field(default_factory=dict)
+
     def slot(self, category: str) -> CategorySlot:
         for s in self.categories:
             if s.category == category:
                 return s
         raise KeyError(category)
+
+
+#: visible surface per m2 of footprint of a typical floor-standing instance: the median of
+#: ``visible_surface / (w d)`` over the packaged catalog's 513 floor-standing instances is 5.78
+#: (``python -c "from cpscene.prepare import catalog_surface_ratio; print(catalog_surface_ratio())"``).
+SURFACE_PER_FOOTPRINT = 5.8
+
+
+def surface_reference(room: RoomProblem) -> float:
+    """The fixed per-room surface area (m2) that divides the area-weighted palette fidelity:
+    ``surface_ref`` when set, else the surface a typical furnishing at the target occupation
+    shows, ``SURFACE_PER_FOOTPRINT * max(delta, 0.05) * area``, plus the least surface the room's
+    required slots must show (``theta_min`` copies of the slot's candidate with the smallest
+    visible surface): a bathroom's toilet or a kitchen's fridge alone can show more surface than
+    the footprint estimate of a small room allows (at least 1e-6)."""
+    if room.surface_ref > 0:
+        return room.surface_ref
+    forced = sum(
+        s.theta_min * min(sum(i.class_surfaces().values()) for i in s.instances)
+        for s in room.categories if s.theta_min > 0 and s.instances
+    )
+    return max(1e-6, SURFACE_PER_FOOTPRINT * max(room.delta, 0.05) * room.area + forced)
 
 
 @dataclass(frozen=True)
@@ -208,6 +279,8 @@ def _room_from_json(r: Mapping[str, Any]) -> RoomProblem:
                     InstanceOption(
                         i["id"], _finite(i["width"]), _finite(i["depth"]), _finite(i["height"]),
                         bool(i["floor"]), tuple(i["classes"]),
+                        tuple(_finite(x) for x in i.get("surfaces", ())),
+                        str(i.get("family", "")),
                     )
                     for i in s["instances"]
                 ),
@@ -236,6 +309,9 @@ def _room_from_json(r: Mapping[str, Any]) -> RoomProblem:
         required=tuple(r.get("required", ())),
         forbidden=tuple(r.get("forbidden", ())),
         exclusive=tuple((str(a), str(b)) for a, b in r.get("exclusive", ())),
+
+        surface_ref=_finite(r.get("surface_ref", 0.0)),
+        palette_source=dict(r.get("palette_source") or {}),
     )
 
 
@@ -318,5 +394,9 @@ __all__ = [
     "ListRoom",
     "Problem",
     "RoomProblem",
+    "SURFACE_PER_FOOTPRINT",
+    "part_surfaces",
+    "surface_reference",
     "usable_instances",
+    "visible_surface",
 ]

@@ -25,7 +25,15 @@ from typing import Any
 from cpscene.errors import InputError
 from cpscene.formulation import Formulation
 from cpscene.geometry import rectangle_fits
-from cpscene.problem import CategorySlot, Colour, FinishOption, InstanceOption, Problem, RoomProblem
+from cpscene.problem import (
+    CategorySlot,
+    Colour,
+    FinishOption,
+    InstanceOption,
+    Problem,
+    RoomProblem,
+    surface_reference,
+)
 from cpscene.scene import Placement, RoomScene, Scene
 
 #: violation codes (``Violation.code``).
@@ -76,7 +84,7 @@ class RoomEvaluation:
     g2: float
     #: "cat_a|cat_b" -> weight * cost of that pair.
     pair_costs: dict[str, float]
-    #: D_i.
+    #: D_i, the coverage of the target palette by the used colours.
     palette_distance: float
     #: d_it per target colour, in target order.
     target_distances: tuple[float, ...]
@@ -86,6 +94,11 @@ class RoomEvaluation:
     used_finishes: tuple[str, ...]
     #: HSV of the used colours, in the order of ``used_finishes``.
     used_colours: tuple[tuple[float, float, float], ...]
+    #: F_i, the area-weighted fidelity: g3.fidelity * n_t * sum_u a_u m_u / A_ref (added to G3
+    #: linearly, outside the exp transform).
+    palette_fidelity: float = 0.0
+    #: visible surface (m2) of each used finish, in the order of ``used_finishes``.
+    used_areas: tuple[float, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -105,10 +118,12 @@ class Evaluation:
             "terms": dict(self.terms),
             "rooms": {
                 rid: {
-                    **{k: v for k, v in asdict(r).items() if k not in ("target_distances", "used_finishes", "used_colours")},
+                    **{k: v for k, v in asdict(r).items()
+                   if k not in ("target_distances", "used_finishes", "used_colours", "used_areas")},
                     "target_distances": list(r.target_distances),
                     "used_finishes": list(r.used_finishes),
                     "used_colours": [list(c) for c in r.used_colours],
+                    "used_areas": list(r.used_areas),
                 }
                 for rid, r in self.rooms.items()
             },
@@ -167,6 +182,27 @@ def palette_distances(
     return d, total
 
 
+def nearest_target_distance(targets: tuple[Colour, ...], colour: Colour, form: Formulation) -> float:
+    """m_u = min_t M(t, u): how far a surface colour is from the room's target palette (M_max
+    when the room has no target colour)."""
+    if not targets:
+        return max_colour_distance(form)
+    return min(colour_distance(t, colour, form) for t in targets)
+
+
+def palette_fidelity(room: RoomProblem, colours: list[Colour], areas: list[float], form: Formulation) -> float:
+    """The area-weighted fidelity F_i of G3: ``g3.fidelity * n_t * sum_u a_u m_u / A_ref`` with
+    ``a_u`` the visible surface (m2) in colour u, ``m_u`` its distance to the nearest target
+    colour and ``A_ref`` the room's fixed :func:`~cpscene.problem.surface_reference` (so the term
+    is linear in the answer: a unit of off-palette surface always costs the same)."""
+    fid = form.g3.fidelity
+    if fid == 0 or not colours:
+        return 0.0
+    targets = room.target_palette
+    total = sum(a * nearest_target_distance(targets, c, form) for c, a in zip(colours, areas, strict=True))
+    return fid * max(len(targets), 1) * total / surface_reference(room)
+
+
 def g1_square(room: RoomProblem, occupation: float, form: Formulation) -> float:
     dev = occupation - room.delta
     if form.g1.variant == "sigma":
@@ -176,12 +212,15 @@ def g1_square(room: RoomProblem, occupation: float, form: Formulation) -> float:
     return dev * dev
 
 
-def g3_combine(distances: list[float], form: Formulation) -> tuple[float, list[float] | None]:
-    """G3 from the rooms' D_i, and the per-room shares (corrected only)."""
+def g3_combine(distances: list[float], form: Formulation,
+               fidelities: list[float] | None = None) -> tuple[float, list[float] | None]:
+    """G3 from the rooms' coverage D_i and fidelity F_i, and the per-room shares (corrected only):
+    corrected ``1/n_r sum_i (1 - exp(-D_i / sigma3) + F_i)``, paper ``exp(-sum_i D_i) + 1/n_r sum_i F_i``."""
     n = max(len(distances), 1)
+    fid = fidelities if fidelities is not None else [0.0] * len(distances)
     if form.g3.variant == "paper":
-        return math.exp(-sum(distances)), None
-    shares = [(1.0 - math.exp(-d / form.g3.sigma)) / n for d in distances]
+        return math.exp(-sum(distances)) + sum(fid) / n, None
+    shares = [(1.0 - math.exp(-d / form.g3.sigma) + f) / n for d, f in zip(distances, fid, strict=True)]
     return sum(shares), shares
 
 
@@ -199,6 +238,10 @@ class RoomParts:
     used_finishes: tuple[str, ...]
     used_colours: tuple[tuple[float, float, float], ...]
     violations: tuple[Violation, ...]
+    palette_fidelity: float = 0.0
+    used_areas: tuple[float, ...] = ()
+    #: (category, instance family) of every present placement (G4).
+    families: tuple[tuple[str, str], ...] = ()
 
 
 def _finish_index(room: RoomProblem) -> dict[str, FinishOption]:
@@ -250,6 +293,7 @@ def evaluate_room(room: RoomProblem, scene: RoomScene | None, form: Formulation)
     area_sum = 0.0
     chosen: dict[str, tuple[int, InstanceOption | None, Mapping[str, str]]] = {}
     used: dict[str, Colour] = {}
+    used_area: dict[str, float] = {}
     for slot in room.categories:
         c = slot.category
         found = placements.get(c)
@@ -304,6 +348,8 @@ def evaluate_room(room: RoomProblem, scene: RoomScene | None, form: Formulation)
             src = next((x for x in room.finishes.get(k, ()) if x.name == fname), f)
             if src is not None and (inst is None or k in inst.classes):
                 used[src.name] = src.colour
+                surface = inst.class_surfaces().get(k, 0.0) if inst is not None else 0.0
+                used_area[src.name] = used_area.get(src.name, 0.0) + theta * surface
         chosen[c] = (theta, inst, p.finishes)
 
     vio.extend(exclusive_violations(room, {c: t for c, (t, _, _) in chosen.items()}))
@@ -336,9 +382,35 @@ def evaluate_room(room: RoomProblem, scene: RoomScene | None, form: Formulation)
 
     names = tuple(sorted(used))
     colours = [used[n] for n in names]
-    d, total = palette_distances(room.target_palette, colours, form)
+    areas = [used_area.get(n, 0.0) for n in names]
+    d, coverage = palette_distances(room.target_palette, colours, form)
+    fidelity = palette_fidelity(room, colours, areas, form)
     hsv = tuple(c.hsv for c in colours)
-    return RoomParts(occupation, sq, g2, pair_costs, d, total, names, hsv, tuple(vio))
+    families = tuple(sorted((c, inst.family_id) for c, (t, inst, _) in chosen.items() if t >= 1 and inst is not None))
+    return RoomParts(occupation, sq, g2, pair_costs, d, coverage, names, hsv, tuple(vio),
+                     fidelity, tuple(areas), families)
+
+
+def coherence_strength(form: Formulation) -> float:
+    """G4's nats per extra instance family: ``coherence.strength``, else the corpus-derived one."""
+    if form.coherence.strength is not None:
+        return form.coherence.strength
+    from cpscene.coherence import family_strength
+
+    return family_strength()
+
+
+def g4_value(families: list[tuple[tuple[str, str], ...]], form: Formulation) -> float:
+    """G4 = strength / n_r * sum over categories of (number of instance families the house uses
+    for it - 1)^+ (0 unless the formulation is coherent)."""
+    if not form.coherent:
+        return 0.0
+    used: dict[str, set[str]] = {}
+    for fam in families:
+        for c, f in fam:
+            used.setdefault(c, set()).add(f)
+    extra = sum(len(fs) - 1 for fs in used.values() if len(fs) > 1)
+    return coherence_strength(form) * extra / max(len(families), 1)
 
 
 def exclusive_violations(room: RoomProblem, theta: Mapping[str, int]) -> list[Violation]:
@@ -359,7 +431,7 @@ def combine(problem: Problem, parts: list[RoomParts], extra: tuple[Violation, ..
     g1_shares = [p.squared_deviation / (2 * n) for p in parts]
     G1 = sum(g1_shares)
     G2 = sum(p.g2 for p in parts)
-    G3, g3_shares = g3_combine([p.palette_distance for p in parts], form)
+    G3, g3_shares = g3_combine([p.palette_distance for p in parts], form, [p.palette_fidelity for p in parts])
     w = form.weights
     terms = {
         "G1": G1,
@@ -369,7 +441,11 @@ def combine(problem: Problem, parts: list[RoomParts], extra: tuple[Violation, ..
         "mu2*G2": w.mu2 * G2,
         "mu3*G3": w.mu3 * G3,
     }
-    g = terms["mu1*G1"] + terms["mu2*G2"] + terms["mu3*G3"]
+    if form.coherent:
+        G4 = g4_value([p.families for p in parts], form)
+        terms["G4"] = G4
+        terms["mu4*G4"] = form.coherence.weight * G4
+    g = terms["mu1*G1"] + terms["mu2*G2"] + terms["mu3*G3"] + terms.get("mu4*G4", 0.0)
     rooms: dict[str, RoomEvaluation] = {}
     violations: list[Violation] = list(extra)
     for i, (room, p) in enumerate(zip(problem.rooms, parts, strict=True)):
@@ -386,6 +462,8 @@ def combine(problem: Problem, parts: list[RoomParts], extra: tuple[Violation, ..
             g3=None if g3_shares is None else g3_shares[i],
             used_finishes=p.used_finishes,
             used_colours=p.used_colours,
+            palette_fidelity=p.palette_fidelity,
+            used_areas=p.used_areas,
         )
         violations.extend(p.violations)
     return Evaluation(
@@ -422,12 +500,16 @@ __all__ = [
     "RoomParts",
     "Violation",
     "colour_distance",
+    "coherence_strength",
     "combine",
     "evaluate",
     "evaluate_room",
     "exclusive_violations",
     "g1_square",
     "g3_combine",
+    "g4_value",
     "max_colour_distance",
+    "nearest_target_distance",
     "palette_distances",
+    "palette_fidelity",
 ]

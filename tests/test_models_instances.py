@@ -214,7 +214,9 @@ def test_exclusive_pairs_hold_in_the_model_exhaustive_and_verifier(seed: int) ->
     CP-SAT answer and the exhaustive optimum never place both, they agree on G, and the
     verifier flags the unconstrained optimum, which places both (these seeds are the first
     four where it does)."""
-    base = random_problem(seed, n_rooms=1, n_categories=2, n_instances=2, n_finishes=2)
+    # the seeds were found under the coverage-only G3 (with the fidelity the unconstrained optimum moves)
+    base = random_problem(seed, n_rooms=1, n_categories=2, n_instances=2, n_finishes=2,
+                          formulation=Formulation().replace(**{"g3.fidelity": 0.0}))
     room = base.rooms[0]
     slots = tuple(dataclasses.replace(s, theta_min=0) for s in room.categories)
     a, b = slots[0].category, slots[1].category
@@ -288,3 +290,28 @@ def test_upper_envelope_is_the_maximum_of_the_lines() -> None:
         n = int(rng.integers(1, 30))
         a, b = rng.integers(-50, 50, n), rng.integers(-1000, 1000, n)
         assert np.array_equal(upper_envelope(a, b, grid), np.max(a[:, None] * grid + b[:, None], axis=0))
+
+
+@pytest.mark.parametrize("scale", [3.3e6, 1e4, 50.0])
+def test_paper_tangents_stay_under_the_curve_and_close_to_it(scale: float) -> None:
+    """Every scaled tangent lies below scale * exp(-P / R3) at every integer P, and the max of the
+    tangents is within the tangent-spacing error of the curve where the curve is above one unit
+    (with integer slopes the lines of slope 0 left an error of about R3 / 2 units)."""
+    import math
+
+    import numpy as np
+
+    from cpscene.models.instances import paper_tangent
+
+    R3, pmax = 10_000, 200_000
+    step = R3 // 40
+    reach = int(R3 * math.log(max(2.0, scale))) + step
+    lines = {paper_tangent(scale, R3, p0, pmax) for p0 in [*range(0, min(pmax, reach) + 1, step), pmax]}
+    grid = np.arange(0, pmax + 1, dtype=np.float64)
+    f = scale * np.exp(-grid / R3)
+    best = np.full_like(grid, -np.inf)
+    for q, a, b in lines:
+        v = (a * grid + b) / q
+        assert (v <= f + 1e-9).all()
+        best = np.maximum(best, v)
+    assert float(np.max(f - np.maximum(best, 0.0))) <= max(1.0, 1e-3 * scale)

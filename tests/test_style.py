@@ -255,7 +255,7 @@ def test_structured3d_layout(tmp_path: Path) -> None:
 def test_house_image_room_style_and_explicit_palette(tmp_path: Path) -> None:
     img = save(flat((10, 120, 10)), tmp_path / "green.png")
     h = house()
-    pals = target_palettes(h, img)
+    pals = target_palettes(h, {"image": img, "per_type": False})
     assert all(p.to_json_dict()["colors"][0]["rgb"] == [10, 120, 10] for p in pals.values())
     red = save(flat((200, 0, 0)), tmp_path / "red.png")
     h2 = House("h2", (Room("b", ("bedroom",), h.rooms[0].polygon, style=red), h.rooms[0]))
@@ -270,6 +270,33 @@ def test_house_image_room_style_and_explicit_palette(tmp_path: Path) -> None:
         StyleSpec.parse([[300, 0, 0]])
 
 
+def test_one_image_gives_per_type_palettes_from_the_embedded_library(tmp_path: Path) -> None:
+    """The image stands for the living room; the kitchen and the bedroom take the palettes of the
+    nearest corpus template house; the kitchen + living room mixes both (hybrid D); the sources
+    say so."""
+    from cpscene.style import target_palettes_with_sources
+    from cpscene.style.library import corpus_template
+
+    img = save(flat((10, 120, 10)), tmp_path / "green.png")
+    h = house()
+    pals, src = target_palettes_with_sources(h, img)
+    tpl = corpus_template(extract_palette(img), "living_room", ("bedroom", "kitchen", "living_room"))
+    assert tpl is not None
+    assert src["k"] == {"kind": "template", "template": tpl.id, "template_room": tpl.rooms["kitchen"].id,
+                        "room_type": "kitchen", "library": "corpus"}
+    assert src["b"]["kind"] == "template" and src["b"]["template_room"] == tpl.rooms["bedroom"].id
+    assert pals["k"] == tpl.rooms["kitchen"].palette and pals["b"] == tpl.rooms["bedroom"].palette
+    assert pals["k"] != pals["b"]
+    assert src["kl"]["kind"] == "hybrid"
+    assert [s["room_type"] for s in src["kl"]["of"]] == ["kitchen", "living_room"]
+    assert src["kl"]["of"][1] == {"kind": "image", "image": img, "room_type": "living_room"}
+    assert pals["kl"] == hybrid_palette(pals["k"], extract_palette(img))
+    # the query type moves the image to another type
+    pals2, src2 = target_palettes_with_sources(h, {"image": img, "query_type": "bedroom"})
+    assert src2["b"] == {"kind": "image", "image": img, "room_type": "bedroom"}
+    assert pals2["b"].to_json_dict()["colors"][0]["rgb"] == [10, 120, 10]
+
+
 # ------------------------------------------------------------------ CLI
 def test_cli_json(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     path = save(blocks_image(), tmp_path / "b.png")
@@ -282,3 +309,26 @@ def test_cli_json(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert out.read_text().lstrip().startswith("<?xml")
     assert main(["palette", str(tmp_path / "nope.png")]) == 2
     assert "nope.png" in capsys.readouterr().err
+
+
+def test_literal_hybrid_pairs_colour_i_with_colour_i() -> None:
+    """The printed D: colour i of p with colour i of q (both ordered by weight), RMS on h, s, v."""
+    p = palette_from_rgb([(1.0, 0.0, 0.0), (0.0, 0.0, 1.0)], [0.6, 0.4])  # red 0.6, blue 0.4
+    q = palette_from_rgb([(0.0, 0.0, 1.0), (1.0, 0.0, 0.0)], [0.6, 0.4])  # blue 0.6, red 0.4
+    lit = hybrid_palette(p, q, hue="linear", matching="ordered")
+    hues = sorted(round(c.hsv[0], 6) for c in lit.colours)
+    # red (h 0) with blue (h 2/3) twice: sqrt((0 + (2/3)^2) / 2) = 0.471405
+    assert hues == [0.471405, 0.471405]
+    matched = hybrid_palette(p, q)
+    assert sorted(round(c.hsv[0], 6) for c in matched.colours) == [0.0, 0.666667]
+
+
+def test_unshifted_g2_table_is_the_printed_cost() -> None:
+    import math
+
+    from cpscene.groups import _normalise
+
+    g2 = {("a", "x"): 0.5, ("a", "y"): 0.0}
+    assert _normalise(g2, 1e-5, shift=False) == {("a", "x"): -math.log(0.5 + 1e-5), ("a", "y"): -math.log(1e-5)}
+    shifted = _normalise(g2, 1e-5)
+    assert min(shifted.values()) == 0.0

@@ -4,7 +4,8 @@ A room's answer is a choice per slot of ``theta`` and, when ``theta >= 1``, an i
 finish per part class of that instance (``enumerate_room_answers``). Hard constraints are
 checked by :func:`cpscene.verify.evaluate_room`, the same code that verifies any answer.
 
-G separates by room except for G3 ``paper``::
+G separates by room except for G3 ``paper`` and the coherence term G4 (for G4 every feasible answer
+of every room is kept and the product over rooms is enumerated)::
 
     G = sum_i a_i + mu3 * T(D_1, ..., D_n)
     a_i = mu1 * sq_i / (2 n) + mu2 * G2_i   (+ mu3 * (1 - exp(-D_i / sigma3)) / n, corrected)
@@ -31,7 +32,14 @@ from cpscene.geometry import rectangle_fits
 from cpscene.problem import CategorySlot, Colour, InstanceOption, Problem, RoomProblem
 from cpscene.scene import Placement, RoomScene, Scene
 from cpscene.synthetic import slot_options
-from cpscene.verify import Evaluation, evaluate, g1_square, palette_distances
+from cpscene.verify import (
+    Evaluation,
+    evaluate,
+    g1_square,
+    g4_value,
+    palette_distances,
+    palette_fidelity,
+)
 
 
 def slot_placements(room: RoomProblem, slot: CategorySlot) -> Iterator[Placement]:
@@ -83,11 +91,13 @@ class _Option:
     area: float
     inst: InstanceOption | None
     finishes: frozenset[str]
+    #: the placement's share of the palette fidelity (additive over placements).
+    fidelity: float = 0.0
 
 
-def room_candidates(room: RoomProblem, form: Formulation) -> list[tuple[float, float, float, RoomScene]]:
-    """``(squared_deviation, g2, D, answer)`` of every feasible answer of one room, in
-    enumeration order.
+def room_candidates(room: RoomProblem, form: Formulation) -> list[tuple[float, float, float, float, RoomScene]]:
+    """``(squared_deviation, g2, D, F, answer)`` of every feasible answer of one room (D the
+    palette coverage, F the fidelity), in enumeration order.
 
     A fast path of :func:`cpscene.verify.evaluate_room`: the enumeration only produces
     in-domain placements, so the checks left are footprint, forbidden, required, exclusive
@@ -96,6 +106,7 @@ def room_candidates(room: RoomProblem, form: Formulation) -> list[tuple[float, f
     """
     slots = list(room.categories)
     names = {s.category for s in slots}
+    colour_of = {f.name: f.colour for k in sorted(room.finishes) for f in room.finishes[k]}
     if any(c not in names for c in room.required):
         return []
     per_slot: list[list[_Option]] = []
@@ -112,7 +123,10 @@ def room_candidates(room: RoomProblem, form: Formulation) -> list[tuple[float, f
             if not rectangle_fits(room.polygon, inst.width, inst.depth):
                 continue
             area = p.theta * inst.area if inst.floor else 0.0
-            opts.append(_Option(p, area, inst, frozenset(p.finishes.values())))
+            surf = inst.class_surfaces()
+            fid = palette_fidelity(room, [colour_of[p.finishes[k]] for k in inst.classes],
+                                   [p.theta * surf[k] for k in inst.classes], form)
+            opts.append(_Option(p, area, inst, frozenset(p.finishes.values()), fid))
         if not opts:
             return []
         per_slot.append(opts)
@@ -140,7 +154,7 @@ def room_candidates(room: RoomProblem, form: Formulation) -> list[tuple[float, f
         for f in room.finishes[k]:
             colours.setdefault(f.name, f.colour)
     d_cache: dict[frozenset[str], float] = {}
-    out: list[tuple[float, float, float, RoomScene]] = []
+    out: list[tuple[float, float, float, float, RoomScene]] = []
     exclusive = [(index[a], index[b]) for a, b in room.exclusive if a in index and b in index]
     for combo in itertools.product(*(range(len(o)) for o in per_slot)):
         opts = [per_slot[i][x] for i, x in enumerate(combo)]
@@ -154,12 +168,20 @@ def room_candidates(room: RoomProblem, form: Formulation) -> list[tuple[float, f
         if d is None:
             d = palette_distances(room.target_palette, [colours[u] for u in sorted(used)], form)[1]
             d_cache[used] = d
+        fid = sum(o.fidelity for o in opts)
         g2 = 0.0
         for ia, ib, table in pair_tables:
             g2 += table.get((combo[ia], combo[ib]), 0.0)
         scene = RoomScene(room.room_id, room.list_id, tuple(o.placement for o in opts))
-        out.append((g1_square(room, occupation, form), g2, d, scene))
+        out.append((g1_square(room, occupation, form), g2, d, fid, scene))
     return out
+
+
+def families(room: RoomProblem, answer: RoomScene) -> tuple[tuple[str, str], ...]:
+    """(category, instance family) of every present placement of a room's answer (G4)."""
+    fam = {i.id: i.family_id for s in room.categories for i in s.instances}
+    return tuple(sorted((p.category, fam[p.instance_id]) for p in answer.placements
+                        if p.theta >= 1 and p.instance_id is not None))
 
 
 def solve_exhaustive(problem: Problem, max_states: int = 2_000_000) -> tuple[Scene, Evaluation]:
@@ -178,6 +200,7 @@ def solve_exhaustive(problem: Problem, max_states: int = 2_000_000) -> tuple[Sce
     w = form.weights
     n = max(len(problem.rooms), 1)
     paper = form.g3.variant == "paper"
+    coupled = form.coherent and len(problem.rooms) > 1
     fronts: list[list[tuple[float, float, RoomScene]]] = []
     reasons: list[str] = []
     for room, size in zip(problem.rooms, sizes, strict=True):
@@ -186,13 +209,16 @@ def solve_exhaustive(problem: Problem, max_states: int = 2_000_000) -> tuple[Sce
             reasons.append(f"room {room.room_id}: no feasible answer among {size}")
             continue
         items: list[tuple[float, float, int]] = []
-        for idx, (sq, g2, d, _) in enumerate(answers):
-            a = w.mu1 * sq / (2 * n) + w.mu2 * g2
+        for idx, (sq, g2, d, fid, _) in enumerate(answers):
+            a = w.mu1 * sq / (2 * n) + w.mu2 * g2 + w.mu3 * fid / n
             if not paper:
                 a += w.mu3 * (1.0 - math.exp(-d / form.g3.sigma)) / n
             items.append((a, d, idx))
-        front = _pareto(items) if paper else [min(items, key=lambda t: (t[0], t[2]))]
-        fronts.append([(a, d, answers[i][3]) for a, d, i in front])
+        if coupled:  # G4 couples the rooms through their instance families: keep every answer
+            front = items
+        else:
+            front = _pareto(items) if paper else [min(items, key=lambda t: (t[0], t[2]))]
+        fronts.append([(a, d, answers[i][4]) for a, d, i in front])
     if reasons:
         raise InfeasibleError(f"problem {problem.name!r} has no feasible answer", reasons)
     combos = math.prod(len(f) for f in fronts)
@@ -204,6 +230,8 @@ def solve_exhaustive(problem: Problem, max_states: int = 2_000_000) -> tuple[Sce
         val = sum(c[0] for c in combo)
         if paper:
             val += w.mu3 * math.exp(-sum(c[1] for c in combo))
+        if coupled:
+            val += form.coherence.weight * g4_value([families(problem.rooms[i], c[2]) for i, c in enumerate(combo)], form)
         if val < best_val - 1e-15:
             best_val = val
             best_combo = combo

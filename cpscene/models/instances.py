@@ -32,10 +32,11 @@ from cpscene.problem import (
     InstanceOption,
     Problem,
     RoomProblem,
+    surface_reference,
     usable_instances,
 )
 from cpscene.scene import Placement, RoomScene, Scene
-from cpscene.verify import colour_distance, max_colour_distance
+from cpscene.verify import colour_distance, max_colour_distance, nearest_target_distance
 
 #: fine sub-grid of the occupation sum (units per G1 resolution unit).
 OCC_FINE = 100
@@ -70,6 +71,32 @@ def segment_line(fv: Any, b0: int, b1: int) -> tuple[int, int, int]:
 def segment_values(F0: int, num: int, q: int, b0: int, grid: Any) -> Any:
     """The smallest integer y the segment's line allows at each D of ``grid``."""
     return np.maximum(0.0, F0 + np.ceil(num * (grid - b0) / q))
+
+
+#: a paper-G3 tangent's slope is scaled to at least this many integer units: the line stays a
+#: tangent (b is recomputed for the rounded slope), only its touching point moves, by at most
+#: about R3 / (2 * TANGENT_SLOPE_UNITS) distance units.
+TANGENT_SLOPE_UNITS = 256
+
+
+def paper_tangent(scale: float, R3: float, p0: float, pmax: int) -> tuple[int, int, int]:
+    """(q, a, b) of the line ``q * y >= a * P + b`` under ``f(P) = scale * exp(-P / R3)`` near
+    its tangent at ``p0``: a = round(q * f'(p0)) with q a power of two such that
+    |a| >= TANGENT_SLOPE_UNITS (at most 2^30), and b = floor(min over real P in [0, pmax] of
+    q f(P) - a P), so the line never exceeds q f anywhere (an exact under-estimator whatever the
+    rounding of a). The minimum of the convex q f(P) - a P is at f'(P) = a / q."""
+    slope = -scale * math.exp(-p0 / R3) / R3
+    q = 1
+    while q < 2**30 and abs(q * slope) < TANGENT_SLOPE_UNITS:
+        q *= 2
+    a = int(round(q * slope))
+    if a < 0:
+        pstar = min(max(-R3 * math.log(-a * R3 / (q * scale)), 0.0), float(pmax))
+    else:
+        pstar = float(pmax)
+    low = q * scale * math.exp(-pstar / R3) - a * pstar
+    b = int(math.floor(low - 1e-6 * max(1.0, abs(low))))
+    return q, a, b
 
 
 def _segment_error(fv: Any, b0: int, b1: int) -> float:
@@ -146,10 +173,19 @@ def segment_breakpoints(fv: Any, max_segments: int) -> list[int]:
         tol *= 1.5
 
 
+#: the breakpoints of the G3 transform are searched on a grid of at most this many points (the
+#: segments' lines and their exact error are then computed on the full integer grid).
+BREAKPOINT_GRID = 50_000
+
+
 @functools.lru_cache(maxsize=64)
 def _g3_breakpoints(scale: float, r3sig: float, dmax: int, max_segments: int) -> list[int]:
-    fv = scale * (1.0 - np.exp(-np.arange(0, dmax + 1, dtype=np.float64) / r3sig))
-    return segment_breakpoints(fv, max_segments)
+    step = max(1, dmax // BREAKPOINT_GRID)
+    pts = np.arange(0, dmax + 1, step, dtype=np.float64)
+    fv = scale * (1.0 - np.exp(-pts / r3sig))
+    coarse = segment_breakpoints(fv, max_segments)
+    out = sorted({min(dmax, b * step) for b in coarse} | {0, dmax})
+    return out if dmax > 0 else [0]
 
 
 def interchangeable_groups(room: RoomProblem, cands: Sequence[InstanceOption], form: Formulation,
@@ -165,6 +201,12 @@ def interchangeable_groups(room: RoomProblem, cands: Sequence[InstanceOption], f
         if i.floor and room.area > 0:
             key += (int(math.floor(CEILING_RES * i.area / room.area)), int(math.ceil(CEILING_RES * i.area / room.area)),
                     int(round(rf * i.area / room.area)))
+        if form.g3.fidelity > 0 and form.weights.mu3 > 0:
+            # the palette fidelity reads each class's visible surface (to 1 cm2; the error of
+            # sharing the representative's coefficient is part of the stated G3 error)
+            key += tuple(sorted((k, round(a, 4)) for k, a in i.class_surfaces().items()))
+        if form.coherent:
+            key += (i.family_id,)  # G4 reads the family
         if not merge:
             key += (i.id,)
         groups.setdefault(key, []).append(i)
@@ -213,14 +255,21 @@ class RoomBlock:
 
 
 def upper_bounds(room: RoomProblem, form: Formulation, n_rooms: int) -> float:
-    """A cheap upper bound on the room's weighted G1 + G2 share and its G3 weight."""
+    """A cheap upper bound on the room's weighted G1 + G2 share and its G3 fidelity (the coverage
+    part of G3 is at most mu3 over the house)."""
     sig2 = room.sigma**2 if form.g1.variant == "sigma" and room.sigma > 0 else 1.0
     dev = max(room.delta, room.ceiling - room.delta) + 0.05
     g1 = form.weights.mu1 * dev * dev / (2 * n_rooms * sig2)
     g2 = 0.0
     for gp in room.group_pairs:
         g2 += form.weights.mu2 * gp.weight * sum(max(t.values(), default=0.0) for t in gp.cost.values())
-    return g1 + g2
+    fid = 0.0
+    if form.g3.fidelity > 0 and form.weights.mu3 > 0:
+        most = sum(s.theta_max * max((sum(i.class_surfaces().values()) for i in s.instances), default=0.0)
+                   for s in room.categories)
+        fid = (form.weights.mu3 / n_rooms * form.g3.fidelity * max(len(room.target_palette), 1)
+               * most * max_colour_distance(form) / surface_reference(room))
+    return g1 + g2 + fid
 
 
 def scale_for(total: float) -> int:
@@ -230,7 +279,12 @@ def scale_for(total: float) -> int:
 
 
 def choose_scale(rooms: Sequence[RoomProblem], form: Formulation, n_rooms: int) -> int:
-    return scale_for(sum(upper_bounds(r, form, n_rooms) for r in rooms) + form.weights.mu3 + 1e-9)
+    total = sum(upper_bounds(r, form, n_rooms) for r in rooms) + form.weights.mu3 + 1e-9
+    if form.coherent:
+        from cpscene.verify import coherence_strength
+
+        total += form.coherence.weight * coherence_strength(form) * sum(len(r.categories) for r in rooms) / max(1, n_rooms)
+    return scale_for(total)
 
 
 @dataclass(frozen=True)
@@ -310,7 +364,7 @@ class Builder:
             elif s.theta_min > 0:
                 m.add(present == 1)
             n: list[Any] = []
-            if any(i.floor for i in cands):
+            if any(i.floor for i in cands) or (cands and self.form.g3.fidelity > 0 and self.form.weights.mu3 > 0):
                 if len(cands) == 1:
                     n = [theta]
                 else:
@@ -667,6 +721,62 @@ class Builder:
         block.distance_error = derr
         if form.g3.variant == "corrected":
             self._g3_corrected(block)
+        self._fidelity(block)
+
+    def _fidelity(self, block: RoomBlock) -> None:
+        """The area-weighted fidelity F_i of G3 (``mu3 / n_r * g3.fidelity * n_t * sum_u a_u m_u /
+        A_ref``), linear in the objective: per slot and part class an integer ``fid`` with
+        ``fid >= sum_j c_jf n_j`` enforced by the chosen finish f (minimisation makes it exact),
+        ``c_jf`` the objective units of one copy of offered instance j in finish f rounded down over
+        j's interchangeable group, and the cut ``fid >= sum_j min_f c_jf n_j`` (valid whatever the
+        finish) for the LP relaxation. The error is recorded under ``G3F``."""
+        m, form, room = self.m, self.form, block.room
+        if form.g3.fidelity == 0 or form.weights.mu3 == 0:
+            block.errors["G3F"] = block.over["G3F"] = 0.0
+            return
+        targets = room.target_palette
+        fmul = (self.S * form.weights.mu3 / self.n_rooms * form.g3.fidelity * max(len(targets), 1)
+                / surface_reference(room))
+        near = {f.name: nearest_target_distance(targets, f.colour, form) for fs in room.finishes.values() for f in fs}
+        err = 0.0
+        tables = 0
+        for sv in block.slots:
+            if not sv.cands:
+                continue
+            counts = sv.n if sv.n else [sv.theta]
+            tmax = sv.slot.theta_max
+            for k, yk in sv.y.items():
+                rows: list[tuple[Any, dict[str, int]]] = []
+                worst = 0.0
+                for j, cnt in enumerate(counts):
+                    if k not in sv.cands[j].classes:
+                        continue
+                    group = sv.groups[j] if sv.groups else [sv.cands[j]]
+                    surf = [g.class_surfaces()[k] for g in group]
+                    coef: dict[str, int] = {}
+                    for fname in yk:
+                        exact = [fmul * a * near[fname] for a in surf]
+                        c = math.floor(min(exact) + 1e-9)
+                        worst = max(worst, max(abs(c - e) for e in exact))
+                        coef[fname] = int(c)
+                    rows.append((cnt, coef))
+                top = tmax * max((c for _, cf in rows for c in cf.values()), default=0)
+                if top <= 0:
+                    continue
+                fv = m.new_int_var(0, top, f"fid[{room.room_id},{sv.slot.category},{k}]")
+                for fname, yv in yk.items():
+                    expr = sum(cf[fname] * cnt for cnt, cf in rows if cf[fname])
+                    if not isinstance(expr, int):
+                        m.add(fv >= expr).only_enforce_if(yv)
+                cut = sum(min(cf.values()) * cnt for cnt, cf in rows if min(cf.values()))
+                if not isinstance(cut, int):
+                    m.add(fv >= cut)
+                block.objective.append((1, fv))
+                err += tmax * worst
+                tables += 1
+        block.errors["G3F"] = err / self.S * (1 + 1e-9) + 1e-12
+        # a coefficient is floor(exact + 1e-9): at most 1e-9 units above the exact value per copy
+        block.over["G3F"] = 1e-9 * tables / self.S
 
     def _g3_corrected(self, block: RoomBlock) -> None:
         m, form = self.m, self.form
@@ -758,7 +868,13 @@ class Builder:
         return max(0.0, float(self.refine.g_cap))
 
     def g3_paper(self, blocks: Sequence[RoomBlock]) -> tuple[list[tuple[int, Any]], float, float]:
-        """exp(-sum_i D_i): convex decreasing in the total distance; tangent under-estimator."""
+        """exp(-sum_i D_i): convex decreasing in the total distance; tangent under-estimator.
+
+        Every tangent is written ``q * y >= a * P + b`` with its own multiplier q (a power of two
+        that makes |a| >= TANGENT_SLOPE_UNITS, so the slope keeps about four significant digits
+        instead of being rounded to an integer: slopes below 0.5 used to become 0, an error floor of
+        about R3 / (2 S)) and b the largest integer that keeps the line below the exact curve
+        for every real P >= 0 (:func:`paper_tangent`)."""
         m, form = self.m, self.form
         mu3 = form.weights.mu3
         if mu3 == 0:
@@ -769,27 +885,65 @@ class Builder:
         scale = self.S * mu3
         ptot = m.new_int_var(0, pmax, "P")
         m.add(ptot == sum(b.distance for b in blocks))
-        step = max(1, R3 // 20)
+        step = max(1, R3 // 40)
         reach = int(R3 * math.log(max(2.0, scale))) + step  # beyond it the term is below one unit
         pts = sorted({*range(0, min(pmax, reach) + 1, step), pmax})
-        lines = []
-        for p0 in pts:
-            v = scale * math.exp(-p0 / R3)
-            sl = round(-v / R3)
-            lines.append((sl, math.floor(v - sl * p0)))
+        lines = sorted({paper_tangent(scale, R3, p0, pmax) for p0 in pts})
         grid = np.arange(0, pmax + 1, dtype=np.float64)
         Y = np.zeros_like(grid)
-        for sl, ic in lines:
-            Y = np.maximum(Y, sl * grid + ic)
+        for q, a, b in lines:
+            Y = np.maximum(Y, np.ceil((a * grid + b) / q))
         y = m.new_int_var(0, int(Y.max()) + 1, "g3")
-        for sl, ic in lines:
-            m.add(y >= sl * ptot + ic)
+        for q, a, b in lines:
+            m.add(q * y >= a * ptot + b)
         # the exact total distance lies in [P - E, P] (rounded up)
         fhi = scale * np.exp(-np.maximum(0.0, grid - E) / R3)
         flo = scale * np.exp(-grid / R3)
         err = np.maximum(np.abs(Y - flo), np.abs(Y - fhi)) / self.S
         over = max(0.0, float((Y - flo).max()) / self.S)
         return [(1, y)], float(err.max()) * (1 + 1e-9) + 1e-12, over * (1 + 1e-9) + 1e-12
+
+    def coherence(self, blocks: Sequence[RoomBlock]) -> tuple[list[tuple[int, Any]], float, float]:
+        """G4 = strength / n_r * sum_c (families used for category c - 1)^+, exactly: per
+        category present in two or more blocks and per instance family a literal ``u_f`` implied
+        by every chosen instance of that family, an integer ``e_c >= sum_f u_f - 1, >= 0`` and the
+        cost ``coef * e_c``. The coefficient is rounded down; returns (terms, worst-case error,
+        lower-bound slack)."""
+        m, form = self.m, self.form
+        if not form.coherent:
+            return [], 0.0, 0.0
+        from cpscene.verify import coherence_strength
+
+        exact = self.S * form.coherence.weight * coherence_strength(form) / self.n_rooms
+        coef = int(math.floor(exact + 1e-9))
+        by_cat: dict[str, list[SlotVars]] = {}
+        for blk in blocks:
+            for sv in blk.slots:
+                if sv.cands:
+                    by_cat.setdefault(sv.slot.category, []).append(sv)
+        terms: list[tuple[int, Any]] = []
+        err = 0.0
+        rooms_of = {id(sv): blk.room.room_id for blk in blocks for sv in blk.slots}
+        for c, svs in sorted(by_cat.items()):
+            if len({rooms_of[id(sv)] for sv in svs}) < 2 or coef <= 0:
+                continue
+            fams: dict[str, list[Any]] = {}
+            for sv in svs:
+                for cand, xv in zip(sv.cands, sv.x, strict=True):
+                    fams.setdefault(cand.family_id, []).append(xv)
+            us = []
+            for f, xs in sorted(fams.items()):
+                u = m.new_bool_var(f"fam[{c},{f}]")
+                for xv in xs:
+                    m.add_implication(xv, u)
+                us.append(u)
+            # the extra families e >= sum u - 1, e >= 0 (minimisation makes it exact); a positive
+            # coefficient, so an open search's bound never goes below 0 through this term
+            e = m.new_int_var(0, max(0, len(us) - 1), f"fam_extra[{c}]")
+            m.add(e >= sum(us) - 1)
+            terms.append((coef, e))
+            err += (exact - coef) * max(0, min(len(us), len(svs)) - 1) / self.S
+        return terms, err * (1 + 1e-9) + 1e-12, 1e-12
 
     # -------------------------------------------------------------- decode
     def decode_block(self, block: RoomBlock, values: Sequence[int]) -> RoomScene:
@@ -901,13 +1055,16 @@ def build_instance_model(problem: Problem, *, strict_ceiling: bool = False, scal
     b = Builder(model, form, n, S, strict_ceiling, refine)
     blocks = [b.room_block(r) for r in problem.rooms]
     objective: list[tuple[int, Any]] = [t for blk in blocks for t in blk.objective]
-    errors = {t: sum(blk.errors.get(t, 0.0) for blk in blocks) for t in ("G1", "G2")}
-    over = {t: sum(blk.over.get(t, 0.0) for blk in blocks) for t in ("G1", "G2")}
+    errors = {t: sum(blk.errors.get(t, 0.0) for blk in blocks) for t in ("G1", "G2", "G3F")}
+    over = {t: sum(blk.over.get(t, 0.0) for blk in blocks) for t in ("G1", "G2", "G3F")}
     if form.g3.variant == "corrected":
         errors["G3"] = sum(blk.errors.get("G3", 0.0) for blk in blocks)
         over["G3"] = sum(blk.over.get("G3", 0.0) for blk in blocks)
     else:
         terms, errors["G3"], over["G3"] = b.g3_paper(blocks)
+        objective.extend(terms)
+    if form.coherent:
+        terms, errors["G4"], over["G4"] = b.coherence(blocks)
         objective.extend(terms)
     model.minimize(sum(c * v for c, v in objective))
     return InstanceModel(problem, model, b, blocks, S, errors, over, strict_ceiling, refine)

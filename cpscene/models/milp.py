@@ -303,6 +303,24 @@ def _room_block(
                 s.Add(dv <= mtu + (fr.mmax - mtu) * (1 - uv))
             d_t = dv
         d_terms.append(float(fr.tweights[t]) * d_t)
+    # fidelity (linear in G3): per slot, class and finish w >= (sum_j c_j n_j) - top (1 - y), which
+    # minimisation makes exact
+    for i, sv in enumerate(out):
+        if sv is None or fr.fid == 0:
+            continue
+        sd = fr.slots[i]
+        for k, yk in sv.y.items():
+            for f, yv in enumerate(yk):
+                mu = float(fr.mnear[fr.fglob[k][f]])
+                coefs = [(nv, fr.fid * sd.surf[j][sd.cls[j].index(k)] * mu)
+                         for j, nv in enumerate(sv.n) if k in sd.cls[j]]
+                top = sd.hi * max((c for _, c in coefs), default=0.0)
+                if top <= 0:
+                    continue
+                expr = s.Sum([nv * c for nv, c in coefs])
+                wv = s.NumVar(0.0, top, f"{pre}_fid{i}_{k}_{f}")
+                s.Add(wv >= expr - top * (1 - yv))
+                objective.append((wv, fr.c3))
     d_expr = s.Sum(d_terms)
     if fr.paper:
         paper_d.append(d_expr)
@@ -329,6 +347,8 @@ def _room_block(
 
 def build_milp(problem: Problem, *, g2_mode: G2Mode = "auto") -> MilpModel:
     """The SCIP MILP of ``problem`` (see the module docstring)."""
+    if problem.formulation.coherent:
+        raise InputError("the MILP baseline does not encode the coherence term G4 (coherence.variant)", "milp")
     s = pywraplp.Solver.CreateSolver("SCIP")
     if s is None:
         raise InputError("SCIP is not available in this OR-Tools build", "milp")
