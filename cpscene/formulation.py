@@ -116,7 +116,7 @@ class ListParams:
     #: maximal share of rooms in which substitutes co-occur directly.
     max_cooccurrence: float = 0.1
     #: categories below this probability are cut from a room type's list.
-    min_probability: float = 0.01
+    min_probability: float = 0.005
     max_categories: int = 12
 
 

@@ -71,12 +71,14 @@ FALLBACK = True
 #: (:mod:`cpscene.rules`): the lists are split at those pairs, the count caps bound theta_max.
 VARIANT_RULE = True
 
-#: A room type's variants also come without their least valuable non-typical category
-#: (:func:`reduced_variants`), so that rooms of one type can differ where the type has a single
-#: variant (a bathroom: toilet, side table, tall dresser). With the expectation H2 at lambda = 1
-#: a reduced list pays only from three rooms of a type on (it loses E(c) of H1 and wins
-#: lambda * E(c) / 2 per partner that keeps c).
+#: A room type's variants also come without one or two of their optional (non-typical)
+#: categories (:func:`reduced_variants`), so that rooms of one type can differ where the type
+#: has few variants (a bathroom: toilet, side table, tall dresser) or many rooms (16-20 bedrooms
+#: of a hotel floor). With the expectation H2 at lambda = 1 a reduced list pays only from three
+#: rooms of a type on (it loses E(c) of H1 and wins lambda * E(c) / 2 per partner that keeps c).
 SUBLISTS = True
+#: the most optional categories one reduced variant drops (every subset of 1..MAX_DROPPED).
+MAX_DROPPED = 2
 #: the knowledge score of a typical category (never dropped by :func:`reduced_variants`).
 TYPICAL_SCORE = 5.0
 
@@ -377,27 +379,36 @@ def candidate_list(
 def reduced_variants(
     variants: Sequence[tuple[str, ...]], p: Mapping[str, float], scores: Mapping[str, float],
     coarse: Mapping[str, str], grouped: frozenset[tuple[str, str]], score_threshold: float,
+    max_dropped: int = MAX_DROPPED,
 ) -> list[tuple[str, ...]]:
-    """Per variant, the variant without its least valuable (smallest p * s) category among those
-    that are not typical of the type (knowledge score < 5) but required once listed (score above
-    ``score_threshold``, so the two lists really differ in what is placed) and not in a spatial group
-    (``grouped``: sorted coarse pairs, :func:`cpscene.groups.grouped_pairs`) with another
-    category of the variant (the desk's chair, the sofa's coffee table stay), when that is not a
-    variant already."""
+    """Per variant, the variants without every set of 1..``max_dropped`` of its optional
+    categories: those that are not typical of the type (knowledge score < 5) but required once
+    listed (score above ``score_threshold``, so the lists really differ in what is placed) and not
+    in a spatial group (``grouped``: sorted coarse pairs, :func:`cpscene.groups.grouped_pairs`)
+    with another category of the variant (the desk's chair, the sofa's coffee table stay); at
+    least one category stays, and a list that is a variant already is not repeated. Ordered by
+    variant, then by the number dropped, then by the dropped categories' value (p * s, least
+    valuable first)."""
 
     def in_group(c: str, v: Sequence[str]) -> bool:
         a = coarse.get(c, c)
         return any(tuple(sorted((a, coarse.get(d, d)))) in grouped for d in v if d != c)
 
+    def value(c: str) -> float:
+        return p.get(c, 0.0) * scores.get(c, 1.0)
+
     out: list[tuple[str, ...]] = []
     for v in variants:
-        optional = [c for c in v if score_threshold < scores.get(c, 1.0) < TYPICAL_SCORE and not in_group(c, v)]
-        if len(v) < 2 or not optional:
-            continue
-        drop = min(optional, key=lambda c: (p.get(c, 0.0) * scores.get(c, 1.0), c))
-        w = tuple(c for c in v if c != drop)
-        if w not in variants and w not in out:
-            out.append(w)
+        optional = sorted(
+            (c for c in v if score_threshold < scores.get(c, 1.0) < TYPICAL_SCORE and not in_group(c, v)),
+            key=lambda c: (value(c), c),
+        )
+        drops = [d for k in range(1, max_dropped + 1) for d in itertools.combinations(optional, k)]
+        drops.sort(key=lambda d: (len(d), sum(value(c) for c in d), d))
+        for d in drops:
+            w = tuple(c for c in v if c not in d)
+            if w and w not in variants and w not in out:
+                out.append(w)
     return out
 
 

@@ -182,7 +182,9 @@ def test_packaged_two_bedrooms_split_above_break_even_lambda() -> None:
     d = lists.jaccard_distance(opts[0].categories, opts[1].categories)
     lam = gap / d + 0.1
     lp = lists.build_list_problem(house, jac.replace(**{"weights.lambda": lam}))
-    s = solve_lists(lp)
+    # the pairwise form over the 88 bedroom variants: about 10 s to prove on a loaded machine
+    s = solve_lists(lp, time_limit=60.0)
+    assert s.status == "OPTIMAL"
     assert s.choice["b1"] != s.choice["b2"]
     assert s.objective >= lists.evaluate_lists(lp, s0.choice)["H"]
 

@@ -137,6 +137,11 @@ def test_list_options_that_cannot_fit_the_room_are_left_out() -> None:
     every = all_options(house).rooms[0].options
     kept = build_list_problem(house).rooms[0].options
     assert 0 < len(kept) < len(every)
-    assert all(not {"bed_double", "desk_large"} <= set(o.categories) for o in kept)
+    # the full variants with both do not fit; reduced ones (without two optional categories) may
+    full = max(len(o.categories) for o in every)
+    kept_ids = {o.id for o in kept}
+    both = [o for o in every if {"bed_double", "desk_large"} <= set(o.categories)]
+    assert any(len(o.categories) == full for o in both)
+    assert all(o.id not in kept_ids for o in both if len(o.categories) == full)
     tiny = House("tiny", (Room("b", ("bedroom",), ((0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0))),))
     assert len(build_list_problem(tiny).rooms[0].options) == len(all_options(tiny).rooms[0].options)
