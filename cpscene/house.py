@@ -64,6 +64,45 @@ class Room:
         return abs(s) / 2.0
 
 
+#: a door or window segment may lie this far off its room's boundary (m); AI2-THOR walls are
+#: offset from the floor polygon by rounding, so their reader allows ``THOR_OPENING_TOLERANCE``.
+OPENING_TOLERANCE = 0.01
+THOR_OPENING_TOLERANCE = 0.05
+#: the narrowest door or window accepted (m).
+MIN_OPENING_WIDTH = 0.3
+#: the sill height of a window when the input gives none (m).
+DEFAULT_SILL = 0.9
+
+
+@dataclass(frozen=True)
+class Opening:
+    """A door or a window: a segment of the boundary of one room (an exterior door, a window) or
+    of two rooms (an interior door), in plan metres.
+
+    A door with ``swing`` (the id of the room its leaf opens into) keeps a ``width x width``
+    swing zone free in that room; every door keeps a passage zone free in front of it on each
+    side (``cpscene.layout.rules``). A window keeps furniture taller than its ``sill`` away.
+    """
+
+    id: str
+    #: "door" or "window".
+    kind: str
+    #: the room ids whose boundary the segment lies on (one or two).
+    rooms: tuple[str, ...]
+    segment: tuple[tuple[float, float], tuple[float, float]]
+    #: door: the room the leaf swings into, or None for a doorway without a leaf.
+    swing: str | None = None
+    #: height of the bottom of the opening above the floor (m): 0 for doors.
+    sill: float = 0.0
+    #: height of the opening (m).
+    height: float = 2.1
+
+    @property
+    def width(self) -> float:
+        (x0, y0), (x1, y1) = self.segment
+        return math.hypot(x1 - x0, y1 - y0)
+
+
 @dataclass(frozen=True)
 class House:
     name: str
@@ -74,6 +113,12 @@ class House:
     #: walls, doors, windows, objects, proceduralParameters, metadata, unknown keys), else None. Not
     #: part of equality; the AI2-THOR exporter starts from it. Treat it as read-only.
     thor: Mapping[str, Any] | None = field(default=None, compare=False, repr=False)
+    #: doors and windows (``docs/house.md``).
+    openings: tuple[Opening, ...] = ()
+
+    def openings_of(self, room_id: str) -> tuple[Opening, ...]:
+        """The doors and windows on the boundary of room ``room_id``."""
+        return tuple(o for o in self.openings if room_id in o.rooms)
 
     def room(self, room_id: str) -> Room:
         for r in self.rooms:
@@ -89,7 +134,9 @@ class House:
 
 # --------------------------------------------------------------------------- helpers
 
-_HOUSE_KEYS = ("name", "style", "rooms")
+_HOUSE_KEYS = ("name", "style", "rooms", "doors", "windows")
+_DOOR_KEYS = ("id", "rooms", "segment", "swing")
+_WINDOW_KEYS = ("id", "room", "segment", "sill", "height")
 _ROOM_KEYS = ("id", "labels", "polygon", "style", "required", "forbidden")
 _THOR_TOP_KEYS = ("walls", "doors", "windows", "objects", "proceduralParameters", "metadata")
 
@@ -342,7 +389,91 @@ def _parse_native(data: dict[str, Any], ctx: _Ctx) -> House:
         rooms.append(Room(rid, labels, ring, _optional_style(raw, rp, ctx), required, forbidden))
         poly_paths.append(f"{rp}.polygon")
     _check_overlaps(rooms, poly_paths, ctx)
-    return House(name=name, rooms=tuple(rooms), style=style)
+    openings = _native_openings(data, rooms, ctx)
+    return House(name=name, rooms=tuple(rooms), style=style, openings=openings)
+
+
+def _segment(value: Any, jpath: str, ctx: _Ctx) -> tuple[tuple[float, float], tuple[float, float]]:
+    if not isinstance(value, list) or len(value) != 2:
+        raise ctx.fail("segment must be a list of two [x, y] points (the ends of the opening)", jpath)
+    pts = []
+    for i, pt in enumerate(value):
+        p = f"{jpath}[{i}]"
+        if not isinstance(pt, list) or len(pt) != 2:
+            raise ctx.fail(f"a point must be a list [x, y] of two numbers, got {_type_name(pt)}", p)
+        pts.append((_number(pt[0], f"{p}[0]", ctx), _number(pt[1], f"{p}[1]", ctx)))
+    return pts[0], pts[1]
+
+
+def _height(obj: dict[str, Any], key: str, default: float, jpath: str, ctx: _Ctx) -> float:
+    if key not in obj:
+        return default
+    value = obj[key]
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value) or value < 0:
+        raise ctx.fail(f"{key} must be a non-negative number of metres, got {value!r}", f"{jpath}.{key}")
+    return float(value)
+
+
+def _check_opening(op: Opening, rooms: dict[str, Room], jpath: str, ctx: _Ctx, tol: float) -> None:
+    """The opening is wide enough and lies on the boundary of each of its rooms."""
+    from shapely.geometry import LineString, Polygon
+
+    if op.width < MIN_OPENING_WIDTH:
+        raise ctx.fail(f"{op.kind} {op.id!r} is {op.width:.3f} m wide; at least {MIN_OPENING_WIDTH} m expected",
+                       f"{jpath}.segment")
+    seg = LineString(op.segment)
+    for rid in op.rooms:
+        ring = Polygon(rooms[rid].polygon).exterior
+        off = max(ring.distance(seg.interpolate(t, normalized=True)) for t in (0.0, 0.25, 0.5, 0.75, 1.0))
+        if off > tol:
+            raise ctx.fail(f"{op.kind} {op.id!r} does not lie on the boundary of room {rid!r} "
+                           f"(up to {off:.3f} m off it; tolerance {tol} m)", f"{jpath}.segment")
+
+
+def _native_openings(data: dict[str, Any], rooms: list[Room], ctx: _Ctx) -> tuple[Opening, ...]:
+    by_id = {r.id: r for r in rooms}
+    out: list[Opening] = []
+    seen: dict[str, str] = {}
+    for key, keys in (("doors", _DOOR_KEYS), ("windows", _WINDOW_KEYS)):
+        raw = data.get(key, [])
+        if not isinstance(raw, list):
+            raise ctx.fail(f"{key} must be a list, got {_type_name(raw)}", f"$.{key}")
+        for k, item in enumerate(raw):
+            jp = f"$.{key}[{k}]"
+            if not isinstance(item, dict):
+                raise ctx.fail(f"a {key[:-1]} must be an object, got {_type_name(item)}", jp)
+            _check_keys(item, keys, jp, ctx)
+            for need in ("id", "segment", "rooms" if key == "doors" else "room"):
+                if need not in item:
+                    raise ctx.fail(f"missing key {need!r}", jp)
+            oid = _string(item["id"], f"{jp}.id", ctx, "id")
+            if oid in seen:
+                raise ctx.fail(f"duplicate door/window id {oid!r} (first used at {seen[oid]})", f"{jp}.id")
+            seen[oid] = jp
+            seg = _segment(item["segment"], f"{jp}.segment", ctx)
+            if key == "doors":
+                ids = item["rooms"]
+                if not isinstance(ids, list) or not 1 <= len(ids) <= 2:
+                    raise ctx.fail("rooms must list the one (exterior door) or two room ids the door joins", f"{jp}.rooms")
+                for i, rid in enumerate(ids):
+                    if not isinstance(rid, str) or rid not in by_id:
+                        raise ctx.fail(f"unknown room {rid!r}; rooms: {', '.join(by_id)}", f"{jp}.rooms[{i}]")
+                if len(ids) == 2 and ids[0] == ids[1]:
+                    raise ctx.fail("a door joins two different rooms", f"{jp}.rooms")
+                swing = item.get("swing", ids[0])
+                if swing is not None and swing not in ids:
+                    raise ctx.fail(f"swing must be one of the door's rooms ({', '.join(ids)}) or null, got {swing!r}",
+                                   f"{jp}.swing")
+                op = Opening(oid, "door", tuple(ids), seg, swing=swing)
+            else:
+                rid = item["room"]
+                if not isinstance(rid, str) or rid not in by_id:
+                    raise ctx.fail(f"unknown room {rid!r}; rooms: {', '.join(by_id)}", f"{jp}.room")
+                sill = _height(item, "sill", DEFAULT_SILL, jp, ctx)
+                op = Opening(oid, "window", (rid,), seg, sill=sill, height=_height(item, "height", 1.2, jp, ctx))
+            _check_opening(op, by_id, jp, ctx, OPENING_TOLERANCE)
+            out.append(op)
+    return tuple(out)
 
 
 # --------------------------------------------------------------------------- AI2-THOR / ProcTHOR
@@ -430,7 +561,105 @@ def _parse_thor(data: dict[str, Any], ctx: _Ctx, default_name: str) -> House:
         rooms.append(Room(rid, labels, ring))
         poly_paths.append(f"{rp}.floorPolygon")
     _check_overlaps(rooms, poly_paths, ctx)
-    return House(name=name, rooms=tuple(rooms), thor=copy.deepcopy(data))
+    return House(name=name, rooms=tuple(rooms), thor=copy.deepcopy(data), openings=_thor_openings(data, rooms, ctx))
+
+
+def _thor_room_id(value: Any, known: dict[str, Room]) -> str:
+    """A ProcTHOR room reference (``room|2`` or ``2``) as the id of a room in ``known`` (the
+    reference as written when neither spelling is known)."""
+    text = str(value)
+    bare = text[len("room|"):] if text.startswith("room|") else text
+    for cand in (text, bare, f"room|{bare}"):
+        if cand in known:
+            return cand
+    return text
+
+
+def _thor_wall_start(wall_id: Any, walls: dict[str, Any], jpath: str, ctx: _Ctx) -> tuple[
+        tuple[float, float], tuple[float, float]]:
+    """The wall's two floor ends (start first) from its ``walls[]`` polygon, else from its id
+    ``wall|<room>|<x0>|<z0>|<x1>|<z1>`` (ProcTHOR writes the min corner first)."""
+    wall = walls.get(wall_id) if isinstance(wall_id, str) else None
+    if isinstance(wall, dict) and isinstance(wall.get("polygon"), list):
+        ends: list[tuple[float, float]] = []
+        for pt in wall["polygon"]:
+            if isinstance(pt, dict) and isinstance(pt.get("x"), int | float) and isinstance(pt.get("z"), int | float):
+                q = (float(pt["x"]), float(pt["z"]))
+                if q not in ends:
+                    ends.append(q)
+        if len(ends) >= 2:
+            return ends[0], ends[1]
+    parts = str(wall_id).split("|")
+    try:
+        x0, z0, x1, z1 = (float(v) for v in parts[-4:])
+    except ValueError:
+        raise ctx.fail(f"cannot locate wall {wall_id!r}: no such entry in walls[] and its id does not end in "
+                       "x0|z0|x1|z1", jpath) from None
+    return (x0, z0), (x1, z1)
+
+
+def _thor_hole(item: dict[str, Any], jpath: str, ctx: _Ctx) -> tuple[float, float, float, float]:
+    """(start, end) offsets along the wall and (bottom, top) heights of a door or window hole:
+    ``holePolygon`` [min, max] (current ProcTHOR) or ``boundingBox`` {min, max} (older houses)."""
+    hole = item.get("holePolygon")
+    if isinstance(hole, list) and len(hole) >= 2:
+        lo, hi = hole[0], hole[1]
+    elif isinstance(item.get("boundingBox"), dict):
+        lo, hi = item["boundingBox"].get("min"), item["boundingBox"].get("max")
+    else:
+        raise ctx.fail("a door or window needs holePolygon [min, max] or boundingBox {min, max}", jpath)
+    if not isinstance(lo, dict) or not isinstance(hi, dict):
+        raise ctx.fail("holePolygon / boundingBox corners must be objects {x, y, z}", jpath)
+    vals = []
+    for corner, name in ((lo, "min"), (hi, "max")):
+        for key in ("x", "y"):
+            vals.append(_number(corner.get(key, 0.0), f"{jpath}.{name}.{key}", ctx))
+    return vals[0], vals[2], vals[1], vals[3]
+
+
+def _thor_openings(data: dict[str, Any], rooms: list[Room], ctx: _Ctx) -> tuple[Opening, ...]:
+    by_id = {r.id: r for r in rooms}
+    walls = {w["id"]: w for w in data.get("walls", []) if isinstance(w, dict) and isinstance(w.get("id"), str)}
+    out: list[Opening] = []
+    for key in ("doors", "windows"):
+        raw = data.get(key) or []
+        if not isinstance(raw, list):
+            raise ctx.fail(f"{key} must be a list, got {_type_name(raw)}", f"$.{key}")
+        for k, item in enumerate(raw):
+            jp = f"$.{key}[{k}]"
+            if not isinstance(item, dict):
+                raise ctx.fail(f"a {key[:-1]} must be an object, got {_type_name(item)}", jp)
+            if "wall0" not in item:
+                raise ctx.fail("missing key 'wall0' (the wall the opening is cut into)", jp)
+            ids = []
+            for rk in ("room0", "room1"):
+                if rk in item:
+                    rid = _thor_room_id(item[rk], by_id)
+                    if rid not in by_id:
+                        raise ctx.fail(f"unknown room {item[rk]!r}", f"{jp}.{rk}")
+                    if rid not in ids:
+                        ids.append(rid)
+            if not ids:
+                wall_room = _thor_room_id(str(item["wall0"]).split("|")[1], by_id) if "|" in str(item["wall0"]) else ""
+                if wall_room not in by_id:
+                    raise ctx.fail("missing key 'room0' (the room the opening belongs to)", jp)
+                ids.append(wall_room)
+            (ax, az), (bx, bz) = _thor_wall_start(item["wall0"], walls, f"{jp}.wall0", ctx)
+            length = math.hypot(bx - ax, bz - az)
+            if length <= 0:
+                raise ctx.fail(f"wall {item['wall0']!r} has zero length", f"{jp}.wall0")
+            ux, uz = (bx - ax) / length, (bz - az) / length
+            s0, s1, y0, y1 = _thor_hole(item, jp, ctx)
+            seg = ((ax + ux * s0, az + uz * s0), (ax + ux * s1, az + uz * s1))
+            oid = str(item.get("id", f"{key[:-1]}|{k}"))
+            if key == "doors":
+                swing = ids[0] if item.get("openable", True) else None
+                op = Opening(oid, "door", tuple(ids), seg, swing=swing, height=max(y1 - y0, 0.0) or 2.1)
+            else:
+                op = Opening(oid, "window", (ids[0],), seg, sill=max(y0, 0.0), height=max(y1 - y0, 0.0) or 1.2)
+            _check_opening(op, by_id, jp, ctx, THOR_OPENING_TOLERANCE)
+            out.append(op)
+    return tuple(out)
 
 
 # --------------------------------------------------------------------------- public API
@@ -490,6 +719,14 @@ def house_to_json_dict(house: House) -> dict[str, Any]:
             d["forbidden"] = list(r.forbidden)
         rooms.append(d)
     out["rooms"] = rooms
+    doors = [o for o in house.openings if o.kind == "door"]
+    windows = [o for o in house.openings if o.kind == "window"]
+    if doors:
+        out["doors"] = [{"id": o.id, "rooms": list(o.rooms), "segment": [list(p) for p in o.segment], "swing": o.swing}
+                        for o in doors]
+    if windows:
+        out["windows"] = [{"id": o.id, "room": o.rooms[0], "segment": [list(p) for p in o.segment], "sill": o.sill,
+                           "height": o.height} for o in windows]
     return out
 
 
@@ -501,12 +738,16 @@ def save_house(house: House, path: str | Path) -> None:
 
 
 __all__ = [
+    "DEFAULT_SILL",
     "MAX_ROOM_AREA_M2",
     "MAX_ROOM_SIDE_M",
     "MIN_AREA_M2",
+    "MIN_OPENING_WIDTH",
+    "OPENING_TOLERANCE",
     "UNITS",
     "OVERLAP_TOLERANCE_M2",
     "House",
+    "Opening",
     "Room",
     "house_to_json_dict",
     "is_thor_house",

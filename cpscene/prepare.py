@@ -26,7 +26,7 @@ from cpscene.errors import InputError
 from cpscene.finishes import Finishes
 from cpscene.formulation import Formulation, load_formulation
 from cpscene.geometry import rectangle_fits
-from cpscene.house import House, Room
+from cpscene.house import House, Opening, Room
 from cpscene.lists import CategoryModel, category_model
 from cpscene.lists import build_list_problem as _build_list_problem
 from cpscene.log import logger
@@ -211,8 +211,10 @@ def build_room_problem(
     model: CategoryModel | None = None,
     data: DataBundle | None = None,
     palette_source: Mapping[str, Any] | None = None,
+    openings: Sequence[Opening] = (),
 ) -> RoomProblem:
-    """The instance-stage problem of one room for one of its list options."""
+    """The instance-stage problem of one room for one of its list options (``openings``: the
+    house's doors and windows on the room's boundary, kept for the layout stage)."""
     d = data or packaged_data()
     m = model or category_model_for(formulation, d)
     delta, sigma, ceiling = occupation_target(room.labels, formulation, d)
@@ -262,6 +264,7 @@ def build_room_problem(
         forbidden=tuple(room.forbidden),
         exclusive=tuple(m.conflicts(option.categories)),
         palette_source=dict(palette_source or {}),
+        openings=tuple(openings),
     )
 
 
@@ -375,7 +378,8 @@ def build_problem(
     pals, sources = _palettes(house, palettes, style, f)
     m = category_model_for(f, data)
     rooms = tuple(
-        build_room_problem(r, _option(lp, r.id, choice[r.id]), f, pals[r.id], m, data, palette_source=sources.get(r.id))
+        build_room_problem(r, _option(lp, r.id, choice[r.id]), f, pals[r.id], m, data, palette_source=sources.get(r.id),
+                           openings=house.openings_of(r.id))
         for r in house.rooms
     )
     logger.debug("prepared %s: %d rooms", house.name, len(rooms))
@@ -399,7 +403,9 @@ def build_room_options(
     out: dict[str, dict[str, RoomProblem]] = {}
     for lr in lp.rooms:
         room = house.room(lr.room_id)
-        out[lr.room_id] = {o.id: build_room_problem(room, o, f, pals[room.id], m, data, palette_source=sources.get(room.id))
+        out[lr.room_id] = {o.id: build_room_problem(room, o, f, pals[room.id], m, data,
+                                                    palette_source=sources.get(room.id),
+                                                    openings=house.openings_of(room.id))
                            for o in lr.options}
     return lp, out
 

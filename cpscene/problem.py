@@ -27,6 +27,7 @@ from typing import Any
 
 from cpscene.errors import InputError
 from cpscene.formulation import Formulation
+from cpscene.house import Opening
 
 
 @dataclass(frozen=True)
@@ -159,6 +160,8 @@ class RoomProblem:
     #: coarse category that the corpus does not show in one room; empty for cpscene's lists,
     #: which never hold such a pair).
     exclusive: tuple[tuple[str, str], ...] = ()
+    #: the doors and windows on the room's boundary (the layout stage keeps them free).
+    openings: tuple[Opening, ...] = ()
 
     #: the fixed surface area (m2) that normalises the palette fidelity (0: the default
     #: ``SURFACE_PER_FOOTPRINT * max(delta, 0.05) * area``, see :func:`surface_reference`).
@@ -213,6 +216,8 @@ class Problem:
         rooms = []
         for r in self.rooms:
             d = asdict(r)
+            if not r.openings:  # written only when there are any (older problem files stay identical)
+                del d["openings"]
             d["finishes"] = {k: [asdict(f) for f in v] for k, v in r.finishes.items()}
             d["group_pairs"] = [
                 {
@@ -312,6 +317,11 @@ def _room_from_json(r: Mapping[str, Any]) -> RoomProblem:
 
         surface_ref=_finite(r.get("surface_ref", 0.0)),
         palette_source=dict(r.get("palette_source") or {}),
+        openings=tuple(
+            Opening(o["id"], o["kind"], tuple(o["rooms"]), (tuple(o["segment"][0]), tuple(o["segment"][1])),  # type: ignore[arg-type]
+                    o.get("swing"), _finite(o.get("sill", 0.0)), _finite(o.get("height", 2.1)))
+            for o in r.get("openings", ())
+        ),
     )
 
 
