@@ -47,6 +47,8 @@ class Pose:
 
 #: ``RoomScene.arrangement`` when no layout was computed for the room.
 ARRANGEMENT_NONE = "none"
+#: ``RoomScene.arrangement`` when ``poses`` are the layout stage's answer.
+ARRANGEMENT_SOLVED = "solved"
 
 
 @dataclass(frozen=True)
@@ -219,4 +221,4 @@ def _str(d: Mapping[str, Any], key: str, at: str) -> str:
         raise InputError(f"{key} must be a non-empty string, got {value!r}", f"{at}.{key}")
     return value
 
-__all__ = ["ARRANGEMENT_NONE", "SCENE_SCHEMA_VERSION", "Placement", "Pose", "RoomScene", "Scene"]
+__all__ = ["ARRANGEMENT_NONE", "ARRANGEMENT_SOLVED", "SCENE_SCHEMA_VERSION", "Placement", "Pose", "RoomScene", "Scene"]

@@ -1,8 +1,10 @@
-"""An *indicative* arrangement of the chosen objects, for display only.
+"""The positions of the chosen objects for display: the layout stage's poses where a room is
+arranged, else an *indicative* packing.
 
-cpscene selects objects, counts and finishes; it does not arrange them (the solver only checks
-that each footprint fits the room on its own). To draw a plan and build a 3D scene, every
-object copy still needs a position, so this module packs the copies of a room with a simple
+A room whose ``RoomScene.arrangement`` is ``"solved"`` takes its copies' poses from the layout
+stage (``cpscene.models.layout``; ``RoomLayout.arranged`` is True). A room without a layout (the
+layout stage off, or the room proven infeasible or undecided) still needs positions to be drawn,
+so this module packs the copies of such a room with a simple
 deterministic first-fit: copies sorted by (floor-standing first, footprint area descending,
 category, copy number), each put at the lowest, then left-most candidate corner (the room's
 vertex coordinates and the far edges of copies already placed, plus a 0.25 m grid) where its
@@ -71,6 +73,10 @@ class Item:
     rotated: bool
     #: False when the packing found no free spot (the copy overlaps others or the walls).
     fits: bool
+    #: the pose's rotation (degrees counter-clockwise; 0 or 90 in the display packing) and the
+    #: height of the copy's underside (m).
+    rotation: int = 0
+    elevation: float = 0.0
 
     @property
     def extent(self) -> tuple[float, float]:
@@ -93,6 +99,10 @@ class Item:
 class RoomLayout:
     room_id: str
     items: tuple[Item, ...] = field(default_factory=tuple)
+    #: True when the items are the layout stage's poses, False for the display packing.
+    arranged: bool = False
+    #: the room's ``RoomScene.arrangement`` ("solved", "none" or why there is no layout).
+    arrangement: str = "none"
 
 
 def _finish_lookup(room: RoomProblem) -> dict[tuple[str, str], FinishOption]:
@@ -220,9 +230,37 @@ def _pack_room(room: RoomProblem, scene: Scene) -> RoomLayout:
     return RoomLayout(room.room_id, tuple(items))
 
 
+def _posed_room(room: RoomProblem, scene: Scene) -> RoomLayout | None:
+    """The layout stage's poses of the room as items, or None when the room is not arranged."""
+    from cpscene.scene import ARRANGEMENT_SOLVED
+
+    rs = scene.room(room.room_id)
+    if rs is None or rs.arrangement != ARRANGEMENT_SOLVED:
+        return None
+    by_key = {(q.category, q.copy): q for q in rs.poses}
+    items = []
+    for inst, cat, k, infos in _copies(room, scene):
+        q = by_key.get((cat, k))
+        if q is None:
+            return None
+        items.append(Item(room.room_id, cat, k, inst.id, inst.width, inst.depth, inst.height, inst.floor, infos,
+                          round(q.x, 4), round(q.y, 4), q.rotation % 180 == 90, True, q.rotation, q.elevation))
+    items.sort(key=lambda it: (it.category, it.copy))
+    return RoomLayout(room.room_id, tuple(items), True, rs.arrangement)
+
+
 def arrange(problem: Problem, scene: Scene) -> dict[str, RoomLayout]:
-    """Room id -> indicative layout of its object copies (deterministic)."""
-    return {room.room_id: _pack_room(room, scene) for room in problem.rooms}
+    """Room id -> the positions of its object copies: the layout stage's poses for an arranged
+    room, else the indicative packing (deterministic)."""
+    out = {}
+    for room in problem.rooms:
+        posed = _posed_room(room, scene)
+        if posed is None:
+            rs = scene.room(room.room_id)
+            packed = _pack_room(room, scene)
+            posed = RoomLayout(packed.room_id, packed.items, False, rs.arrangement if rs else "none")
+        out[room.room_id] = posed
+    return out
 
 
 def indicative_poses(problem: Problem, scene: Scene) -> Scene:

@@ -1,11 +1,12 @@
 """``plan.svg`` / ``plan.png``: a top-down floor plan of the answer (matplotlib ``Figure`` and canvas,
 no pyplot and no backend switch; SVG text stays text).
 
-Left: the rooms (outline, id, labels, area) and every chosen object copy as a rectangle of
-its footprint, filled with its main finish colour and labelled with a short category name,
-at the *indicative* position of :mod:`cpscene.export.layout` (selection is solved, not the
-arrangement). Dashed outline: not floor-standing (wall art, television); hatched red
-outline: the display packing found no free spot for it.
+Left: the rooms (outline, id, labels, area), their doors (the leaf and its swing arc) and windows,
+and every chosen object copy as a rectangle of its footprint, filled with its main finish colour
+and labelled with a short category name, at its pose from the layout stage (a thick edge marks
+the front) or, in a room without a layout (labelled INDICATIVE), at the display packing's
+position (:mod:`cpscene.export.layout`). Dashed outline: not floor-standing (wall art,
+television); hatched red outline: the display packing found no free spot for it.
 
 Right, per room: the objects with their counts, then two rows of swatches - the target
 palette (top, widths proportional to the colour weights) and, under each target colour, the
@@ -95,6 +96,7 @@ def _draw_plan(ax: Any, problem: Problem, layouts: dict[str, RoomLayout]) -> Non
     for room in problem.rooms:
         ax.add_patch(MplPolygon(room.polygon, closed=True, facecolor="#f5f2ea", edgecolor="#333333",
                                 linewidth=2.0, zorder=1))
+    _draw_openings(ax, problem)
     for room in problem.rooms:
         for it in layouts[room.room_id].items:
             _draw_item(ax, it, Rectangle)
@@ -102,9 +104,48 @@ def _draw_plan(ax: Any, problem: Problem, layouts: dict[str, RoomLayout]) -> Non
         labels = " + ".join(room.labels)
         head = room.room_id if labels == room.room_id else f"{room.room_id}\n{labels}"
         text = f"{head}\n{room.area:.1f} m²"
+        if not layouts[room.room_id].arranged and layouts[room.room_id].items:
+            why = layouts[room.room_id].arrangement
+            text += "\nINDICATIVE" + ("" if why in ("none", "") else f" ({textwrap.shorten(why, 40)})")
         ax.text(lx, ly, text, ha="center", va="center", fontsize=7.5, color="#222222", zorder=5,
                 bbox={"boxstyle": "round,pad=0.2", "facecolor": "white", "edgecolor": "#999999",
                       "alpha": 0.85, "linewidth": 0.5})
+
+
+def _draw_openings(ax: Any, problem: Problem) -> None:
+    """Doors: a gap in the wall, the leaf (hinged at the segment's first end) and its swing arc in
+    the room it opens into; doorways without a leaf: the gap only. Windows: a light blue band."""
+    import math
+
+    from matplotlib.patches import Arc
+
+    from cpscene.layout.spec import inward_normal
+
+    seen: set[str] = set()
+    for room in problem.rooms:
+        for op in room.openings:
+            if op.id in seen:
+                continue
+            seen.add(op.id)
+            (x0, y0), (x1, y1) = op.segment
+            if op.kind == "window":
+                ax.plot([x0, x1], [y0, y1], color="#7fb8e6", linewidth=4.0, solid_capstyle="butt", zorder=2)
+                ax.plot([x0, x1], [y0, y1], color="#1f5f99", linewidth=0.6, zorder=2)
+                continue
+            ax.plot([x0, x1], [y0, y1], color="#f5f2ea", linewidth=3.2, solid_capstyle="butt", zorder=2)
+            swing_room = next((r for r in problem.rooms if r.room_id == op.swing), None)
+            if swing_room is None:
+                continue
+            nx, ny = inward_normal(swing_room.polygon, op.segment)
+            w = op.width
+            ax.plot([x0, x0 + nx * w], [y0, y0 + ny * w], color="#333333", linewidth=1.0, zorder=2)
+            a_leaf = math.degrees(math.atan2(ny, nx))
+            a_seg = math.degrees(math.atan2(y1 - y0, x1 - x0))
+            lo, hi = sorted((a_leaf, a_seg))
+            if hi - lo > 180:
+                lo, hi = hi, lo + 360
+            ax.add_patch(Arc((x0, y0), 2 * w, 2 * w, theta1=lo, theta2=hi, color="#555555", linewidth=0.6,
+                             linestyle=":", zorder=2))
 
 
 def _draw_item(ax: Any, it: Item, rectangle: Any) -> None:
@@ -116,6 +157,14 @@ def _draw_item(ax: Any, it: Item, rectangle: Any) -> None:
     if not it.fits:
         kw.update(hatch="///", edgecolor="#cc0000", linewidth=1.2, zorder=4)
     ax.add_patch(rectangle((it.x - ex / 2, it.y - ey / 2), ex, ey, **kw))
+    if it.floor and it.fits and it.rotation in (0, 90, 180, 270) and it.elevation == 0.0:
+        from cpscene.layout.rules import direction
+
+        fx, fy = direction(it.rotation, "front")
+        cx, cy = it.x + fx * ex / 2, it.y + fy * ey / 2
+        hx, hy = (ex / 2 * 0.9, 0.0) if fy else (0.0, ey / 2 * 0.9)
+        ax.plot([cx - hx, cx + hx], [cy - hy, cy + hy], color="#111111", linewidth=1.8, zorder=4,
+                solid_capstyle="butt")
     label = short_name(it.category)
     vertical = ey > ex * 1.3 and ex < 0.6
     size = max(4.0, min(7.0, 9.0 * min(max(ex, ey) / max(len(label) * 0.12, 0.1), 1.0)))
@@ -221,9 +270,16 @@ def _figure(problem: Problem, result: Any) -> Any:
     axp = fig.add_axes(((plan_w + 0.35) / fig_w, 0.5 / fig_h, panel_w / fig_w, (fig_h - 1.2) / fig_h))
     _draw_palettes(axp, problem, rv, layouts)
     fig.suptitle(_title(problem, rv), fontsize=9, y=1 - 0.18 / fig_h, va="top")
-    fig.text(0.5, 1 - 0.5 / fig_h, "Object positions are an INDICATIVE ARRANGEMENT (packed for display; cpscene "
-             "selects objects and finishes, it does not arrange them). Colour = main finish.",
-             ha="center", va="top", fontsize=7, color="#aa3300")
+    arranged = sum(1 for lay in layouts.values() if lay.arranged)
+    if arranged == len(layouts):
+        note, ink = "Object positions: CP-SAT layout of every room (thick edge = front). Colour = main finish.", "#225522"
+    elif arranged:
+        note, ink = (f"Object positions: CP-SAT layout in {arranged} of {len(layouts)} rooms; rooms marked INDICATIVE "
+                     "are packed for display only. Colour = main finish."), "#aa3300"
+    else:
+        note, ink = ("Object positions are an INDICATIVE ARRANGEMENT (packed for display; no layout was computed). "
+                     "Colour = main finish."), "#aa3300"
+    fig.text(0.5, 1 - 0.5 / fig_h, note, ha="center", va="top", fontsize=7, color=ink)
     handles = [
         Patch(facecolor="#c8a070", edgecolor="#222222", label="object (footprint, main finish colour)"),
         Patch(facecolor="#c8a070", edgecolor="#222222", linestyle="--", label="not floor-standing"),

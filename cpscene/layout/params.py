@@ -1,0 +1,64 @@
+"""``LayoutParams``: the arrangement stage's parameters (a value object; ``[solve.layout]`` in a
+parameter TOML file)."""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from cpscene.errors import InputError
+
+
+@dataclass(frozen=True)
+class LayoutParams:
+    #: run the layout stage after the instance stage.
+    enabled: bool = True
+    #: CP-SAT time limit of one room's layout model (s), for each solve of it.
+    time_limit_s: float = 2.0
+    #: grid resolution (m): positions are multiples of it from the room's lower-left corner.
+    grid_m: float = 0.05
+    #: at most this many no-good cuts per room when the verifier finds an unreachable copy.
+    reach_cuts: int = 8
+    #: at most this many Benders cuts into the instance stage per room (0: report the room as
+    #: infeasible instead of re-solving its instances).
+    benders_rounds: int = 6
+    #: shrink a proven-infeasible set of categories to a minimal one before cutting (a stronger
+    #: cut, one more layout solve per category).
+    minimise_cuts: bool = True
+
+    def __post_init__(self) -> None:
+        if not self.time_limit_s > 0:
+            raise InputError(f"layout time limit must be positive, got {self.time_limit_s}", "layout.time_limit_s")
+        if not 0.005 <= self.grid_m <= 0.5:
+            raise InputError(f"layout grid must be between 0.005 and 0.5 m, got {self.grid_m}", "layout.grid_m")
+        if self.reach_cuts < 0 or self.benders_rounds < 0:
+            raise InputError("reach_cuts and benders_rounds must be non-negative", "layout")
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any], source: str = "layout") -> LayoutParams:
+        if not isinstance(data, Mapping):
+            raise InputError(f"layout parameters must be a table, got {type(data).__name__}", source)
+        fields = {f.name: f for f in dataclasses.fields(cls)}
+        kwargs: dict[str, Any] = {}
+        for k, v in data.items():
+            if k not in fields:
+                raise InputError(f"unknown key {k!r} (allowed: {', '.join(sorted(fields))})", f"{source}.{k}")
+            default = fields[k].default
+            if isinstance(default, bool):
+                if not isinstance(v, bool):
+                    raise InputError(f"expected true or false, got {v!r}", f"{source}.{k}")
+            elif isinstance(default, int):
+                if isinstance(v, bool) or not isinstance(v, int):
+                    raise InputError(f"expected an integer, got {v!r}", f"{source}.{k}")
+            elif isinstance(v, bool) or not isinstance(v, int | float):
+                raise InputError(f"expected a number, got {v!r}", f"{source}.{k}")
+            kwargs[k] = float(v) if isinstance(default, float) else v
+        return cls(**kwargs)
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+
+__all__ = ["LayoutParams"]

@@ -1,0 +1,365 @@
+"""A room prepared for the layout model: the room on an integer grid, the copies to place with
+their footprints, clearance zones and wall slots per rotation, the fixed obstacles (the floor
+outside the polygon, door zones, window zones) and the relations (docs/arrangement.md).
+
+Everything is rounded so that an answer on the grid is an answer in the plan: footprints round
+up to whole cells, the floor outside the polygon is covered by whole cells (a cell that is not
+fully inside the polygon is an obstacle), zones round outward. A copy's real footprint stands
+flush with the back of its rounded box, so a back on a wall stays on it. Pure geometry (shapely);
+the CP-SAT model is ``cpscene.models.layout``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+from cpscene.house import Opening
+from cpscene.layout import rules
+from cpscene.problem import RoomProblem
+from cpscene.scene import Pose, RoomScene
+
+#: default grid resolution (m): positions are multiples of it from the room's lower-left corner.
+GRID_M = 0.05
+_EPS = 1e-9
+
+Rect = tuple[int, int, int, int]
+FRect = tuple[float, float, float, float]
+
+
+@dataclass(frozen=True)
+class Obstacle:
+    """Fixed floor the copies keep free: ``kind`` is ``outside`` (not the room), ``door`` (a door's
+    swing or passage zone) or ``window`` (kept free of furniture taller than ``sill``)."""
+
+    name: str
+    kind: str
+    #: grid cells (x0, y0, x1, y1), half-open.
+    rect: Rect
+    #: the exact zone in plan metres (a polygon), for drawing and the verifier; () for ``outside``.
+    polygon: tuple[tuple[float, float], ...] = ()
+    sill: float = 0.0
+
+
+@dataclass(frozen=True)
+class WallSlot:
+    """A wall the back can stand on: the lower-left coordinate on ``axis`` ("x" or "y") equals
+    ``value`` and the other lies in ``[lo, hi]``."""
+
+    axis: str
+    value: int
+    lo: int
+    hi: int
+
+
+@dataclass(frozen=True)
+class Shape:
+    """A copy at one rotation: its rounded box (w x h cells), its clearance zones (per requirement
+    the alternative rectangles, relative to the box's lower-left cell) and its wall slots."""
+
+    rotation: int
+    w: int
+    h: int
+    zones: tuple[tuple[Rect, ...], ...]
+    walls: tuple[WallSlot, ...]
+    #: the real footprint's centre relative to the box's lower-left corner (m).
+    centre: tuple[float, float]
+
+
+@dataclass(frozen=True)
+class ItemSpec:
+    key: str
+    #: the list token (slot category) and the coarse category the rules are keyed on.
+    token: str
+    category: str
+    copy: int
+    instance_id: str
+    width: float
+    depth: float
+    height: float
+    shapes: tuple[Shape, ...]
+    #: per clearance requirement, the categories that may stand in it.
+    exempt: tuple[frozenset[str], ...]
+    against_wall: bool
+
+
+@dataclass(frozen=True)
+class RelationSpec:
+    """Every subject copy relates to one of the target copies (the model picks which); ``gaps``
+    holds each target's learned gap (the relation of the subject's category to the target's)."""
+
+    relation: rules.Relation
+    subjects: tuple[int, ...]
+    targets: tuple[int, ...]
+    gaps: tuple[float, ...] = ()
+
+
+@dataclass(frozen=True)
+class RoomSpec:
+    room_id: str
+    polygon: tuple[tuple[float, float], ...]
+    origin: tuple[float, float]
+    grid: float
+    nx: int
+    ny: int
+    obstacles: tuple[Obstacle, ...]
+    items: tuple[ItemSpec, ...]
+    relations: tuple[RelationSpec, ...] = ()
+    openings: tuple[Opening, ...] = ()
+    #: copies that are not floor-standing (placed after the floor layout: wall art, television).
+    others: tuple[tuple[str, int, str, float, float, float], ...] = field(default_factory=tuple)
+
+    def to_plan(self, gx: float, gy: float) -> tuple[float, float]:
+        return self.origin[0] + gx * self.grid, self.origin[1] + gy * self.grid
+
+    def pose(self, index: int, shape: int, gx: int, gy: int) -> Pose:
+        it = self.items[index]
+        sh = it.shapes[shape]
+        x, y = self.to_plan(gx, gy)
+        return Pose(it.token, it.copy, it.instance_id, round(x + sh.centre[0], 6), round(y + sh.centre[1], 6),
+                    sh.rotation)
+
+
+def _up(v: float) -> int:
+    return int(math.ceil(v - 1e-7))
+
+
+def _down(v: float) -> int:
+    return int(math.floor(v + 1e-7))
+
+
+def outside_cells(polygon: Sequence[tuple[float, float]], origin: tuple[float, float], grid: float, nx: int,
+                  ny: int) -> list[Rect]:
+    """Rectangles of whole cells covering every cell of the ``nx x ny`` grid that is not fully
+    inside ``polygon``: per row of cells, the x-projection of the row's part outside the polygon
+    (exact: each connected part projects to an interval), rounded out to whole cells; equal
+    consecutive rows merge into one rectangle."""
+    from shapely.geometry import Polygon, box
+
+    poly = Polygon(polygon)
+    ox, oy = origin
+    rows: list[list[tuple[int, int]]] = []
+    for j in range(ny):
+        strip = box(ox, oy + j * grid, ox + nx * grid, oy + (j + 1) * grid)
+        diff = strip.difference(poly)
+        spans: list[tuple[int, int]] = []
+        for part in getattr(diff, "geoms", [diff]):
+            if part.is_empty or part.area < 1e-12:
+                continue
+            x0, _, x1, _ = part.bounds
+            spans.append((max(0, _down((x0 - ox) / grid)), min(nx, _up((x1 - ox) / grid))))
+        spans.sort()
+        merged: list[tuple[int, int]] = []
+        for a, b in spans:
+            if merged and a <= merged[-1][1]:
+                merged[-1] = (merged[-1][0], max(merged[-1][1], b))
+            else:
+                merged.append((a, b))
+        rows.append(merged)
+    out: list[Rect] = []
+    j = 0
+    while j < ny:
+        k = j
+        while k + 1 < ny and rows[k + 1] == rows[j]:
+            k += 1
+        out.extend((a, j, b, k + 1) for a, b in rows[j] if b > a)
+        j = k + 1
+    return out
+
+
+def inward_normal(polygon: Sequence[tuple[float, float]], segment: tuple[tuple[float, float], tuple[float, float]]
+                  ) -> tuple[float, float]:
+    """The unit normal of ``segment`` (on the polygon's boundary) that points into the polygon."""
+    from shapely.geometry import Point, Polygon
+
+    (x0, y0), (x1, y1) = segment
+    L = math.hypot(x1 - x0, y1 - y0)
+    nx, ny = -(y1 - y0) / L, (x1 - x0) / L
+    mx, my = (x0 + x1) / 2, (y0 + y1) / 2
+    poly = Polygon(polygon)
+    return (nx, ny) if poly.contains(Point(mx + 0.02 * nx, my + 0.02 * ny)) else (-nx, -ny)
+
+
+def opening_zone(polygon: Sequence[tuple[float, float]], op: Opening, room_id: str) -> tuple[tuple[float, float], ...]:
+    """The floor an opening keeps free in room ``room_id``: the segment pushed into the room by the
+    door's swing (its width, when the leaf opens into this room) or passage depth, or the window
+    depth."""
+    if op.kind == "window":
+        depth = rules.WINDOW_DEPTH
+    else:
+        depth = max(op.width, rules.PASSAGE_WIDTH) if op.swing == room_id else rules.PASSAGE_WIDTH
+    n = inward_normal(polygon, op.segment)
+    (x0, y0), (x1, y1) = op.segment
+    return ((x0, y0), (x1, y1), (x1 + n[0] * depth, y1 + n[1] * depth), (x0 + n[0] * depth, y0 + n[1] * depth))
+
+
+def _cells_out(pts: Sequence[tuple[float, float]], origin: tuple[float, float], grid: float, nx: int, ny: int) -> Rect:
+    xs = [(p[0] - origin[0]) / grid for p in pts]
+    ys = [(p[1] - origin[1]) / grid for p in pts]
+    return (max(0, _down(min(xs))), max(0, _down(min(ys))), min(nx, _up(max(xs))), min(ny, _up(max(ys))))
+
+
+def wall_slots(polygon: Sequence[tuple[float, float]], origin: tuple[float, float], grid: float, rotation: int,
+               w: int, h: int) -> tuple[WallSlot, ...]:
+    """Where a ``w x h``-cell box at ``rotation`` stands with its back on an axis-parallel wall.
+    The polygon is counter-clockwise (interior on the left of every edge)."""
+    bx, by = rules.direction(rotation, "back")
+    ox, oy = origin
+    out = []
+    n = len(polygon)
+    for i in range(n):
+        (x0, y0), (x1, y1) = polygon[i], polygon[(i + 1) % n]
+        dx, dy = x1 - x0, y1 - y0
+        L = math.hypot(dx, dy)
+        if L < _EPS:
+            continue
+        inx, iny = -dy / L, dx / L  # interior normal
+        if abs(inx + bx) > 1e-6 or abs(iny + by) > 1e-6:
+            continue  # not axis-parallel, or the back would not face this wall
+        if by != 0:  # horizontal wall
+            lo = _up((min(x0, x1) - ox) / grid)
+            hi = _down((max(x0, x1) - ox) / grid) - w
+            value = _down((y0 - oy) / grid) - h if by > 0 else _up((y0 - oy) / grid)
+            axis = "y"
+        else:
+            lo = _up((min(y0, y1) - oy) / grid)
+            hi = _down((max(y0, y1) - oy) / grid) - h
+            value = _down((x0 - ox) / grid) - w if bx > 0 else _up((x0 - ox) / grid)
+            axis = "x"
+        if hi >= lo:
+            out.append(WallSlot(axis, value, lo, hi))
+    return tuple(out)
+
+
+def access_rects(category: str, width: float, depth: float) -> tuple[FRect, ...]:
+    """Local squares of side PASSAGE_WIDTH against the copy's access sides (the sides of its
+    clearance requirements, every side when it has none): one centred on a side up to
+    2 x PASSAGE_WIDTH long, else one at each end. The layout model keeps one of them free, the
+    model's stand-in for the verifier's exact reachability test (a disc of that diameter must
+    touch an access side)."""
+    p = rules.PASSAGE_WIDTH
+    reqs = rules.clearances(category, width)
+    if reqs and all(r.depth >= p - 1e-9 for r in reqs):
+        return ()  # a clearance at least PASSAGE_WIDTH deep along its side already holds such a square
+    sides = [s for req in reqs for s in req.sides] or list(rules.SIDES)
+    out: list[FRect] = []
+    hw, hd = width / 2, depth / 2
+    for side in dict.fromkeys(sides):
+        length = width if side in ("front", "back") else depth
+        if length <= 2 * p:
+            offsets = [0.0]
+        else:
+            offsets = [-(length - p) / 2, (length - p) / 2]
+        for off in offsets:
+            if side == "front":
+                out.append((off - p / 2, -hd - p, off + p / 2, -hd))
+            elif side == "back":
+                out.append((off - p / 2, hd, off + p / 2, hd + p))
+            elif side == "left":
+                out.append((-hw - p, off - p / 2, -hw, off + p / 2))
+            else:
+                out.append((hw, off - p / 2, hw + p, off + p / 2))
+    return tuple(out)
+
+
+def _shape(width: float, depth: float, rotation: int, reqs: Sequence[rules.Clearance], grid: float,
+           polygon: Sequence[tuple[float, float]], origin: tuple[float, float], against: bool,
+           access: Sequence[FRect] = ()) -> Shape:
+    ex, ey = rules.extent(width, depth, rotation)
+    w, h = max(1, _up(ex / grid)), max(1, _up(ey / grid))
+    # the real footprint flush with the back side of the rounded box, centred across
+    bx, by = rules.direction(rotation, "back")
+    cx = w * grid / 2 + bx * (w * grid - ex) / 2
+    cy = h * grid / 2 + by * (h * grid - ey) / 2
+    zones = []
+    for req in reqs:
+        alts = []
+        for side in req.sides:
+            zx0, zy0, zx1, zy1 = rules.rotate_rect(rules.side_rect(side, width, depth, req.depth, req.trim), rotation)
+            alts.append((_down((cx + zx0) / grid), _down((cy + zy0) / grid), _up((cx + zx1) / grid), _up((cy + zy1) / grid)))
+        zones.append(tuple(alts))
+    if access:
+        alts = []
+        for rect in access:
+            zx0, zy0, zx1, zy1 = rules.rotate_rect(rect, rotation)
+            alts.append((_down((cx + zx0) / grid), _down((cy + zy0) / grid), _up((cx + zx1) / grid), _up((cy + zy1) / grid)))
+        zones.append(tuple(alts))
+    walls = wall_slots(polygon, origin, grid, rotation, w, h) if against else ()
+    return Shape(rotation, w, h, tuple(zones), walls, (cx, cy))
+
+
+def _symmetric(category: str, reqs: Sequence[rules.Clearance]) -> bool:
+    """A footprint whose rotations by 180 degrees are indistinguishable to the model."""
+    return not reqs and category not in {s for s, _, _ in rules.RELATION_KINDS} | {t for _, t, _ in rules.RELATION_KINDS}
+
+
+def build_spec(room: RoomProblem, scene: RoomScene, grid: float = GRID_M, reach: bool = True) -> RoomSpec:
+    """The layout problem of ``room`` for the placements of ``scene`` (``reach``: add the access
+    squares of :func:`access_rects` as one more clearance requirement of every copy)."""
+    from cpscene.catalog import load_catalog
+    from cpscene.vocab import NON_FLOOR_CATEGORIES
+
+    catalog = load_catalog()
+    pts = tuple((float(x), float(y)) for x, y in room.polygon)
+    minx, miny = min(p[0] for p in pts), min(p[1] for p in pts)
+    maxx, maxy = max(p[0] for p in pts), max(p[1] for p in pts)
+    origin = (minx, miny)
+    nx, ny = max(1, _up((maxx - minx) / grid)), max(1, _up((maxy - miny) / grid))
+    obstacles = [Obstacle(f"outside{k}", "outside", r) for k, r in enumerate(outside_cells(pts, origin, grid, nx, ny))]
+    for op in room.openings:
+        zone = opening_zone(pts, op, room.room_id)
+        obstacles.append(Obstacle(op.id, op.kind, _cells_out(zone, origin, grid, nx, ny), zone, op.sill))
+    items: list[ItemSpec] = []
+    others: list[tuple[str, int, str, float, float, float]] = []
+    for p in scene.placements:
+        if p.theta <= 0 or p.instance_id is None:
+            continue
+        try:
+            inst = catalog.get(p.instance_id)
+            category, floor = inst.category, inst.floor
+            wdh = (inst.width, inst.depth, inst.height)
+        except KeyError:
+            opt = next((i for s in room.categories if s.category == p.category for i in s.instances
+                        if i.id == p.instance_id), None)
+            if opt is None:
+                continue
+            category, floor, wdh = p.category, opt.floor, (opt.width, opt.depth, opt.height)
+        if not floor or category in NON_FLOOR_CATEGORIES:
+            others.extend((p.category, k, p.instance_id, *wdh) for k in range(p.theta))
+            continue
+        reqs = rules.clearances(category, wdh[0])
+        against = rules.against_wall(category)
+        access = access_rects(category, wdh[0], wdh[1]) if reach else ()
+        rots = (0, 90) if _symmetric(category, reqs) else (0, 90, 180, 270)
+        shapes = tuple(_shape(wdh[0], wdh[1], r, reqs, grid, pts, origin, against, access) for r in rots)
+        if against and not any(s.walls for s in shapes):
+            against = False  # no axis-parallel wall long enough: the category stands free here
+            shapes = tuple(_shape(wdh[0], wdh[1], r, reqs, grid, pts, origin, False, access) for r in rots)
+        exempt = tuple(r.exempt for r in reqs) + ((frozenset(),) if access else ())
+        for k in range(p.theta):
+            items.append(ItemSpec(f"{p.category}#{k}", p.category, category, k, p.instance_id, *wdh, shapes,
+                                  exempt, against))
+    rels = []
+    # one relation per (subject copy, kind) over the targets of every relation of that kind: a chair
+    # sits at the desk or at the dining table; a token naming its target ("desk_chair",
+    # "dining_chair") keeps to targets of that name
+    by_kind: dict[tuple[int, str], list[tuple[int, rules.Relation]]] = {}
+    for rel in rules.relations():
+        for i, it in enumerate(items):
+            if it.category != rel.subject:
+                continue
+            for j, jt in enumerate(items):
+                if jt.category == rel.target and j != i:
+                    by_kind.setdefault((i, rel.kind), []).append((j, rel))
+    for (i, _kind), pairs in sorted(by_kind.items()):
+        stem = items[i].token.split("_")[0]
+        named = [(j, r) for j, r in pairs if r.target.split("_")[0] == stem]
+        pairs = named or pairs
+        rels.append(RelationSpec(pairs[0][1], (i,), tuple(j for j, _ in pairs), tuple(r.gap for _, r in pairs)))
+    return RoomSpec(room.room_id, pts, origin, grid, nx, ny, tuple(obstacles), tuple(items), tuple(rels),
+                    tuple(room.openings), tuple(others))
+
+
+__all__ = ["GRID_M", "ItemSpec", "Obstacle", "RelationSpec", "RoomSpec", "Shape", "WallSlot", "build_spec",
+           "inward_normal", "opening_zone", "outside_cells", "wall_slots"]
