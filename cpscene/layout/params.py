@@ -19,6 +19,8 @@ class LayoutParams:
     time_limit_s: float = 2.0
     #: grid resolution (m): positions are multiples of it from the room's lower-left corner.
     grid_m: float = 0.05
+    #: walkway rectangles of the layout model (0: reachability by no-good cuts alone).
+    corridors: int = 3
     #: at most this many no-good cuts per room when the verifier finds an unreachable copy.
     reach_cuts: int = 8
     #: at most this many Benders cuts into the instance stage per room (0: report the room as
@@ -33,8 +35,8 @@ class LayoutParams:
             raise InputError(f"layout time limit must be positive, got {self.time_limit_s}", "layout.time_limit_s")
         if not 0.005 <= self.grid_m <= 0.5:
             raise InputError(f"layout grid must be between 0.005 and 0.5 m, got {self.grid_m}", "layout.grid_m")
-        if self.reach_cuts < 0 or self.benders_rounds < 0:
-            raise InputError("reach_cuts and benders_rounds must be non-negative", "layout")
+        if self.reach_cuts < 0 or self.benders_rounds < 0 or self.corridors < 0:
+            raise InputError("reach_cuts, benders_rounds and corridors must be non-negative", "layout")
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any], source: str = "layout") -> LayoutParams:

@@ -51,6 +51,8 @@ class WallSlot:
     value: int
     lo: int
     hi: int
+    #: the relaxation's tolerance: the coordinate lies in [value - slack, value + slack].
+    slack: int = 0
 
 
 @dataclass(frozen=True)
@@ -65,6 +67,8 @@ class Shape:
     walls: tuple[WallSlot, ...]
     #: the real footprint's centre relative to the box's lower-left corner (m).
     centre: tuple[float, float]
+    #: the access squares (cells, relative to the box's lower-left cell), rounded outward.
+    access: tuple[Rect, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -109,6 +113,10 @@ class RoomSpec:
     openings: tuple[Opening, ...] = ()
     #: copies that are not floor-standing (placed after the floor layout: wall art, television).
     others: tuple[tuple[str, int, str, float, float, float], ...] = field(default_factory=tuple)
+    #: per door, the PASSAGE_WIDTH square just inside it (cells).
+    entries: tuple[Rect, ...] = ()
+    #: how many walkway rectangles the model lays (0: no walkway; reachability by cuts only).
+    corridors: int = 0
 
     def to_plan(self, gx: float, gy: float) -> tuple[float, float]:
         return self.origin[0] + gx * self.grid, self.origin[1] + gy * self.grid
@@ -130,11 +138,12 @@ def _down(v: float) -> int:
 
 
 def outside_cells(polygon: Sequence[tuple[float, float]], origin: tuple[float, float], grid: float, nx: int,
-                  ny: int) -> list[Rect]:
+                  ny: int, wholly: bool = False) -> list[Rect]:
     """Rectangles of whole cells covering every cell of the ``nx x ny`` grid that is not fully
     inside ``polygon``: per row of cells, the x-projection of the row's part outside the polygon
     (exact: each connected part projects to an interval), rounded out to whole cells; equal
-    consecutive rows merge into one rectangle."""
+    consecutive rows merge into one rectangle. ``wholly``: only the cells wholly outside the
+    polygon (the complement of the row's inside part, its projection rounded out)."""
     from shapely.geometry import Polygon, box
 
     poly = Polygon(polygon)
@@ -142,13 +151,25 @@ def outside_cells(polygon: Sequence[tuple[float, float]], origin: tuple[float, f
     rows: list[list[tuple[int, int]]] = []
     for j in range(ny):
         strip = box(ox, oy + j * grid, ox + nx * grid, oy + (j + 1) * grid)
-        diff = strip.difference(poly)
         spans: list[tuple[int, int]] = []
-        for part in getattr(diff, "geoms", [diff]):
-            if part.is_empty or part.area < 1e-12:
-                continue
-            x0, _, x1, _ = part.bounds
-            spans.append((max(0, _down((x0 - ox) / grid)), min(nx, _up((x1 - ox) / grid))))
+        if wholly:
+            inside = strip.intersection(poly)
+            covered = sorted((max(0, _down((g.bounds[0] - ox) / grid)), min(nx, _up((g.bounds[2] - ox) / grid)))
+                             for g in getattr(inside, "geoms", [inside]) if not g.is_empty and g.area > 1e-12)
+            at = 0
+            for a, b in covered:
+                if a > at:
+                    spans.append((at, a))
+                at = max(at, b)
+            if at < nx:
+                spans.append((at, nx))
+        else:
+            diff = strip.difference(poly)
+            for part in getattr(diff, "geoms", [diff]):
+                if part.is_empty or part.area < 1e-12:
+                    continue
+                x0, _, x1, _ = part.bounds
+                spans.append((max(0, _down((x0 - ox) / grid)), min(nx, _up((x1 - ox) / grid))))
         spans.sort()
         merged: list[tuple[int, int]] = []
         for a, b in spans:
@@ -194,6 +215,13 @@ def opening_zone(polygon: Sequence[tuple[float, float]], op: Opening, room_id: s
     return ((x0, y0), (x1, y1), (x1 + n[0] * depth, y1 + n[1] * depth), (x0 + n[0] * depth, y0 + n[1] * depth))
 
 
+def _cells_in(pts: Sequence[tuple[float, float]], origin: tuple[float, float], grid: float) -> Rect:
+    """The whole cells inside the bounding box of ``pts`` (rounded inward)."""
+    xs = [(p[0] - origin[0]) / grid for p in pts]
+    ys = [(p[1] - origin[1]) / grid for p in pts]
+    return (_up(min(xs)), _up(min(ys)), _down(max(xs)), _down(max(ys)))
+
+
 def _cells_out(pts: Sequence[tuple[float, float]], origin: tuple[float, float], grid: float, nx: int, ny: int) -> Rect:
     xs = [(p[0] - origin[0]) / grid for p in pts]
     ys = [(p[1] - origin[1]) / grid for p in pts]
@@ -201,9 +229,10 @@ def _cells_out(pts: Sequence[tuple[float, float]], origin: tuple[float, float], 
 
 
 def wall_slots(polygon: Sequence[tuple[float, float]], origin: tuple[float, float], grid: float, rotation: int,
-               w: int, h: int) -> tuple[WallSlot, ...]:
+               w: int, h: int, slack: int = 0) -> tuple[WallSlot, ...]:
     """Where a ``w x h``-cell box at ``rotation`` stands with its back on an axis-parallel wall.
-    The polygon is counter-clockwise (interior on the left of every edge)."""
+    The polygon is counter-clockwise (interior on the left of every edge). ``slack`` (cells): the
+    relaxation's back may stand that far off the wall and its ends that far past the wall's."""
     bx, by = rules.direction(rotation, "back")
     ox, oy = origin
     out = []
@@ -227,21 +256,19 @@ def wall_slots(polygon: Sequence[tuple[float, float]], origin: tuple[float, floa
             hi = _down((max(y0, y1) - oy) / grid) - h
             value = _down((x0 - ox) / grid) - w if bx > 0 else _up((x0 - ox) / grid)
             axis = "x"
-        if hi >= lo:
-            out.append(WallSlot(axis, value, lo, hi))
+        if hi + 2 * slack >= lo:
+            out.append(WallSlot(axis, value, lo - slack, hi + slack, slack))
     return tuple(out)
 
 
 def access_rects(category: str, width: float, depth: float) -> tuple[FRect, ...]:
     """Local squares of side PASSAGE_WIDTH against the copy's access sides (the sides of its
     clearance requirements, every side when it has none): one centred on a side up to
-    2 x PASSAGE_WIDTH long, else one at each end. The layout model keeps one of them free, the
-    model's stand-in for the verifier's exact reachability test (a disc of that diameter must
-    touch an access side)."""
+    2 x PASSAGE_WIDTH long, else one at each end. The walkway model puts one of them inside a
+    walkway rectangle (``cpscene.models.layout``): a sufficient condition for the verifier's
+    exact reachability test (a disc of that diameter reaches an access side)."""
     p = rules.PASSAGE_WIDTH
     reqs = rules.clearances(category, width)
-    if reqs and all(r.depth >= p - 1e-9 for r in reqs):
-        return ()  # a clearance at least PASSAGE_WIDTH deep along its side already holds such a square
     sides = [s for req in reqs for s in req.sides] or list(rules.SIDES)
     out: list[FRect] = []
     hw, hd = width / 2, depth / 2
@@ -265,28 +292,49 @@ def access_rects(category: str, width: float, depth: float) -> tuple[FRect, ...]
 
 def _shape(width: float, depth: float, rotation: int, reqs: Sequence[rules.Clearance], grid: float,
            polygon: Sequence[tuple[float, float]], origin: tuple[float, float], against: bool,
-           access: Sequence[FRect] = ()) -> Shape:
+           access: Sequence[FRect] = (), relax: bool = False) -> Shape:
+    """One rotation of a copy. Strict (the default): the box rounds up, the real footprint stands
+    flush with its back, zones round outward. Relaxed (``relax``): the box rounds down and sits at
+    the footprint's lower-left corner, zones round inward and shrink by one cell at each end, so
+    every continuous layout snapped down to the grid is a layout of the relaxed model."""
     ex, ey = rules.extent(width, depth, rotation)
-    w, h = max(1, _up(ex / grid)), max(1, _up(ey / grid))
-    # the real footprint flush with the back side of the rounded box, centred across
-    bx, by = rules.direction(rotation, "back")
-    cx = w * grid / 2 + bx * (w * grid - ex) / 2
-    cy = h * grid / 2 + by * (h * grid - ey) / 2
-    zones = []
-    for req in reqs:
-        alts = []
-        for side in req.sides:
-            zx0, zy0, zx1, zy1 = rules.rotate_rect(rules.side_rect(side, width, depth, req.depth, req.trim), rotation)
-            alts.append((_down((cx + zx0) / grid), _down((cy + zy0) / grid), _up((cx + zx1) / grid), _up((cy + zy1) / grid)))
-        zones.append(tuple(alts))
-    if access:
-        alts = []
-        for rect in access:
-            zx0, zy0, zx1, zy1 = rules.rotate_rect(rect, rotation)
-            alts.append((_down((cx + zx0) / grid), _down((cy + zy0) / grid), _up((cx + zx1) / grid), _up((cy + zy1) / grid)))
-        zones.append(tuple(alts))
-    walls = wall_slots(polygon, origin, grid, rotation, w, h) if against else ()
-    return Shape(rotation, w, h, tuple(zones), walls, (cx, cy))
+    if relax:
+        w, h = max(0, _down(ex / grid)), max(0, _down(ey / grid))
+        cx, cy = ex / 2, ey / 2
+    else:
+        w, h = max(1, _up(ex / grid)), max(1, _up(ey / grid))
+        # the real footprint flush with the back side of the rounded box, centred across
+        bx, by = rules.direction(rotation, "back")
+        cx = w * grid / 2 + bx * (w * grid - ex) / 2
+        cy = h * grid / 2 + by * (h * grid - ey) / 2
+
+    def cells(rect: FRect) -> Rect:
+        zx0, zy0, zx1, zy1 = rules.rotate_rect(rect, rotation)
+        if relax:
+            r = (_up((cx + zx0) / grid) + 1, _up((cy + zy0) / grid) + 1, _down((cx + zx1) / grid) - 1,
+                 _down((cy + zy1) / grid) - 1)
+            return r if r[2] > r[0] and r[3] > r[1] else (0, 0, 0, 0)
+        return (_down((cx + zx0) / grid), _down((cy + zy0) / grid), _up((cx + zx1) / grid), _up((cy + zy1) / grid))
+
+    zones = [tuple(cells(rules.side_rect(side, width, depth, req.depth, req.trim)) for side in req.sides) for req in reqs]
+    walls = wall_slots(polygon, origin, grid, rotation, w, h, slack=_up(rules.WALL_TOLERANCE / grid) + 2 if relax else 0) \
+        if against else ()
+    def outside_box(rect: FRect) -> Rect:
+        """An access square's cells, kept off the copy's own box (outward rounding could reach
+        into it by a cell; the walkway may not)."""
+        r = list(cells(rect))
+        zx0, zy0, zx1, zy1 = rules.rotate_rect(rect, rotation)
+        if cy + zy1 <= cy - ey / 2 + 1e-9:
+            r[3] = min(r[3], 0)
+        elif cy + zy0 >= cy + ey / 2 - 1e-9:
+            r[1] = max(r[1], h)
+        elif cx + zx1 <= cx - ex / 2 + 1e-9:
+            r[2] = min(r[2], 0)
+        else:
+            r[0] = max(r[0], w)
+        return (r[0], r[1], r[2], r[3])
+
+    return Shape(rotation, w, h, tuple(zones), walls, (cx, cy), tuple(outside_box(rect) for rect in access))
 
 
 def _symmetric(category: str, reqs: Sequence[rules.Clearance]) -> bool:
@@ -294,9 +342,27 @@ def _symmetric(category: str, reqs: Sequence[rules.Clearance]) -> bool:
     return not reqs and category not in {s for s, _, _ in rules.RELATION_KINDS} | {t for _, t, _ in rules.RELATION_KINDS}
 
 
-def build_spec(room: RoomProblem, scene: RoomScene, grid: float = GRID_M, reach: bool = True) -> RoomSpec:
-    """The layout problem of ``room`` for the placements of ``scene`` (``reach``: add the access
-    squares of :func:`access_rects` as one more clearance requirement of every copy)."""
+#: the modes of :func:`build_spec`.
+MODES = ("strict", "relaxed", "footprint")
+
+
+def build_spec(room: RoomProblem, scene: RoomScene, grid: float = GRID_M, reach: bool = True,
+               mode: str = "strict", corridors: int = 3) -> RoomSpec:
+    """The layout problem of ``room`` for the placements of ``scene``.
+
+    ``mode="strict"``: every grid answer is a continuous answer (the layout the stage returns);
+    ``reach`` adds the walkway: ``corridors`` free rectangles at least PASSAGE_WIDTH wide, linked to
+    each other and to every door, holding one access square of every copy.
+    ``mode="relaxed"``: a relaxation for proofs of infeasibility: boxes round down, the floor
+    outside the room is only the cells wholly outside it, door and window zones and clearances
+    round inward, wall slots widen by WALL_TOLERANCE, no walkway or relations: when it is infeasible, no continuous
+    layout meets the verifier's rules. ``mode="footprint"``: the relaxation without clearances
+    and windows, which only gets easier for smaller footprints (its proofs extend to every larger
+    instance)."""
+    if mode not in MODES:
+        raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+    relax = mode != "strict"
+    reach = reach and not relax
     from cpscene.catalog import load_catalog
     from cpscene.vocab import NON_FLOOR_CATEGORIES
 
@@ -306,10 +372,15 @@ def build_spec(room: RoomProblem, scene: RoomScene, grid: float = GRID_M, reach:
     maxx, maxy = max(p[0] for p in pts), max(p[1] for p in pts)
     origin = (minx, miny)
     nx, ny = max(1, _up((maxx - minx) / grid)), max(1, _up((maxy - miny) / grid))
-    obstacles = [Obstacle(f"outside{k}", "outside", r) for k, r in enumerate(outside_cells(pts, origin, grid, nx, ny))]
+    outside = outside_cells(pts, origin, grid, nx, ny, wholly=relax)
+    obstacles = [Obstacle(f"outside{k}", "outside", r) for k, r in enumerate(outside)]
     for op in room.openings:
+        if mode == "footprint" and op.kind == "window":
+            continue
         zone = opening_zone(pts, op, room.room_id)
-        obstacles.append(Obstacle(op.id, op.kind, _cells_out(zone, origin, grid, nx, ny), zone, op.sill))
+        rect = _cells_in(zone, origin, grid) if relax else _cells_out(zone, origin, grid, nx, ny)
+        if rect[2] > rect[0] and rect[3] > rect[1]:
+            obstacles.append(Obstacle(op.id, op.kind, rect, zone, op.sill))
     items: list[ItemSpec] = []
     others: list[tuple[str, int, str, float, float, float]] = []
     for p in scene.placements:
@@ -328,19 +399,33 @@ def build_spec(room: RoomProblem, scene: RoomScene, grid: float = GRID_M, reach:
         if not floor or category in NON_FLOOR_CATEGORIES:
             others.extend((p.category, k, p.instance_id, *wdh) for k in range(p.theta))
             continue
-        reqs = rules.clearances(category, wdh[0])
-        against = rules.against_wall(category)
+        reqs = rules.clearances(category, wdh[0]) if mode != "footprint" else ()
+        against = rules.against_wall(category) and (mode != "footprint")
         access = access_rects(category, wdh[0], wdh[1]) if reach else ()
         rots = (0, 90) if _symmetric(category, reqs) else (0, 90, 180, 270)
-        shapes = tuple(_shape(wdh[0], wdh[1], r, reqs, grid, pts, origin, against, access) for r in rots)
+        shapes = tuple(_shape(wdh[0], wdh[1], r, reqs, grid, pts, origin, against, access, relax) for r in rots)
         if against and not any(s.walls for s in shapes):
             against = False  # no axis-parallel wall long enough: the category stands free here
-            shapes = tuple(_shape(wdh[0], wdh[1], r, reqs, grid, pts, origin, False, access) for r in rots)
-        exempt = tuple(r.exempt for r in reqs) + ((frozenset(),) if access else ())
+            shapes = tuple(_shape(wdh[0], wdh[1], r, reqs, grid, pts, origin, False, access, relax) for r in rots)
+        exempt = tuple(r.exempt for r in reqs)
         for k in range(p.theta):
             items.append(ItemSpec(f"{p.category}#{k}", p.category, category, k, p.instance_id, *wdh, shapes,
                                   exempt, against))
     rels = []
+    if relax:
+        return RoomSpec(room.room_id, pts, origin, grid, nx, ny, tuple(obstacles), tuple(items), (),
+                        tuple(room.openings), tuple(others))
+    entries = []
+    for op in room.openings:
+        if op.kind == "door":
+            n = inward_normal(pts, op.segment)
+            (x0, y0), (x1, y1) = op.segment
+            mx, my = (x0 + x1) / 2, (y0 + y1) / 2
+            half = rules.PASSAGE_WIDTH / 2
+            ux, uy = (x1 - x0) / op.width, (y1 - y0) / op.width
+            sq = [(mx + a * ux * half + b * n[0] * rules.PASSAGE_WIDTH, my + a * uy * half + b * n[1] * rules.PASSAGE_WIDTH)
+                  for a in (-1, 1) for b in (0, 1)]
+            entries.append(_cells_out(sq, origin, grid, nx, ny))
     # one relation per (subject copy, kind) over the targets of every relation of that kind: a chair
     # sits at the desk or at the dining table; a token naming its target ("desk_chair",
     # "dining_chair") keeps to targets of that name
@@ -358,8 +443,8 @@ def build_spec(room: RoomProblem, scene: RoomScene, grid: float = GRID_M, reach:
         pairs = named or pairs
         rels.append(RelationSpec(pairs[0][1], (i,), tuple(j for j, _ in pairs), tuple(r.gap for _, r in pairs)))
     return RoomSpec(room.room_id, pts, origin, grid, nx, ny, tuple(obstacles), tuple(items), tuple(rels),
-                    tuple(room.openings), tuple(others))
+                    tuple(room.openings), tuple(others), tuple(entries), corridors if reach else 0)
 
 
-__all__ = ["GRID_M", "ItemSpec", "Obstacle", "RelationSpec", "RoomSpec", "Shape", "WallSlot", "build_spec",
+__all__ = ["GRID_M", "MODES", "ItemSpec", "Obstacle", "RelationSpec", "RoomSpec", "Shape", "WallSlot", "build_spec",
            "inward_normal", "opening_zone", "outside_cells", "wall_slots"]

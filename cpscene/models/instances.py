@@ -1038,6 +1038,35 @@ class InstanceModel(CertifiedModel):
         for b in self.blocks:
             self.builder.hint_block(b, scene.room(b.room.room_id))
 
+    def add_layout_cut(self, room_id: str, core: Sequence[tuple[str, Sequence[str], int]]) -> bool:
+        """A logic-based Benders cut from the layout stage: in room ``room_id``, not every entry
+        (category, instances, count) of ``core`` at once, i.e. for some entry the category takes
+        none of those instances or fewer than ``count`` copies. Valid when a relaxation of the
+        layout problem is proven infeasible for the core: more copies, or more objects, never make
+        a room easier to arrange (and, for the footprint relaxation, neither do larger instances).
+        The model offers one instance per interchangeable group, its representative: a group is cut
+        when its representative is among the instances.
+        Returns False when the core cannot occur in this model (nothing to cut)."""
+        block = next((b for b in self.blocks if b.room.room_id == room_id), None)
+        if block is None:
+            return False
+        m = self.model
+        lits = []
+        for token, instance_ids, count in core:
+            sv = next((sv for sv in block.slots if sv.slot.category == token), None)
+            # the offered instance of a group is its representative (what an answer decodes to)
+            groups = [j for j, inst in enumerate(sv.cands) if inst.id in set(instance_ids)] if sv is not None else []
+            if sv is None or not groups or count > sv.slot.theta_max:
+                return False
+            fewer = m.new_bool_var(f"cut[{room_id},{token}<{count}]")
+            m.add(sv.theta <= count - 1).only_enforce_if(fewer)
+            other = m.new_bool_var(f"cut[{room_id},{token}:other]")
+            for j in groups:
+                m.add_implication(other, ~sv.x[j])
+            lits.extend([other, fewer])
+        m.add_bool_or(lits)
+        return True
+
 
 def build_instance_model(problem: Problem, *, strict_ceiling: bool = False, scale: int | None = None,
                          refine: Refinement | None = None) -> InstanceModel:

@@ -103,7 +103,8 @@ def build_layout_model(spec: RoomSpec) -> LayoutModel:
                 m.add(sum(wl) == lit)
                 for w, wv in zip(s.walls, wl, strict=True):
                     fixed, other = (x, y) if w.axis == "x" else (y, x)
-                    m.add(fixed == w.value).only_enforce_if(wv)
+                    m.add(fixed >= w.value - w.slack).only_enforce_if(wv)
+                    m.add(fixed <= w.value + w.slack).only_enforce_if(wv)
                     m.add(other >= w.lo).only_enforce_if(wv)
                     m.add(other <= w.hi).only_enforce_if(wv)
         xs.append(x)
@@ -150,12 +151,77 @@ def build_layout_model(spec: RoomSpec) -> LayoutModel:
     for i in range(n - 1):
         a, c = spec.items[i], spec.items[i + 1]
         if a.token == c.token and a.instance_id == c.instance_id:
-            m.add(xs[i] * (spec.ny + 1) + ys[i] < xs[i + 1] * (spec.ny + 1) + ys[i + 1])
+            ka, kc = xs[i] * (spec.ny + 1) + ys[i], xs[i + 1] * (spec.ny + 1) + ys[i + 1]
+            if all(s.w > 0 and s.h > 0 for s in a.shapes):
+                m.add(ka < kc)
+            else:  # zero-size boxes of a relaxation may coincide
+                m.add(ka <= kc)
     lm = LayoutModel(spec, m, xs, ys, bs)
+    if spec.corridors:
+        _walkway(lm, fx, fy, outside)
     _relations(lm)
     if lm.objective:
         m.minimize(sum(c * v for c, v in lm.objective))
     return lm
+
+
+def _walkway(lm: LayoutModel, fx: list[list[Any]], fy: list[list[Any]], outside: list[tuple[Any, Any]]) -> None:
+    """A sufficient condition for reachability: ``spec.corridors`` rectangles at least
+    PASSAGE_WIDTH wide in both directions, free of footprints and inside the room; every later one
+    overlaps the first by a PASSAGE_WIDTH square, every door's entry square lies in one, and one
+    access square of every copy lies in one. A disc of diameter PASSAGE_WIDTH then moves from any
+    door through the rectangles to every copy's access side."""
+    from cpscene.layout.rules import PASSAGE_WIDTH
+
+    m, spec = lm.model, lm.spec
+    P = int(round(PASSAGE_WIDTH / spec.grid + 0.4999))
+    K = spec.corridors
+    rects = []
+    for k in range(K):
+        x0, x1 = m.new_int_var(0, spec.nx, f"walk{k}.x0"), m.new_int_var(0, spec.nx, f"walk{k}.x1")
+        y0, y1 = m.new_int_var(0, spec.ny, f"walk{k}.y0"), m.new_int_var(0, spec.ny, f"walk{k}.y1")
+        sx, sy = m.new_int_var(P, max(P, spec.nx), f"walk{k}.w"), m.new_int_var(P, max(P, spec.ny), f"walk{k}.h")
+        ix = m.new_interval_var(x0, sx, x1, "")
+        iy = m.new_interval_var(y0, sy, y1, "")
+        m.add_no_overlap_2d([ix] + [v for iv in fx for v in iv] + [a for a, _ in outside],
+                            [iy] + [v for iv in fy for v in iv] + [c for _, c in outside])
+        rects.append((x0, y0, x1, y1))
+        if k:
+            a0, b0, a1, b1 = rects[0]
+            for lo_k, hi_k, lo_0, hi_0 in ((x0, x1, a0, a1), (y0, y1, b0, b1)):
+                olo = m.new_int_var(0, max(spec.nx, spec.ny), "")
+                ohi = m.new_int_var(0, max(spec.nx, spec.ny), "")
+                m.add(olo >= lo_k)
+                m.add(olo >= lo_0)
+                m.add(ohi <= hi_k)
+                m.add(ohi <= hi_0)
+                m.add(ohi - olo >= P)
+
+    def inside(r: tuple[Any, Any, Any, Any], k: int, enf: list[Any]) -> None:
+        x0, y0, x1, y1 = rects[k]
+        m.add(r[0] >= x0).only_enforce_if(enf)
+        m.add(r[1] >= y0).only_enforce_if(enf)
+        m.add(r[2] <= x1).only_enforce_if(enf)
+        m.add(r[3] <= y1).only_enforce_if(enf)
+
+    for d, e in enumerate(spec.entries):
+        pick = [m.new_bool_var(f"door{d}@walk{k}") for k in range(K)]
+        m.add_exactly_one(pick)
+        for k in range(K):
+            inside(e, k, [pick[k]])
+    for i, it in enumerate(spec.items):
+        n_sq = len(it.shapes[0].access)
+        if not n_sq:
+            continue
+        sq = [m.new_bool_var(f"access[{it.key},{a}]") for a in range(n_sq)]
+        m.add_exactly_one(sq)
+        on = [m.new_bool_var(f"access[{it.key}]@walk{k}") for k in range(K)]
+        m.add_exactly_one(on)
+        for s, lit in zip(it.shapes, lm.b[i], strict=True):
+            for a, r in enumerate(s.access):
+                box = (lm.x[i] + r[0], lm.y[i] + r[1], lm.x[i] + r[2], lm.y[i] + r[3])
+                for k in range(K):
+                    inside(box, k, [lit, sq[a], on[k]])
 
 
 def _relations(lm: LayoutModel) -> None:

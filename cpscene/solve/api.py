@@ -15,6 +15,7 @@ from cpscene.formulation import Formulation
 from cpscene.problem import Problem
 from cpscene.solve.coupled import relaxed, solve_coupled
 from cpscene.solve.explain import explain_room
+from cpscene.solve.arrange import arrange_stage
 from cpscene.solve.joint import solve_joint
 from cpscene.solve.result import Incumbent, Result, SolveParams
 from cpscene.solve.rooms import _solve_by_rooms, separable
@@ -44,11 +45,14 @@ def solve_problem(
         if unfurnishable and len(unfurnishable) < len(problem.rooms):
             return _partial(problem, unfurnishable, params, tl, on_incumbent, stop_event)
     if params.decompose and len(problem.rooms) > 1 and separable(problem):
-        return _solve_by_rooms(problem, params, tl, on_incumbent, stop_event)
-    if params.decompose and len(problem.rooms) > 1 and separable(relaxed(problem)) and not params.deterministic:
+        res = _solve_by_rooms(problem, params, tl, on_incumbent, stop_event)
+    elif params.decompose and len(problem.rooms) > 1 and separable(relaxed(problem)) and not params.deterministic:
         # only G4 couples the rooms: the rooms without it bound the coupled optimum from below
-        return solve_coupled(problem, params, tl, on_incumbent, stop_event)
-    return _solve_whole(problem, params, tl, on_incumbent, stop_event)
+        res = solve_coupled(problem, params, tl, on_incumbent, stop_event)
+    else:
+        res = _solve_whole(problem, params, tl, on_incumbent, stop_event)
+    # the arrangement stage (params.layout), a step of its own after the instance stage
+    return arrange_stage(problem, res, params, stop_event)
 
 
 def _partial(problem: Problem, unfurnishable: dict[str, list[str]], params: SolveParams, tl: float,
@@ -114,6 +118,8 @@ def solve(
         remaining = max(0.1, params.time_limit_s - (time.perf_counter() - t0))
         res = solve_joint(jp, params, on_incumbent=on_incumbent, stop_event=stop_event,
                           time_limit=remaining if not params.deterministic else params.time_limit_s)
+        if res.problem is not None:  # arranged, without Benders cuts (they would leave the joint model)
+            res = arrange_stage(res.problem, res, params, stop_event, benders=False)
         return dataclasses.replace(res, time_s=time.perf_counter() - t0)
     list_time = params.time_limit_s if params.mode == "lists" else max(0.1, min(10.0, params.time_limit_s / 4))
     try:

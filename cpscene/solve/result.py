@@ -14,6 +14,7 @@ from cpscene.certificate import ANSWER_STATUSES
 from cpscene.certificate import GAP_FORMULA as GAP_FORMULA
 from cpscene.certificate import STATUSES as STATUSES
 from cpscene.errors import InfeasibleError, InputError
+from cpscene.layout.params import LayoutParams
 from cpscene.limits import check_seed
 from cpscene.problem import Problem
 from cpscene.scene import Scene
@@ -50,6 +51,8 @@ class SolveParams:
     #: spread the rooms over a Dask cluster: a scheduler address, or "local" for a LocalCluster of
     #: ``jobs`` workers ("" = no Dask).
     dask: str = ""
+    #: the arrangement stage after the instance stage (``[solve.layout]`` in a TOML file).
+    layout: LayoutParams = field(default_factory=LayoutParams)
 
     def __post_init__(self) -> None:
         if self.mode not in ("sequential", "joint", "instances", "lists"):
@@ -74,7 +77,9 @@ class SolveParams:
             if k not in fields:
                 raise InputError(f"unknown key {k!r} (allowed: {', '.join(sorted(fields))})", f"{source}.{k}")
             default = fields[k].default
-            if k == "det_time_limit":
+            if k == "layout":
+                kwargs[k] = v if isinstance(v, LayoutParams) else LayoutParams.from_dict(v, f"{source}.{k}")
+            elif k == "det_time_limit":
                 if v is not None and (isinstance(v, bool) or not isinstance(v, int | float)):
                     raise InputError(f"expected a number, got {v!r}", f"{source}.{k}")
                 kwargs[k] = None if v is None else float(v)
@@ -156,6 +161,11 @@ class Result:
     tolerance: float | None = None
     #: status ``partial``: room id -> why the room has no answer (it is left empty in ``scene``).
     unfurnished: dict[str, str] = field(default_factory=dict)
+    #: the per-room decomposition: every room's certified lower bound (its share of G).
+    room_bounds: dict[str, float] = field(default_factory=dict)
+    #: the arrangement stage (when it ran): per room its status, reason, relation cost and time,
+    #: and the Benders cuts added to the instance stage with their infeasibility proofs.
+    layout: dict[str, Any] | None = None
 
     @property
     def feasible(self) -> bool:
@@ -195,6 +205,7 @@ class Result:
             "lists": self.lists,
             "explanation": list(self.explanation),
             "unfurnished": dict(self.unfurnished),
+            "layout": self.layout,
         }
 
 

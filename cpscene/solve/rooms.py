@@ -373,6 +373,7 @@ def _solve_by_rooms(
         model_fingerprint=fingerprint,
         incumbents=n_inc,
         explanation=tuple(explanation),
+        room_bounds={problem.rooms[j].room_id: house.bounds[j] for j in range(n)},
         **common,
     )
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import dataclasses
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 from cpscene.log import logger
@@ -24,8 +24,16 @@ def _solve_whole(
     on_incumbent: Callable[[Incumbent], None] | None,
     stop_event: threading.Event | None,
     hint_scene: Scene | None = None,
+    cuts: Mapping[str, Sequence[Sequence[tuple[str, Sequence[str], int]]]] | None = None,
 ) -> Result:
+    """``cuts``: per room id the layout stage's cores to cut off (``InstanceModel.add_layout_cut``)."""
     from cpscene.models.instances import build_instance_model
+
+    def with_cuts(model: Any) -> Any:
+        for rid, cores in (cuts or {}).items():
+            for core in cores:
+                model.add_layout_cut(rid, core)
+        return model
 
     t0 = time.perf_counter()
     common: dict[str, Any] = {"seed": params.seed, "workers": 1 if params.deterministic else params.workers,
@@ -37,7 +45,7 @@ def _solve_whole(
     # with a known answer the first model is already the finer surrogate around it (as fast to
     # solve, and its bound is valid); the refinement rounds below re-centre it on better answers
     refine = _refinement_around(problem, hint) if params.refine and hint is not None else None
-    im = build_instance_model(problem, refine=refine)
+    im = with_cuts(build_instance_model(problem, refine=refine))
     fp = im.fingerprint()
     if params.hint and hint is not None:
         im.add_hint(hint)
@@ -62,7 +70,7 @@ def _solve_whole(
     if out.best.scene is None and out.status in ("OPTIMAL", "FEASIBLE"):
         # every incumbent broke the exact ceiling inside the relaxed rounding margin: re-solve with
         # the strict (rounded-up) ceiling for the answer; the relaxed model's bound stays valid.
-        strict = build_instance_model(problem, strict_ceiling=True, scale=im.scale, refine=refine)
+        strict = with_cuts(build_instance_model(problem, strict_ceiling=True, scale=im.scale, refine=refine))
 
         def score_strict(values: list[int]) -> tuple[float, Scene, Evaluation, Any] | None:
             sc = strict.decode_values(values)
@@ -146,7 +154,7 @@ def _refine(problem: Problem, im: Any, out: _Outcome, res: Result, params: Solve
             break  # the model is already centred on this answer: a new round would be the same model
         centre = out.best.exact
         refine = _refinement_around(problem, out.best.scene)
-        rim = build_instance_model(problem, refine=refine, scale=im.scale)
+        rim = with_cuts(build_instance_model(problem, refine=refine, scale=im.scale))
         rim.add_hint(out.best.scene)
 
         def score(values: list[int], rim: Any = rim) -> tuple[float, Scene, Evaluation, Any] | None:

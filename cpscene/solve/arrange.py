@@ -1,0 +1,331 @@
+"""The arrangement stage: a layout for every room of an answer (docs/arrangement.md).
+
+:func:`arrange_room` builds the room's layout problem (``cpscene.layout.spec``), solves the CP-SAT
+model (``cpscene.models.layout``), checks reachability exactly (``cpscene.layout.check``) and adds
+a no-good cut and re-solves while a copy is unreachable, then places the objects that do not
+stand on the floor (``cpscene.layout.mounted``). A room whose model CP-SAT proves infeasible gets
+a *core*: the (category, instance, count) combinations that cannot be placed together, shrunk by a
+deletion filter where every dropped category is justified by another infeasibility proof. The
+solve pipeline turns a core into a cut of the instance stage (logic-based Benders).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import threading
+import time
+from dataclasses import dataclass
+
+from cpscene.layout.params import LayoutParams
+from cpscene.log import logger
+from cpscene.problem import Problem, RoomProblem
+from cpscene.scene import ARRANGEMENT_SOLVED, Placement, Pose, RoomScene, Scene
+from cpscene.solve.result import Result, SolveParams
+
+#: a core entry: (slot category, instance ids, count): "one of these instances with at least this
+#: many copies"; a core: entries that cannot all hold in one placeable answer.
+Core = tuple[tuple[str, tuple[str, ...], int], ...]
+
+
+@dataclass(frozen=True)
+class RoomArrangement:
+    room_id: str
+    #: "solved", "infeasible" (proven), "unknown" (no layout within the time limit) or
+    #: "unreachable" (the reachability cuts ran out).
+    status: str
+    poses: tuple[Pose, ...] = ()
+    reason: str = ""
+    #: the relations' soft cost of the layout and CP-SAT's bound on it (m).
+    cost: float | None = None
+    bound: float | None = None
+    #: CP-SAT's status of the last layout solve.
+    cpsat_status: str = ""
+    time_s: float = 0.0
+    reach_cuts: int = 0
+    #: infeasible: the combination proven unplaceable (after the deletion filter).
+    core: Core = ()
+    #: layout solves spent on the deletion filter.
+    core_solves: int = 0
+
+    @property
+    def arrangement(self) -> str:
+        """The ``RoomScene.arrangement`` value: "solved" or the reason there is no layout."""
+        return ARRANGEMENT_SOLVED if self.status == "solved" else f"{self.status}: {self.reason}"
+
+    def to_json_dict(self) -> dict[str, object]:
+        return {"room_id": self.room_id, "status": self.status, "reason": self.reason, "cost": self.cost,
+                "bound": self.bound, "cpsat_status": self.cpsat_status, "time_s": self.time_s,
+                "reach_cuts": self.reach_cuts, "core": [[c, list(i), t] for c, i, t in self.core],
+                "core_solves": self.core_solves}
+
+
+def _floor_placements(room: RoomProblem, rs: RoomScene) -> list[Placement]:
+    from cpscene.layout.spec import build_spec
+
+    tokens = {it.token for it in build_spec(room, rs, mode="footprint").items}
+    return [p for p in rs.placements if p.category in tokens and p.theta > 0]
+
+
+def _proof(room: RoomProblem, rs: RoomScene, params: LayoutParams, mode: str, workers: int, seed: int) -> str:
+    """CP-SAT's status on the ``mode`` relaxation (``cpscene.layout.spec.build_spec``)."""
+    from cpscene.layout.spec import build_spec
+    from cpscene.models.layout import build_layout_model, solve_layout
+
+    return solve_layout(build_layout_model(build_spec(room, rs, params.grid_m, mode=mode)), params.time_limit_s,
+                        workers, seed).status
+
+
+def _dominating(room: RoomProblem, token: str, instance_id: str) -> tuple[str, ...]:
+    """The slot's candidates at least as large as ``instance_id`` in both plan dimensions (either
+    way round, rounded down to the grid as the footprint relaxation sees them) and as tall."""
+    slot = next((s for s in room.categories if s.category == token), None)
+    if slot is None:
+        return (instance_id,)
+    base = next((i for i in slot.instances if i.id == instance_id), None)
+    if base is None:
+        return (instance_id,)
+    a, b = sorted((base.width, base.depth))
+    return tuple(sorted({instance_id} | {i.id for i in slot.instances if i.floor == base.floor
+                                          and sorted((i.width, i.depth))[0] >= a and sorted((i.width, i.depth))[1] >= b}))
+
+
+def find_core(room: RoomProblem, rs: RoomScene, params: LayoutParams, workers: int = 1, seed: int = 0
+              ) -> tuple[Core, int, str]:
+    """A combination of the room's floor placements that no continuous layout holds, with its
+    proof: the relaxation (``footprint`` first, whose proofs extend to every larger instance, then
+    ``relaxed``) on which CP-SAT proves it infeasible. A deletion filter drops a category, or
+    lowers its count, only when the relaxation without it is proven infeasible again. Returns
+    the core (empty when no relaxation is proven infeasible), the number of solves and the mode."""
+    keep = {p.category: p for p in _floor_placements(room, rs)}
+    solves = 0
+    mode = ""
+    for m in ("footprint", "relaxed"):
+        solves += 1
+        if _proof(room, rs, params, m, workers, seed) == "INFEASIBLE":
+            mode = m
+            break
+    if not mode:
+        return (), solves, ""
+    if params.minimise_cuts:
+        for p in sorted(keep.values(), key=lambda p: (p.theta, p.category)):
+            for t in range(0, p.theta):  # fewest copies first: drop the category, then one copy, ...
+                trial = {**keep, p.category: dataclasses.replace(p, theta=t)}
+                sub = dataclasses.replace(rs, placements=tuple(trial.values()))
+                solves += 1
+                if _proof(room, sub, params, mode, workers, seed) == "INFEASIBLE":
+                    if t == 0:
+                        del keep[p.category]
+                    else:
+                        keep[p.category] = dataclasses.replace(p, theta=t)
+                    break
+    core = tuple(sorted((p.category, _dominating(room, p.category, str(p.instance_id)) if mode == "footprint"
+                         else (str(p.instance_id),), p.theta) for p in keep.values() if p.theta > 0))
+    return core, solves, mode
+
+
+def arrange_room(room: RoomProblem, rs: RoomScene, params: LayoutParams | None = None, *, workers: int = 1,
+                 seed: int = 0, core: bool = True) -> RoomArrangement:
+    """The layout of one room's answer ``rs`` (see the module docstring). The strict model with
+    access squares is tried first; when it is infeasible, the strict model without them (the
+    reachability cuts then do their work alone); when that is infeasible too, the relaxations
+    decide: proven infeasible (with a core) or undecided by the grid."""
+    from cpscene.layout.check import blocking_set, footprints, reachability
+    from cpscene.layout.mounted import place_mounted
+    from cpscene.layout.spec import build_spec
+    from cpscene.models.layout import build_layout_model, solve_layout
+
+    params = params or LayoutParams()
+    t0 = time.perf_counter()
+    rid = room.room_id
+
+    def elapsed() -> float:
+        return time.perf_counter() - t0
+
+    spec = build_spec(room, rs, params.grid_m, reach=params.corridors > 0, corridors=params.corridors)
+    lm = build_layout_model(spec)
+    out = None
+    unreachable: list[str] = []
+    squares = params.corridors > 0
+    for _ in range(params.reach_cuts + 2):
+        out = solve_layout(lm, params.time_limit_s, workers, seed)
+        if out.status == "INFEASIBLE" and squares:
+            squares = False  # the walkway is sufficient, not necessary: drop it, the cuts do its job
+            spec = build_spec(room, rs, params.grid_m, reach=False)
+            lm = build_layout_model(spec)
+            continue
+        if out.status == "INFEASIBLE":
+            found: Core = ()
+            solves, mode = 0, ""
+            if core:
+                found, solves, mode = find_core(room, rs, params, workers, seed)
+            if not found:
+                return RoomArrangement(rid, "unknown", (), "the grid model is infeasible but its relaxation is not "
+                                       "(the layout may need a finer grid)", cpsat_status=out.status, time_s=elapsed(),
+                                       reach_cuts=lm.cuts, core_solves=solves)
+            names = ", ".join(f"{t} x {c} ({'/'.join(i[:3])}{'...' if len(i) > 3 else ''})" for c, i, t in found)
+            return RoomArrangement(rid, "infeasible", (), f"{names} cannot be placed together (CP-SAT proof on the "
+                                   f"{mode} relaxation)", cpsat_status=out.status, time_s=elapsed(),
+                                   reach_cuts=lm.cuts, core=found, core_solves=solves)
+        if not out.poses and spec.items:
+            return RoomArrangement(rid, "unknown", (), f"no layout within {params.time_limit_s:g} s ({out.status})",
+                                   cpsat_status=out.status, time_s=elapsed(), reach_cuts=lm.cuts)
+        trial = dataclasses.replace(rs, poses=out.poses)
+        floor = [f for f in footprints(room, trial) if f.floor]
+        bad = [v for v in reachability(room, floor) if v.code == "unreachable"]
+        unreachable = sorted({k for v in bad for k in v.objects})
+        if not bad:
+            break
+        index = {it.key: i for i, it in enumerate(spec.items)}
+        for keys in sorted({tuple(blocking_set(room, floor, k)) for k in unreachable if k in index}) or [tuple(index)]:
+            logger.debug("room %s: %s unreachable; no-good cut on %s", rid, unreachable, keys)
+            lm.no_good([(index[k], out.placement[index[k]]) for k in keys if k in index])
+    assert out is not None
+    if unreachable:
+        return RoomArrangement(rid, "unreachable", (), f"{', '.join(unreachable)} still unreachable after "
+                               f"{lm.cuts} cuts", cpsat_status=out.status, time_s=elapsed(), reach_cuts=lm.cuts)
+    mounted, missing = place_mounted(spec, out.poses)
+    if missing:
+        return RoomArrangement(rid, "unknown", (), f"no free wall for {', '.join(missing)}", cpsat_status=out.status,
+                               time_s=elapsed(), reach_cuts=lm.cuts)
+    return RoomArrangement(rid, "solved", tuple(sorted(out.poses + mounted, key=lambda q: (q.category, q.copy))),
+                           cost=out.cost, bound=out.bound, cpsat_status=out.status, time_s=elapsed(),
+                           reach_cuts=lm.cuts)
+
+
+def with_arrangements(scene: Scene, arrangements: dict[str, RoomArrangement]) -> Scene:
+    """``scene`` with every arranged room's poses and each room's ``arrangement`` value."""
+    rooms = []
+    for r in scene.rooms:
+        a = arrangements.get(r.room_id)
+        rooms.append(r if a is None else dataclasses.replace(r, poses=a.poses, arrangement=a.arrangement))
+    return Scene(tuple(rooms))
+
+
+__all__ = ["Core", "RoomArrangement", "arrange_room", "find_core", "with_arrangements"]
+
+
+# ------------------------------------------------------------------ the stage in the solve pipeline
+def _twin_key(room: RoomProblem, rs: RoomScene) -> tuple[str, tuple[float, float]]:
+    """Rooms with equal keys have the same layout problem up to a translation (returned)."""
+    import json
+
+    x0 = min(p[0] for p in room.polygon)
+    y0 = min(p[1] for p in room.polygon)
+
+    def rel(pts: object) -> list[list[float]]:
+        return [[round(x - x0, 9), round(y - y0, 9)] for x, y in pts]  # type: ignore[attr-defined]
+
+    key = {"polygon": rel(room.polygon),
+           "openings": [[o.kind, rel(o.segment), o.swing == room.room_id, o.sill] for o in room.openings],
+           "placements": [[p.category, p.theta, p.instance_id] for p in rs.placements]}
+    return json.dumps(key, sort_keys=True), (x0, y0)
+
+
+def _moved(a: RoomArrangement, room_id: str, dx: float, dy: float) -> RoomArrangement:
+    poses = tuple(dataclasses.replace(q, x=round(q.x + dx, 6), y=round(q.y + dy, 6)) for q in a.poses)
+    return dataclasses.replace(a, room_id=room_id, poses=poses, time_s=0.0)
+
+
+def arrange_stage(problem: Problem, res: Result, params: SolveParams,
+                  stop_event: threading.Event | None = None, *, benders: bool = True) -> Result:
+    """The layout stage after the instance stage: every room of ``res``'s answer arranged. A room
+    whose chosen instances the layout model proves unplaceable gets a Benders cut (its core) and
+    its instance stage is solved again with every cut so far, until its answer can be placed, the
+    cut model is infeasible (no placeable answer) or ``benders_rounds`` is spent. Under the per-room
+    decomposition only that room is solved again and the house's bound is the sum of the rooms'
+    bounds (the re-solved room's bound holds for placeable answers); otherwise the whole house is
+    solved again with the cuts."""
+    from cpscene.solve.rooms import room_subproblem, separable
+    from cpscene.solve.whole import _solve_whole
+    from cpscene.verify import evaluate
+
+    lp = params.layout
+    if not lp.enabled or res.scene is None or not res.feasible:
+        return res
+    t0 = time.perf_counter()
+    workers = 1 if params.deterministic else params.workers
+    per_room = params.decompose and len(problem.rooms) > 1 and separable(problem) and bool(res.room_bounds)
+    scene = res.scene
+    bounds = dict(res.room_bounds)
+    cuts: dict[str, list[Core]] = {}
+    log: list[dict[str, object]] = []
+    arrangements: dict[str, RoomArrangement] = {}
+    done: dict[str, tuple[RoomArrangement, tuple[float, float]]] = {}
+    resolved: Result | None = None
+    sub_statuses: list[str] = []
+    pending = list(range(len(problem.rooms)))
+    rounds = 0
+    while pending:
+        again: list[int] = []
+        for i in pending:
+            room = problem.rooms[i]
+            rs = scene.room(room.room_id)
+            if rs is None:
+                continue
+            key, at = _twin_key(room, rs)
+            if key in done:
+                a, at0 = done[key]
+                arrangements[room.room_id] = _moved(a, room.room_id, at[0] - at0[0], at[1] - at0[1])
+                continue
+            a = arrange_room(room, rs, lp, workers=workers, seed=params.seed, core=benders and lp.benders_rounds > 0)
+            arrangements[room.room_id] = a
+            done[key] = (a, at)
+            if benders and a.status == "infeasible" and a.core and rounds < lp.benders_rounds:
+                cuts.setdefault(room.room_id, []).append(a.core)
+                log.append({"room_id": room.room_id, "round": rounds + 1,
+                            "core": [[c, list(i), t] for c, i, t in a.core],
+                            "proof": f"room {room.room_id}: {a.reason} ({a.core_solves} layout solves in the "
+                                     "deletion filter)"})
+                again.append(i)
+        if not again or (stop_event is not None and stop_event.is_set()):
+            break
+        rounds += 1
+        if per_room:
+            for i in again:
+                rid = problem.rooms[i].room_id
+                sub = _solve_whole(room_subproblem(problem, i), params, params.time_limit_s, None, stop_event,
+                                   cuts={rid: cuts[rid]})
+                if sub.scene is None:
+                    arrangements[rid] = dataclasses.replace(
+                        arrangements[rid], reason=arrangements[rid].reason + f"; after {len(cuts[rid])} cut(s) the "
+                        f"instance stage {'has no placeable answer' if sub.status == 'infeasible' else 'found none'}"
+                        f" ({sub.status})")
+                    continue
+                sub_statuses.append(sub.status)
+                scene = Scene(tuple(sub.scene.rooms[0] if r.room_id == rid else r for r in scene.rooms))
+                if sub.certified_lower_bound is not None:
+                    bounds[rid] = max(0.0, sub.certified_lower_bound)
+                done = {k: v for k, v in done.items() if v[0].room_id != rid}
+        else:
+            whole = _solve_whole(problem, params, params.time_limit_s, None, stop_event, cuts=cuts)
+            if whole.scene is None:
+                break
+            resolved, scene = whole, whole.scene
+            sub_statuses = [whole.status]
+            done = {}
+        pending = again
+    arranged = with_arrangements(scene, arrangements)
+    report = {"rooms": {rid: a.to_json_dict() for rid, a in sorted(arrangements.items())},
+              "benders_cuts": log, "time_s": time.perf_counter() - t0,
+              "arranged": sum(1 for a in arrangements.values() if a.status == "solved"),
+              "params": lp.to_dict()}
+    if not log:
+        return dataclasses.replace(res, scene=arranged, layout=report, time_s=res.time_s + report["time_s"])  # type: ignore[operator]
+    base = resolved if resolved is not None else res
+    ev = evaluate(problem, arranged)
+    lb = min(sum(bounds.values()), ev.g) if per_room else (base.certified_lower_bound or 0.0)
+    gap = ev.g - lb
+    tol = base.tolerance if base.tolerance is not None else params.abs_gap + params.rel_gap * max(1.0, abs(ev.g))
+    proven = ("proven_optimal", "optimal_within_gap")
+    statuses = [base.status, *sub_statuses]
+    status = ("feasible" if gap > tol or any(st not in proven for st in statuses)
+              else "proven_optimal" if all(st == "proven_optimal" for st in statuses) else "optimal_within_gap")
+    notes = tuple(f"room {c['room_id']}: layout Benders cut {c['round']}: {c['core']}" for c in log)
+    return dataclasses.replace(
+        base, scene=arranged, evaluation=ev, g_exact=ev.g, terms=dict(ev.terms), certified_lower_bound=lb,
+        gap_abs=gap, gap_rel=gap / max(1.0, abs(ev.g)), status=status, room_bounds=bounds, layout=report,
+        explanation=base.explanation + notes, time_s=res.time_s + (time.perf_counter() - t0),
+    )
+
+
+__all__ += ["arrange_stage"]
