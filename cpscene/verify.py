@@ -59,6 +59,10 @@ VIOLATION_CODES: tuple[str, ...] = (
     "required_absent",  # a required category has theta == 0
     "forbidden_present",  # a forbidden category is placed
     "variant_conflict",  # two categories of an exclusive pair (size variants) are both placed
+    # the arrangement (a room with poses), cpscene.layout.check; the message names the copies and the amount
+    "layout_pose_missing", "layout_pose_extra", "layout_pose_instance", "layout_outside", "layout_overlap",
+    "layout_clearance", "layout_door_blocked", "layout_window_blocked", "layout_not_against_wall",
+    "layout_unreachable", "layout_support",
 )
 
 
@@ -490,7 +494,21 @@ def evaluate(problem: Problem, scene: Scene) -> Evaluation:
         else:
             by_id[rs.room_id] = rs
     parts = [evaluate_room(room, by_id.get(room.room_id), problem.formulation) for room in problem.rooms]
+    extra.extend(layout_violations(problem, by_id))
     return combine(problem, parts, tuple(extra))
+
+
+def layout_violations(problem: Problem, rooms: Mapping[str, RoomScene]) -> list[Violation]:
+    """The exact geometry checks (``cpscene.layout.check``) of every room that has poses; each
+    violation's code is ``layout_<code>``."""
+    from cpscene.layout.check import check_room
+
+    out = []
+    for room in problem.rooms:
+        rs = rooms.get(room.room_id)
+        if rs is not None and rs.poses:
+            out.extend(Violation(v.room_id, f"layout_{v.code}", v.message) for v in check_room(room, rs))
+    return out
 
 
 __all__ = [
@@ -506,6 +524,7 @@ __all__ = [
     "evaluate_room",
     "exclusive_violations",
     "g1_square",
+    "layout_violations",
     "g3_combine",
     "g4_value",
     "max_colour_distance",

@@ -336,13 +336,19 @@ class LayoutOutcome:
     placement: tuple[tuple[int, int, int], ...] = ()
 
 
-def solve_layout(lm: LayoutModel, time_limit_s: float, workers: int = 1, seed: int = 0) -> LayoutOutcome:
-    """Solve ``lm`` (its cuts included) within ``time_limit_s``."""
+def solve_layout(lm: LayoutModel, time_limit_s: float, workers: int = 1, seed: int = 0,
+                 deterministic: bool = False) -> LayoutOutcome:
+    """Solve ``lm`` (its cuts included) within ``time_limit_s`` (``deterministic``: one worker and
+    a deterministic time limit of ``time_limit_s``, so the same inputs give the same layout)."""
     from cpscene.models.cpsat import status_name
 
     solver = CpSolver()
-    solver.parameters.max_time_in_seconds = float(time_limit_s)
-    solver.parameters.num_workers = int(workers)
+    if deterministic:
+        solver.parameters.max_deterministic_time = float(time_limit_s)
+        solver.parameters.num_workers = 1
+    else:
+        solver.parameters.max_time_in_seconds = float(time_limit_s)
+        solver.parameters.num_workers = int(workers)
     solver.parameters.random_seed = int(seed)
     t0 = time.perf_counter()
     st = status_name(solver.solve(lm.model))

@@ -124,7 +124,7 @@ def find_core(room: RoomProblem, rs: RoomScene, params: LayoutParams, workers: i
 
 
 def arrange_room(room: RoomProblem, rs: RoomScene, params: LayoutParams | None = None, *, workers: int = 1,
-                 seed: int = 0, core: bool = True) -> RoomArrangement:
+                 seed: int = 0, core: bool = True, deterministic: bool = False) -> RoomArrangement:
     """The layout of one room's answer ``rs`` (see the module docstring). The strict model with
     access squares is tried first; when it is infeasible, the strict model without them (the
     reachability cuts then do their work alone); when that is infeasible too, the relaxations
@@ -147,7 +147,7 @@ def arrange_room(room: RoomProblem, rs: RoomScene, params: LayoutParams | None =
     unreachable: list[str] = []
     squares = params.corridors > 0
     for _ in range(params.reach_cuts + 2):
-        out = solve_layout(lm, params.time_limit_s, workers, seed)
+        out = solve_layout(lm, params.time_limit_s, workers, seed, deterministic)
         if out.status == "INFEASIBLE" and squares:
             squares = False  # the walkway is sufficient, not necessary: drop it, the cuts do its job
             spec = build_spec(room, rs, params.grid_m, reach=False)
@@ -267,7 +267,8 @@ def arrange_stage(problem: Problem, res: Result, params: SolveParams,
                 a, at0 = done[key]
                 arrangements[room.room_id] = _moved(a, room.room_id, at[0] - at0[0], at[1] - at0[1])
                 continue
-            a = arrange_room(room, rs, lp, workers=workers, seed=params.seed, core=benders and lp.benders_rounds > 0)
+            a = arrange_room(room, rs, lp, workers=workers, seed=params.seed, core=benders and lp.benders_rounds > 0,
+                             deterministic=params.deterministic)
             arrangements[room.room_id] = a
             done[key] = (a, at)
             if benders and a.status == "infeasible" and a.core and rounds < lp.benders_rounds:
