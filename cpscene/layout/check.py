@@ -296,4 +296,71 @@ def _mounted(room: RoomProblem, fps: list[Footprint], poly: Any, zones: list[tup
 
 
 __all__ = ["AREA_TOL", "Footprint", "LayoutViolation", "Walkable", "access_sides", "blocking_set", "check_room",
+           "relation_cost",
            "footprints", "reachability", "walkable"]
+
+
+def relation_cost(room: RoomProblem, rs: RoomScene) -> float:
+    """The relations' soft cost (m) of a layout on the continuous plan, as the layout model
+    defines it (``cpscene.models.layout``): per subject copy the cheapest of its targets; ``at``:
+    |front gap - learned gap| plus how far the subject sticks out of the target's span;
+    ``beside_head``: footprint gap beyond the learned one plus the offset of the two backs (1 m
+    when the rotations differ); ``in_front``: |gap - learned gap| plus the lateral offset of the
+    centres; ``facing``: how far each lies behind the other's front."""
+    from cpscene.layout.spec import build_spec
+
+    spec = build_spec(room, rs, mode="strict", reach=False)
+    fps = {f.key: f for f in footprints(room, rs) if f.floor}
+    total = 0.0
+
+    def box(f: Footprint) -> tuple[float, float, float, float]:
+        return tuple(f.polygon.bounds)  # type: ignore[return-value]
+
+    def front_gap(f: Footprint, g: Footprint) -> tuple[float, float]:
+        """(gap from f's front side to g along f's front direction, f's overhang of g's span)."""
+        fx, fy = rules.direction(f.pose.rotation, "front")
+        a, b = box(f), box(g)
+        axis = 0 if fx else 1
+        sign = fx or fy
+        gap = (a[axis] - b[axis + 2]) if sign < 0 else (b[axis] - a[axis + 2])
+        o = 1 - axis
+        over = max(0.0, b[o] - a[o]) + max(0.0, a[o + 2] - b[o + 2])
+        return gap, over
+
+    for rsp in spec.relations:
+        rel = rsp.relation
+        gaps = rsp.gaps or tuple(rel.gap for _ in rsp.targets)
+        for i in rsp.subjects:
+            f = fps.get(spec.items[i].key)
+            if f is None:
+                continue
+            best = float("inf")
+            for j, target_gap in zip(rsp.targets, gaps, strict=True):
+                g = fps.get(spec.items[j].key)
+                if g is None:
+                    continue
+                if rel.kind == "at":
+                    gap, over = front_gap(f, g)
+                    c = abs(gap - target_gap) + over
+                elif rel.kind == "in_front":
+                    gap, _ = front_gap(g, f)
+                    ax = 0 if rules.direction(g.pose.rotation, "front")[0] else 1
+                    c = abs(gap - target_gap) + abs((f.pose.x, f.pose.y)[1 - ax] - (g.pose.x, g.pose.y)[1 - ax])
+                elif rel.kind == "beside_head":
+                    c = max(0.0, f.polygon.distance(g.polygon) - target_gap)
+                    if f.pose.rotation != g.pose.rotation:
+                        c += 1.0
+                    else:
+                        bx, by = rules.direction(f.pose.rotation, "back")
+                        ax = 0 if bx else 1
+                        side = 2 if (bx or by) > 0 else 0
+                        c += abs(box(f)[ax + side] - box(g)[ax + side])
+                else:  # facing
+                    c = 0.0
+                    for k, t in ((f, g), (g, f)):
+                        fx, fy = rules.direction(k.pose.rotation, "front")
+                        c += max(0.0, -(fx * (t.pose.x - k.pose.x) + fy * (t.pose.y - k.pose.y)))
+                best = min(best, c)
+            if best < float("inf"):
+                total += best
+    return total

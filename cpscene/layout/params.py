@@ -17,6 +17,9 @@ class LayoutParams:
     enabled: bool = True
     #: CP-SAT time limit of one room's layout model (s), for each solve of it.
     time_limit_s: float = 2.0
+    #: wall-clock budget of one room's layout (s): the reachability cuts stop when it is spent
+    #: (not in deterministic mode, where every solve gets ``time_limit_s`` of deterministic time).
+    room_budget_s: float = 6.0
     #: grid resolution (m): positions are multiples of it from the room's lower-left corner.
     grid_m: float = 0.05
     #: walkway rectangles of the layout model (0: reachability by no-good cuts alone).
@@ -31,7 +34,7 @@ class LayoutParams:
     minimise_cuts: bool = True
 
     def __post_init__(self) -> None:
-        if not self.time_limit_s > 0:
+        if not self.time_limit_s > 0 or not self.room_budget_s > 0:
             raise InputError(f"layout time limit must be positive, got {self.time_limit_s}", "layout.time_limit_s")
         if not 0.005 <= self.grid_m <= 0.5:
             raise InputError(f"layout grid must be between 0.005 and 0.5 m, got {self.grid_m}", "layout.grid_m")

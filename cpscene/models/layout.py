@@ -57,6 +57,15 @@ class LayoutModel:
         return [(next(k for k, v in enumerate(self.b[i]) if solver.boolean_value(v)), int(solver.value(self.x[i])),
                  int(solver.value(self.y[i]))) for i in range(len(self.spec.items))]
 
+    def hint(self, placement: Sequence[tuple[int, int, int]]) -> None:
+        """Hint CP-SAT with a placement (shape, x, y) of every copy (replacing earlier hints)."""
+        self.model.clear_hints()
+        for i, (s, gx, gy) in enumerate(placement):
+            self.model.add_hint(self.x[i], gx)
+            self.model.add_hint(self.y[i], gy)
+            for k, v in enumerate(self.b[i]):
+                self.model.add_hint(v, k == s)
+
     def no_good(self, assignment: Sequence[tuple[int, tuple[int, int, int]]]) -> None:
         """Forbid the copies ``i`` standing at (shape, x, y) all at once."""
         m = self.model

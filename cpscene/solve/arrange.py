@@ -147,9 +147,26 @@ def arrange_room(room: RoomProblem, rs: RoomScene, params: LayoutParams | None =
     unreachable: list[str] = []
     squares = params.corridors > 0
     for _ in range(params.reach_cuts + 2):
-        out = solve_layout(lm, params.time_limit_s, workers, seed, deterministic)
-        if out.status == "INFEASIBLE" and squares:
-            squares = False  # the walkway is sufficient, not necessary: drop it, the cuts do its job
+        budget = params.time_limit_s if deterministic else max(0.2, min(params.time_limit_s,
+                                                                          params.room_budget_s - elapsed()))
+        if squares and spec.relations:
+            # the walkway model is hard with the relations' objective: a feasible walkway layout
+            # first (no objective), then the relations from that layout as a hint
+            first = solve_layout(build_layout_model(dataclasses.replace(spec, relations=())), budget / 2, workers,
+                                 seed, deterministic)
+            if first.poses:
+                lm.hint(first.placement)
+                out = solve_layout(lm, budget / 2, workers, seed, deterministic)
+                if not out.poses:
+                    out = dataclasses.replace(first, cost=None, bound=None)
+            else:
+                out = first
+        else:
+            out = solve_layout(lm, budget, workers, seed, deterministic)
+        if squares and not out.poses and spec.items:
+            # the walkway is sufficient, not necessary (and makes the model harder): without a
+            # layout in time, or proven infeasible, drop it; the reachability cuts do its job
+            squares = False
             spec = build_spec(room, rs, params.grid_m, reach=False)
             lm = build_layout_model(spec)
             continue
@@ -179,6 +196,9 @@ def arrange_room(room: RoomProblem, rs: RoomScene, params: LayoutParams | None =
         for keys in sorted({tuple(blocking_set(room, floor, k)) for k in unreachable if k in index}) or [tuple(index)]:
             logger.debug("room %s: %s unreachable; no-good cut on %s", rid, unreachable, keys)
             lm.no_good([(index[k], out.placement[index[k]]) for k in keys if k in index])
+        lm.hint(out.placement)  # the next solve repairs this layout rather than starting afresh
+        if not deterministic and elapsed() >= params.room_budget_s:
+            break
     assert out is not None
     if unreachable:
         return RoomArrangement(rid, "unreachable", (), f"{', '.join(unreachable)} still unreachable after "

@@ -1,0 +1,117 @@
+"""Benchmark of the arrangement stage (docs/arrangement.md): per house the end-to-end solve time,
+per room the layout status, time, relation cost and the verifier's layout violations, and the
+random-sampling baseline at equal time on the same answers.
+
+Run from the repository root, for example::
+
+    python docs/bench_arrangement.py instances/examples/*.json instances/thor/*.json --out bench.json
+
+``--baseline`` also runs ``cpscene.baselines.layout_random`` on every room, with the time the
+CP-SAT stage spent on it (at least 0.5 s). Prints the summary tables in Markdown.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import statistics
+import sys
+import time
+from pathlib import Path
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("houses", nargs="+", type=Path)
+    ap.add_argument("--time-limit", type=float, default=10.0, help="instance-stage time limit (s)")
+    ap.add_argument("--layout-time", type=float, default=2.0, help="layout time limit per solve (s)")
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--baseline", action="store_true")
+    ap.add_argument("--out", type=Path)
+    ap.add_argument("--style", default="sample:coffee", help="style of a house without one")
+    args = ap.parse_args(argv)
+
+    from cpscene.baselines.layout_random import random_layout
+    from cpscene.errors import InputError
+    from cpscene.layout.check import relation_cost
+    from cpscene.layout.params import LayoutParams
+    from cpscene.solve import SolveParams, solve
+
+    params = SolveParams(time_limit_s=args.time_limit, workers=args.workers,
+                         layout=LayoutParams(time_limit_s=args.layout_time))
+    houses, rooms = [], []
+    for path in args.houses:
+        t0 = time.perf_counter()
+        try:
+            res = solve(path, params=params)
+        except InputError as exc:  # a house without a style reference: the solve command's default sample
+            if "style" not in str(exc):
+                raise
+            res = solve(path, style=args.style, params=params)
+        wall = time.perf_counter() - t0
+        lay = res.layout or {"rooms": {}, "benders_cuts": [], "time_s": 0.0}
+        vio: dict[str, int] = {}
+        for v in (res.evaluation.violations if res.evaluation else ()):
+            if v.code.startswith("layout_"):
+                vio[v.code] = vio.get(v.code, 0) + 1
+        houses.append({"house": path.stem, "status": res.status, "time_s": wall, "layout_time_s": lay["time_s"],
+                       "rooms": len(lay["rooms"]), "arranged": sum(1 for r in lay["rooms"].values() if r["status"] == "solved"),
+                       "benders_cuts": len(lay["benders_cuts"]), "violations": vio})
+        for rid, r in lay["rooms"].items():
+            row = dict(r, house=path.stem, copies=0)
+            rs = res.scene.room(rid) if res.scene else None
+            room = res.problem.room(rid) if res.problem else None
+            if rs is not None:
+                row["copies"] = sum(p.theta for p in rs.placements)
+            if rs is not None and room is not None and r["status"] == "solved":
+                row["exact_cost"] = relation_cost(room, rs)
+            if args.baseline and rs is not None and room is not None:
+                b = random_layout(room, dataclasses.replace(rs, poses=()), max(0.5, r["time_s"]), seed=0)
+                row["baseline"] = {"valid": b.valid, "complete": b.complete, "attempts": b.attempts, "cost": b.cost,
+                                   "time_s": b.time_s}
+            rooms.append(row)
+        print(f"{path.stem}: {res.status} {wall:.1f} s, arranged {houses[-1]['arranged']}/{houses[-1]['rooms']}, "
+              f"cuts {houses[-1]['benders_cuts']}, layout violations {vio or 0}", file=sys.stderr)
+    if args.out:
+        args.out.write_text(json.dumps({"houses": houses, "rooms": rooms, "params": params.to_dict()}, indent=1) + "\n",
+                            encoding="utf-8")
+    summary(houses, rooms)
+    return 0
+
+
+def summary(houses: list[dict], rooms: list[dict]) -> None:  # type: ignore[type-arg]
+    def q(xs: list[float]) -> str:
+        return f"{statistics.median(xs):.2f} / {max(xs):.2f}" if xs else "-"
+
+    by: dict[str, int] = {}
+    for r in rooms:
+        by[r["status"]] = by.get(r["status"], 0) + 1
+    vio: dict[str, int] = {}
+    for h in houses:
+        for k, v in h["violations"].items():
+            vio[k] = vio.get(k, 0) + v
+    print("| houses | rooms | " + " | ".join(sorted(by)) + " | Benders cuts | layout violations |")
+    print("|---|---|" + "---|" * len(by) + "---|---|")
+    print(f"| {len(houses)} | {len(rooms)} | " + " | ".join(str(by[k]) for k in sorted(by))
+          + f" | {sum(h['benders_cuts'] for h in houses)} | {sum(vio.values())} {vio if vio else ''} |")
+    print()
+    print("| measure | median / max (s) |")
+    print("|---|---|")
+    print(f"| layout time per room | {q([r['time_s'] for r in rooms])} |")
+    print(f"| layout time per house | {q([h['layout_time_s'] for h in houses])} |")
+    print(f"| whole house, end to end | {q([h['time_s'] for h in houses])} |")
+    base = [r for r in rooms if "baseline" in r and r["status"] == "solved"]
+    if base:
+        ok = [r for r in base if r["baseline"]["valid"]]
+        both = [r for r in ok if r.get("exact_cost") is not None and r["baseline"]["cost"] is not None]
+        print()
+        print("| method (same rooms, same time) | rooms with a valid layout | mean relation cost (m) on rooms both solve |")
+        print("|---|---|---|")
+        print(f"| CP-SAT layout | {len(base)}/{len(base)} | {statistics.mean([r['exact_cost'] for r in both]) if both else 0:.3f} |")
+        print(f"| random rectangle sampling | {len(ok)}/{len(base)} | "
+              f"{statistics.mean([r['baseline']['cost'] for r in both]) if both else 0:.3f} |")
+
+
+if __name__ == "__main__":
+    sys.exit(main())
