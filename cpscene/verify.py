@@ -503,7 +503,7 @@ def layout_violations(problem: Problem, rooms: Mapping[str, RoomScene]) -> list[
     violation's code is ``layout_<code>``."""
     from cpscene.layout.check import check_room
 
-    out = []
+    out: list[Violation] = []
     for room in problem.rooms:
         rs = rooms.get(room.room_id)
         if rs is not None and rs.poses:

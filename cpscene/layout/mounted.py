@@ -64,11 +64,11 @@ def place_mounted(spec: RoomSpec, floor: Sequence[Pose]) -> tuple[tuple[Pose, ..
     blocked = [LineString(op.segment).buffer(ART_MARGIN) for op in spec.openings]
     for p in floor:
         try:
-            inst = catalog.get(p.instance_id)
+            fi = catalog.get(p.instance_id)
         except KeyError:
             continue
-        ex, ey = rules.extent(inst.width, inst.depth, p.rotation)
-        if inst.height > rules.ART_CENTRE_HEIGHT - 0.3:
+        ex, ey = rules.extent(fi.width, fi.depth, p.rotation)
+        if fi.height > rules.ART_CENTRE_HEIGHT - 0.3:
             from shapely.geometry import box
 
             blocked.append(box(p.x - ex / 2, p.y - ey / 2, p.x + ex / 2, p.y + ey / 2).buffer(0.1))

@@ -274,10 +274,7 @@ def access_rects(category: str, width: float, depth: float) -> tuple[FRect, ...]
     hw, hd = width / 2, depth / 2
     for side in dict.fromkeys(sides):
         length = width if side in ("front", "back") else depth
-        if length <= 2 * p:
-            offsets = [0.0]
-        else:
-            offsets = [-(length - p) / 2, (length - p) / 2]
+        offsets = [0.0] if length <= 2 * p else [-(length - p) / 2, (length - p) / 2]
         for off in offsets:
             if side == "front":
                 out.append((off - p / 2, -hd - p, off + p / 2, -hd))

@@ -94,7 +94,7 @@ def build_layout_model(spec: RoomSpec) -> LayoutModel:
     xs, ys, bs = [], [], []
     fx: list[list[Any]] = []  # footprint intervals per copy (one per shape)
     fy: list[list[Any]] = []
-    for i, it in enumerate(spec.items):
+    for it in spec.items:
         x = m.new_int_var(0, max(0, spec.nx - min(s.w for s in it.shapes)), f"x[{it.key}]")
         y = m.new_int_var(0, max(0, spec.ny - min(s.h for s in it.shapes)), f"y[{it.key}]")
         b = [m.new_bool_var(f"r[{it.key},{s.rotation}]") for s in it.shapes]
@@ -111,11 +111,11 @@ def build_layout_model(spec: RoomSpec) -> LayoutModel:
                 wl = [m.new_bool_var("") for _ in s.walls]
                 m.add(sum(wl) == lit)
                 for w, wv in zip(s.walls, wl, strict=True):
-                    fixed, other = (x, y) if w.axis == "x" else (y, x)
-                    m.add(fixed >= w.value - w.slack).only_enforce_if(wv)
-                    m.add(fixed <= w.value + w.slack).only_enforce_if(wv)
-                    m.add(other >= w.lo).only_enforce_if(wv)
-                    m.add(other <= w.hi).only_enforce_if(wv)
+                    on_axis, across = (x, y) if w.axis == "x" else (y, x)
+                    m.add(on_axis >= w.value - w.slack).only_enforce_if(wv)
+                    m.add(on_axis <= w.value + w.slack).only_enforce_if(wv)
+                    m.add(across >= w.lo).only_enforce_if(wv)
+                    m.add(across <= w.hi).only_enforce_if(wv)
         xs.append(x)
         ys.append(y)
         bs.append(b)
@@ -158,10 +158,10 @@ def build_layout_model(spec: RoomSpec) -> LayoutModel:
                                 zy + [v for j in others for v in fy[j]] + [c for _, c in outside])
     # identical copies in order (their keys x * (ny + 1) + y differ: two boxes cannot share a corner)
     for i in range(n - 1):
-        a, c = spec.items[i], spec.items[i + 1]
-        if a.token == c.token and a.instance_id == c.instance_id:
+        one, two = spec.items[i], spec.items[i + 1]
+        if one.token == two.token and one.instance_id == two.instance_id:
             ka, kc = xs[i] * (spec.ny + 1) + ys[i], xs[i + 1] * (spec.ny + 1) + ys[i + 1]
-            if all(s.w > 0 and s.h > 0 for s in a.shapes):
+            if all(s.w > 0 and s.h > 0 for s in one.shapes):
                 m.add(ka < kc)
             else:  # zero-size boxes of a relaxation may coincide
                 m.add(ka <= kc)
@@ -258,7 +258,7 @@ def _relations(lm: LayoutModel) -> None:
             tg = [(j, g) for j, g in zip(rs.targets, gaps, strict=True) if j != i]
             if not tg:
                 continue
-            assign = [m.new_bool_var("") for _ in tg] if len(tg) > 1 else [None]
+            assign: list[Any] = [m.new_bool_var("") for _ in tg] if len(tg) > 1 else [None]
             if len(tg) > 1:
                 m.add_exactly_one(assign)
             for (j, g), a in zip(tg, assign, strict=True):
