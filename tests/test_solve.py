@@ -97,9 +97,6 @@ def test_deterministic_mode_is_reproducible() -> None:
     def strip(r: Result) -> dict:  # type: ignore[type-arg]
         d = r.to_json_dict()
         d.pop("time_s")
-        d["layout"].pop("time_s")  # wall-clock times are not reproducible; the layouts are
-        for room in d["layout"]["rooms"].values():
-            room.pop("time_s")
         return d
 
     a = solve_problem(p, FAST)

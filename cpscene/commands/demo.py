@@ -92,6 +92,7 @@ def run(args: argparse.Namespace) -> int:
             outdir=args.output,
             json_out=args.json,
             progress=progress_for(args),
+            layout_time=None if args.no_layout else args.layout_time,
         )
     if not args.json:
         print(f"open {args.output}/plan.png to see the plan; load {args.output}/scene.glb in any glTF viewer")

@@ -113,6 +113,10 @@ def add_solve_options(p: argparse.ArgumentParser, *, style: bool = True, time_li
                        help="spread the rooms over a Dask cluster (a scheduler address, or 'local' for a "
                        "LocalCluster of --jobs workers)")
     p.add_argument("--log", action="store_true", help="stream CP-SAT's search log to stderr")
+    p.add_argument("--layout-time", type=float, metavar="S", default=2.0,
+                   help="time limit of each room's layout solve in seconds (default 2; docs/arrangement.md)")
+    p.add_argument("--no-layout", action="store_true",
+                   help="skip the arrangement stage (the plan then shows an indicative packing)")
     p.add_argument("--json", action="store_true", help="print the solver result as JSON on stdout")
 
 
@@ -282,6 +286,7 @@ def run_pipeline(
     jobs: int = 1,
     dask: str | None = None,
     started: float | None = None,
+    layout_time: float | None = 2.0,
 ) -> int:
     """Validate everything, solve, export atomically; returns the exit code (raises CpsceneError).
 
@@ -307,8 +312,11 @@ def run_pipeline(
         raise InputError("--export ai2thor needs AI2-THOR assets: the packaged catalog, or --merge with it "
                          "(the imported instances are not AI2-THOR assets)", "--export")
 
+    from cpscene.layout.params import LayoutParams
     from cpscene.solve import SolveParams, solve
 
+    # the arrangement stage runs after the instance stage, with its own limits (layout_time None: off)
+    layout = LayoutParams(time_limit_s=float(layout_time)) if layout_time is not None else None
     if jobs < 1:
         raise InputError(f"jobs must be at least 1, got {jobs}", "--jobs")
     n_rooms = len(house.rooms)
@@ -316,7 +324,8 @@ def run_pipeline(
     budget = time_limit if deterministic else max(0.05, time_limit - reserve - (time.perf_counter() - started))
     params = SolveParams(mode=mode, time_limit_s=float(budget), workers=workers, seed=seed,  # type: ignore[arg-type]
                          deterministic=deterministic, rel_gap=float(rel_gap), det_time_limit=det_time_limit,
-                         log=log, strict=strict, jobs=jobs, dask=dask or "")
+                         log=log, strict=strict, jobs=jobs, dask=dask or "",
+                         layout=layout)
     logger.info("solver parameters: %s", params.to_dict())
     # the search log and a live status line would overwrite each other on stderr
     prog = progress or Progress(enabled=False if log else None)
@@ -421,4 +430,5 @@ def run(args: argparse.Namespace) -> int:
         jobs=args.jobs,
         dask=args.dask,
         started=getattr(args, "started", None),
+        layout_time=None if args.no_layout else args.layout_time,
     )

@@ -216,7 +216,8 @@ def walkable(room: RoomProblem, floor: list[Footprint]) -> Walkable:
 
 
 def access_sides(f: Footprint) -> list[str]:
-    """The sides a person reaches the copy from: its clearances' sides, else every side."""
+    """The sides a person reaches the copy from: its clearances' sides, else every side (a copy
+    with seats in its clearance is also reached through a reachable seat, :func:`seats_of`)."""
     return [s for req in rules.clearances(f.category, f.width) for s in req.sides] or list(rules.SIDES)
 
 
@@ -237,15 +238,25 @@ def reachability(room: RoomProblem, floor: list[Footprint]) -> list[LayoutViolat
                                        f"room {rid}: no free floor {rules.PASSAGE_WIDTH} m wide to walk on")]
                       if floor else [])
     walk = unary_union(wk.reached).buffer(r + 1e-4)
+    direct = {f.key for f in floor if any(walk.intersects(f.side(s)) for s in access_sides(f))}
     for f in floor:
         sides = access_sides(f)
-        if not any(walk.intersects(f.side(s)) for s in sides):
+        if f.key not in direct and not any(g.key in direct for g in seats_of(f, floor)):
             dist = min(walk.distance(f.side(s)) for s in sides)
             out.append(LayoutViolation(rid, "unreachable", (f.key,), dist,
                                        f"room {rid}: {f.key} cannot be reached through free floor "
                                        f"{rules.PASSAGE_WIDTH} m wide from {'a door' if wk.doors else 'the room'} "
                                        f"(its {'/'.join(sides)} side is {dist:.2f} m from the walkable area)"))
     return out
+
+
+def seats_of(f: Footprint, floor: list[Footprint]) -> list[Footprint]:
+    """The copies that stand in ``f``'s clearances by exemption (the chairs at a desk or table):
+    a person reaches ``f`` by pulling one of them out, so ``f`` is reachable when one of them is."""
+    zones = [f.local_rect(rules.side_rect(side, f.width, f.depth, req.depth, req.trim))
+             for req in rules.clearances(f.category, f.width) for side in req.sides]
+    exempt = {c for req in rules.clearances(f.category, f.width) for c in req.exempt}
+    return [g for g in floor if g is not f and g.category in exempt and any(g.polygon.intersects(z) for z in zones)]
 
 
 def blocking_set(room: RoomProblem, floor: list[Footprint], key: str) -> list[str]:
@@ -297,7 +308,7 @@ def _mounted(room: RoomProblem, fps: list[Footprint], poly: Any, zones: list[tup
 
 __all__ = ["AREA_TOL", "Footprint", "LayoutViolation", "Walkable", "access_sides", "blocking_set", "check_room",
            "relation_cost",
-           "footprints", "reachability", "walkable"]
+           "footprints", "seats_of", "reachability", "walkable"]
 
 
 def relation_cost(room: RoomProblem, rs: RoomScene) -> float:

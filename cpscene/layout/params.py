@@ -19,7 +19,7 @@ class LayoutParams:
     time_limit_s: float = 2.0
     #: wall-clock budget of one room's layout (s): the reachability cuts stop when it is spent
     #: (not in deterministic mode, where every solve gets ``time_limit_s`` of deterministic time).
-    room_budget_s: float = 6.0
+    room_budget_s: float = 10.0
     #: grid resolution (m): positions are multiples of it from the room's lower-left corner.
     grid_m: float = 0.05
     #: walkway rectangles of the layout model (0: reachability by no-good cuts alone).

@@ -343,6 +343,13 @@ def _symmetric(category: str, reqs: Sequence[rules.Clearance]) -> bool:
 MODES = ("strict", "relaxed", "footprint")
 
 
+def _coarse(p: object, catalog: object) -> str:
+    try:
+        return catalog.get(p.instance_id).category  # type: ignore[attr-defined]
+    except KeyError:
+        return p.category  # type: ignore[attr-defined]
+
+
 def build_spec(room: RoomProblem, scene: RoomScene, grid: float = GRID_M, reach: bool = True,
                mode: str = "strict", corridors: int = 3) -> RoomSpec:
     """The layout problem of ``room`` for the placements of ``scene``.
@@ -398,7 +405,11 @@ def build_spec(room: RoomProblem, scene: RoomScene, grid: float = GRID_M, reach:
             continue
         reqs = rules.clearances(category, wdh[0]) if mode != "footprint" else ()
         against = rules.against_wall(category) and (mode != "footprint")
-        access = access_rects(category, wdh[0], wdh[1]) if reach else ()
+        # a copy whose clearance admits seats is reached through one of the room's seats (the
+        # verifier's seats_of); the walkway then only needs the seats' access squares
+        exempt_cats = {c for r in reqs for c in r.exempt}
+        seated = bool(exempt_cats) and any(_coarse(q, catalog) in exempt_cats for q in scene.placements if q.theta > 0)
+        access = access_rects(category, wdh[0], wdh[1]) if reach and not seated else ()
         rots = (0, 90) if _symmetric(category, reqs) else (0, 90, 180, 270)
         shapes = tuple(_shape(wdh[0], wdh[1], r, reqs, grid, pts, origin, against, access, relax) for r in rots)
         if against and not any(s.walls for s in shapes):

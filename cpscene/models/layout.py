@@ -195,8 +195,8 @@ def _walkway(lm: LayoutModel, fx: list[list[Any]], fy: list[list[Any]], outside:
         m.add_no_overlap_2d([ix] + [v for iv in fx for v in iv] + [a for a, _ in outside],
                             [iy] + [v for iv in fy for v in iv] + [c for _, c in outside])
         rects.append((x0, y0, x1, y1))
-        if k:
-            a0, b0, a1, b1 = rects[0]
+        if k:  # a chain: each overlaps the one before by a PASSAGE_WIDTH square (an L, a U, a zigzag)
+            a0, b0, a1, b1 = rects[k - 1]
             for lo_k, hi_k, lo_0, hi_0 in ((x0, x1, a0, a1), (y0, y1, b0, b1)):
                 olo = m.new_int_var(0, max(spec.nx, spec.ny), "")
                 ohi = m.new_int_var(0, max(spec.nx, spec.ny), "")

@@ -71,7 +71,7 @@ def _proof(room: RoomProblem, rs: RoomScene, params: LayoutParams, mode: str, wo
     from cpscene.layout.spec import build_spec
     from cpscene.models.layout import build_layout_model, solve_layout
 
-    return solve_layout(build_layout_model(build_spec(room, rs, params.grid_m, mode=mode)), params.time_limit_s,
+    return solve_layout(build_layout_model(build_spec(room, rs, grid_for(room, params), mode=mode)), params.time_limit_s,
                         workers, seed).status
 
 
@@ -123,6 +123,21 @@ def find_core(room: RoomProblem, rs: RoomScene, params: LayoutParams, workers: i
     return core, solves, mode
 
 
+#: a room whose bounding box holds more cells than this is laid out on a grid twice as coarse.
+MAX_CELLS = 12_000
+
+
+def grid_for(room: RoomProblem, params: LayoutParams) -> float:
+    """The layout grid of the room: ``params.grid_m``, doubled until the room's bounding box holds
+    at most MAX_CELLS cells (a 5.5 x 5.5 m room at 5 cm; a 49 m2 living room gets 10 cm)."""
+    xs = [p[0] for p in room.polygon]
+    ys = [p[1] for p in room.polygon]
+    g = params.grid_m
+    while (max(xs) - min(xs)) * (max(ys) - min(ys)) / (g * g) > MAX_CELLS:
+        g *= 2
+    return g
+
+
 def arrange_room(room: RoomProblem, rs: RoomScene, params: LayoutParams | None = None, *, workers: int = 1,
                  seed: int = 0, core: bool = True, deterministic: bool = False) -> RoomArrangement:
     """The layout of one room's answer ``rs`` (see the module docstring). The strict model with
@@ -141,34 +156,40 @@ def arrange_room(room: RoomProblem, rs: RoomScene, params: LayoutParams | None =
     def elapsed() -> float:
         return time.perf_counter() - t0
 
-    spec = build_spec(room, rs, params.grid_m, reach=params.corridors > 0, corridors=params.corridors)
+    grid = grid_for(room, params)
+    spec = build_spec(room, rs, grid, reach=params.corridors > 0, corridors=params.corridors)
     lm = build_layout_model(spec)
     out = None
     unreachable: list[str] = []
     squares = params.corridors > 0
+    fresh = True  # lm has no cuts yet
     for _ in range(params.reach_cuts + 2):
         budget = params.time_limit_s if deterministic else max(0.2, min(params.time_limit_s,
                                                                           params.room_budget_s - elapsed()))
-        if squares and spec.relations:
-            # the walkway model is hard with the relations' objective: a feasible walkway layout
-            # first (no objective), then the relations from that layout as a hint
-            first = solve_layout(build_layout_model(dataclasses.replace(spec, relations=())), budget / 2, workers,
+        if fresh and spec.relations:
+            # the relations' objective makes the search slow to find a first layout: a feasible
+            # layout first (no objective), then the relations from that layout as a hint
+            first = solve_layout(build_layout_model(dataclasses.replace(spec, relations=())), budget, workers,
                                  seed, deterministic)
             if first.poses:
                 lm.hint(first.placement)
-                out = solve_layout(lm, budget / 2, workers, seed, deterministic)
+                left = params.time_limit_s if deterministic else max(0.2, min(params.time_limit_s,
+                                                                               params.room_budget_s - elapsed()))
+                out = solve_layout(lm, left, workers, seed, deterministic)
                 if not out.poses:
                     out = dataclasses.replace(first, cost=None, bound=None)
             else:
                 out = first
         else:
             out = solve_layout(lm, budget, workers, seed, deterministic)
+        fresh = False
         if squares and not out.poses and spec.items:
             # the walkway is sufficient, not necessary (and makes the model harder): without a
             # layout in time, or proven infeasible, drop it; the reachability cuts do its job
             squares = False
-            spec = build_spec(room, rs, params.grid_m, reach=False)
+            spec = build_spec(room, rs, grid, reach=False)
             lm = build_layout_model(spec)
+            fresh = True
             continue
         if out.status == "INFEASIBLE":
             found: Core = ()
@@ -260,7 +281,7 @@ def arrange_stage(problem: Problem, res: Result, params: SolveParams,
     from cpscene.verify import evaluate
 
     lp = params.layout
-    if not lp.enabled or res.scene is None or not res.feasible:
+    if lp is None or not lp.enabled or res.scene is None or not res.feasible:
         return res
     t0 = time.perf_counter()
     workers = 1 if params.deterministic else params.workers

@@ -51,8 +51,9 @@ class SolveParams:
     #: spread the rooms over a Dask cluster: a scheduler address, or "local" for a LocalCluster of
     #: ``jobs`` workers ("" = no Dask).
     dask: str = ""
-    #: the arrangement stage after the instance stage (``[solve.layout]`` in a TOML file).
-    layout: LayoutParams = field(default_factory=LayoutParams)
+    #: the arrangement stage after the instance stage (``[solve.layout]`` in a TOML file); None:
+    #: no arrangement (the library default; ``cpscene solve`` and ``cpscene demo`` arrange).
+    layout: LayoutParams | None = None
 
     def __post_init__(self) -> None:
         if self.mode not in ("sequential", "joint", "instances", "lists"):
@@ -78,7 +79,7 @@ class SolveParams:
                 raise InputError(f"unknown key {k!r} (allowed: {', '.join(sorted(fields))})", f"{source}.{k}")
             default = fields[k].default
             if k == "layout":
-                kwargs[k] = v if isinstance(v, LayoutParams) else LayoutParams.from_dict(v, f"{source}.{k}")
+                kwargs[k] = v if v is None or isinstance(v, LayoutParams) else LayoutParams.from_dict(v, f"{source}.{k}")
             elif k == "det_time_limit":
                 if v is not None and (isinstance(v, bool) or not isinstance(v, int | float)):
                     raise InputError(f"expected a number, got {v!r}", f"{source}.{k}")
