@@ -430,18 +430,25 @@ def _check_opening(op: Opening, rooms: dict[str, Room], jpath: str, ctx: _Ctx, t
                            f"(up to {off:.3f} m off it; tolerance {tol} m)", f"{jpath}.segment")
 
 
+def _opening_items(data: dict[str, Any], key: str, ctx: _Ctx) -> list[tuple[str, dict[str, Any]]]:
+    """The objects of ``data[key]`` (``doors`` or ``windows``; absent or null: none) with their paths."""
+    raw = data.get(key) or []
+    if not isinstance(raw, list):
+        raise ctx.fail(f"{key} must be a list, got {_type_name(raw)}", f"$.{key}")
+    out = []
+    for k, item in enumerate(raw):
+        if not isinstance(item, dict):
+            raise ctx.fail(f"a {key[:-1]} must be an object, got {_type_name(item)}", f"$.{key}[{k}]")
+        out.append((f"$.{key}[{k}]", item))
+    return out
+
+
 def _native_openings(data: dict[str, Any], rooms: list[Room], ctx: _Ctx) -> tuple[Opening, ...]:
     by_id = {r.id: r for r in rooms}
     out: list[Opening] = []
     seen: dict[str, str] = {}
     for key, keys in (("doors", _DOOR_KEYS), ("windows", _WINDOW_KEYS)):
-        raw = data.get(key, [])
-        if not isinstance(raw, list):
-            raise ctx.fail(f"{key} must be a list, got {_type_name(raw)}", f"$.{key}")
-        for k, item in enumerate(raw):
-            jp = f"$.{key}[{k}]"
-            if not isinstance(item, dict):
-                raise ctx.fail(f"a {key[:-1]} must be an object, got {_type_name(item)}", jp)
+        for jp, item in _opening_items(data, key, ctx):
             _check_keys(item, keys, jp, ctx)
             for need in ("id", "segment", "rooms" if key == "doors" else "room"):
                 if need not in item:
@@ -622,13 +629,7 @@ def _thor_openings(data: dict[str, Any], rooms: list[Room], ctx: _Ctx) -> tuple[
     walls = {w["id"]: w for w in data.get("walls", []) if isinstance(w, dict) and isinstance(w.get("id"), str)}
     out: list[Opening] = []
     for key in ("doors", "windows"):
-        raw = data.get(key) or []
-        if not isinstance(raw, list):
-            raise ctx.fail(f"{key} must be a list, got {_type_name(raw)}", f"$.{key}")
-        for k, item in enumerate(raw):
-            jp = f"$.{key}[{k}]"
-            if not isinstance(item, dict):
-                raise ctx.fail(f"a {key[:-1]} must be an object, got {_type_name(item)}", jp)
+        for k, (jp, item) in enumerate(_opening_items(data, key, ctx)):
             if "wall0" not in item:
                 raise ctx.fail("missing key 'wall0' (the wall the opening is cut into)", jp)
             ids = []

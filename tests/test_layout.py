@@ -163,3 +163,25 @@ def test_doors_and_windows_in_the_schema() -> None:
     with pytest.raises(InputError) as e:
         parse_house({**data, "windows": [{"id": "w1", "room": "zz", "segment": [[1, 3], [2, 3]]}]})
     assert e.value.path == "$.windows[0].room"
+
+
+def test_arranged_scene_exports_its_poses() -> None:
+    from cpscene.export.layout import arrange
+    from cpscene.export.plan import plan_svg
+    from cpscene.export.scene_json import load_schema, scene_document
+    from cpscene.export.schema_check import validation_errors
+    from cpscene.scene import Scene
+
+    door = Opening("d", "door", ("r",), ((1.1, 0.0), (1.9, 0.0)), swing="r")
+    r = room(rect(3.0, 3.0), [BED], (door,))
+    rs = scene(r, {"bed": ("BED", 1)})
+    a = arrange_room(r, rs, LP)
+    sc = Scene((dataclasses.replace(rs, poses=a.poses, arrangement=a.arrangement),))
+    p = Problem("one", (r,))
+    lay = arrange(p, sc)["r"]
+    assert lay.arranged and (lay.items[0].x, lay.items[0].y) == (round(a.poses[0].x, 4), round(a.poses[0].y, 4))
+    doc = scene_document(p, sc)
+    assert doc["arrangement"] == "solved" and doc["rooms"][0]["poses"][0]["rotation"] == a.poses[0].rotation
+    assert validation_errors(doc, load_schema()) == []
+    assert Scene.from_json_dict(doc).rooms[0].poses == a.poses  # cpscene verify reads them back
+    assert b"INDICATIVE" not in plan_svg(p, sc)

@@ -13,7 +13,9 @@ scene.json`` re-scores an exported file directly. All other keys add information
 - per room: labels, area, polygon, the chosen list, per-room shares of G1/G2/G3, occupation,
   palette distance, target palette and achieved palette (colours as hex, sRGB and HSV);
 - per placement: the instance's footprint, each part's finish with its colour, and the
-  indicative position of every copy (``cpscene.export.layout``; not an arrangement).
+  position and rotation of every copy (``cpscene.export.layout``: the layout stage's pose in an
+  arranged room, else the indicative packing); an arranged room also carries its
+  ``arrangement`` and ``poses`` (the ``RoomScene`` fields, so ``cpscene verify`` re-checks them).
 """
 
 from __future__ import annotations
@@ -93,7 +95,8 @@ def _room_json(room: RoomProblem, rv: ResultView, layout: RoomLayout) -> dict[st
             entry["parts"] = [_finish_json(f) for f in infos]
             entry["main_finish"] = infos[0].name if infos else None
             entry["copies"] = [
-                {"copy": it.copy, "x": it.x, "y": it.y, "rotated": it.rotated, "fits": it.fits}
+                {"copy": it.copy, "x": it.x, "y": it.y, "rotated": it.rotated, "fits": it.fits,
+                 "rotation": it.rotation, "elevation": it.elevation}
                 for it in layout.items
                 if it.category == slot.category
             ]
@@ -113,6 +116,10 @@ def _room_json(room: RoomProblem, rv: ResultView, layout: RoomLayout) -> dict[st
         "required": list(room.required),
         "forbidden": list(room.forbidden),
         "placements": placements,
+        **({"arrangement": rs.arrangement,
+            "poses": [{"category": q.category, "copy": q.copy, "instance_id": q.instance_id, "x": q.x, "y": q.y,
+                       "rotation": q.rotation, "support": q.support, "elevation": q.elevation} for q in rs.poses]}
+           if rs is not None and (rs.poses or rs.arrangement != "none") else {}),
         "target_palette": [colour_json(c, weight=True) for c in room.target_palette],
         "target_source": dict(room.palette_source),
         "achieved_palette": achieved,
@@ -174,7 +181,8 @@ def scene_document(
         "$schema": SCHEMA_ID,
         "schema_version": SCENE_DOCUMENT_VERSION,
         "generator": versions(),
-        "arrangement": "indicative",
+        "arrangement": ("solved" if layouts and all(lay.arranged for lay in layouts.values())
+                        else "partial" if any(lay.arranged for lay in layouts.values()) else "indicative"),
         "house": house,
         "data": data,
         "rooms": [_room_json(room, rv, layouts[room.room_id]) for room in problem.rooms],

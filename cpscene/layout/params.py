@@ -9,6 +9,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from cpscene.errors import InputError
+from cpscene.values import typed
 
 
 @dataclass(frozen=True)
@@ -50,16 +51,7 @@ class LayoutParams:
         for k, v in data.items():
             if k not in fields:
                 raise InputError(f"unknown key {k!r} (allowed: {', '.join(sorted(fields))})", f"{source}.{k}")
-            default = fields[k].default
-            if isinstance(default, bool):
-                if not isinstance(v, bool):
-                    raise InputError(f"expected true or false, got {v!r}", f"{source}.{k}")
-            elif isinstance(default, int):
-                if isinstance(v, bool) or not isinstance(v, int):
-                    raise InputError(f"expected an integer, got {v!r}", f"{source}.{k}")
-            elif isinstance(v, bool) or not isinstance(v, int | float):
-                raise InputError(f"expected a number, got {v!r}", f"{source}.{k}")
-            kwargs[k] = float(v) if isinstance(default, float) else v
+            kwargs[k] = typed(fields[k].default, v, f"{source}.{k}")
         return cls(**kwargs)
 
     def to_dict(self) -> dict[str, Any]:

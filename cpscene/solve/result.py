@@ -18,6 +18,7 @@ from cpscene.layout.params import LayoutParams
 from cpscene.limits import check_seed
 from cpscene.problem import Problem
 from cpscene.scene import Scene
+from cpscene.values import typed
 from cpscene.verify import Evaluation
 
 Mode = Literal["sequential", "joint", "instances", "lists"]
@@ -84,22 +85,8 @@ class SolveParams:
                 if v is not None and (isinstance(v, bool) or not isinstance(v, int | float)):
                     raise InputError(f"expected a number, got {v!r}", f"{source}.{k}")
                 kwargs[k] = None if v is None else float(v)
-            elif isinstance(default, bool):
-                if not isinstance(v, bool):
-                    raise InputError(f"expected true or false, got {v!r}", f"{source}.{k}")
-                kwargs[k] = v
-            elif isinstance(default, int):
-                if isinstance(v, bool) or not isinstance(v, int):
-                    raise InputError(f"expected an integer, got {v!r}", f"{source}.{k}")
-                kwargs[k] = v
-            elif isinstance(default, float):
-                if isinstance(v, bool) or not isinstance(v, int | float):
-                    raise InputError(f"expected a number, got {v!r}", f"{source}.{k}")
-                kwargs[k] = float(v)
             else:
-                if not isinstance(v, str):
-                    raise InputError(f"expected a string, got {v!r}", f"{source}.{k}")
-                kwargs[k] = v
+                kwargs[k] = typed(default, v, f"{source}.{k}")
         return cls(**kwargs)
 
     @classmethod
