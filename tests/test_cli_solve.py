@@ -265,6 +265,9 @@ def test_e2e_demo(tmp_path: Path) -> None:
     doc = json.loads((tmp_path / "demo" / "scene.json").read_text(encoding="utf-8"))
     assert doc["house"]["status"] in ("proven_optimal", "optimal_within_gap", "feasible")
     assert doc["house"]["certified_lower_bound"] <= doc["house"]["g"]
+    # the arrangement stage ran (a room it cannot arrange in time keeps the indicative packing)
+    assert doc["arrangement"] in ("solved", "partial")
+    assert not [v for v in doc["house"]["violations"] if v["code"].startswith("layout_")]
 
 
 def test_fake_result_is_a_real_result() -> None:
