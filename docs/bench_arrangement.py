@@ -73,9 +73,9 @@ def main(argv: list[str] | None = None) -> int:
             rooms.append(row)
         print(f"{path.stem}: {res.status} {wall:.1f} s, arranged {houses[-1]['arranged']}/{houses[-1]['rooms']}, "
               f"cuts {houses[-1]['benders_cuts']}, layout violations {vio or 0}", file=sys.stderr)
-    if args.out:
-        args.out.write_text(json.dumps({"houses": houses, "rooms": rooms, "params": params.to_dict()}, indent=1) + "\n",
-                            encoding="utf-8")
+        if args.out:  # after every house, so an interrupted run keeps what it measured
+            args.out.write_text(json.dumps({"houses": houses, "rooms": rooms, "params": params.to_dict()}, indent=1)
+                                + "\n", encoding="utf-8")
     summary(houses, rooms)
     return 0
 

@@ -71,7 +71,8 @@ def _proof(room: RoomProblem, rs: RoomScene, params: LayoutParams, mode: str, wo
     from cpscene.layout.spec import build_spec
     from cpscene.models.layout import build_layout_model, solve_layout
 
-    return solve_layout(build_layout_model(build_spec(room, rs, grid_for(room, params), mode=mode)), params.time_limit_s,
+    # on a grid twice as fine as the layout's: the relaxation's rounding slack (a cell at each end) halves
+    return solve_layout(build_layout_model(build_spec(room, rs, grid_for(room, params) / 2, mode=mode)), params.time_limit_s,
                         workers, seed).status
 
 
