@@ -185,3 +185,18 @@ def test_arranged_scene_exports_its_poses() -> None:
     assert validation_errors(doc, load_schema()) == []
     assert Scene.from_json_dict(doc).rooms[0].poses == a.poses  # cpscene verify reads them back
     assert b"INDICATIVE" not in plan_svg(p, sc)
+
+
+def test_doors_by_a_corner_with_overlapping_zones() -> None:
+    # the two swing zones overlap in the corner: the model's fixed boxes must be made disjoint
+    # (AddNoOverlap2D over overlapping constants would be infeasible before any search)
+    from cpscene.models.layout import disjoint
+
+    assert disjoint([(0, 0, 4, 2), (2, 1, 6, 3)], 8, 4) == [(0, 0, 4, 1), (0, 1, 6, 2), (2, 2, 6, 3)]
+    d1 = Opening("a", "door", ("r",), ((2.2, 0.0), (3.0, 0.0)), swing="r")
+    d2 = Opening("b", "door", ("r",), ((3.0, 0.3), (3.0, 1.1)), swing="r")
+    r = room(rect(3.0, 3.2), [BED], (d1, d2))
+    rs = scene(r, {"bed": ("BED", 1)})
+    a = arrange_room(r, rs, LP)
+    assert a.status == "solved", a.reason
+    assert check_room(r, dataclasses.replace(rs, poses=a.poses)) == []

@@ -81,6 +81,30 @@ class LayoutModel:
         self.cuts += 1
 
 
+def disjoint(rects: Sequence[tuple[int, int, int, int]], nx: int, ny: int) -> list[tuple[int, int, int, int]]:
+    """The union of grid rectangles as disjoint rectangles: per row of cells the merged runs,
+    equal consecutive rows merged into one rectangle."""
+    rows: list[list[tuple[int, int]]] = []
+    for j in range(ny):
+        runs = sorted((max(0, r[0]), min(nx, r[2])) for r in rects if r[1] <= j < r[3] and r[2] > r[0])
+        merged: list[tuple[int, int]] = []
+        for a, b in runs:
+            if merged and a <= merged[-1][1]:
+                merged[-1] = (merged[-1][0], max(merged[-1][1], b))
+            else:
+                merged.append((a, b))
+        rows.append(merged)
+    out: list[tuple[int, int, int, int]] = []
+    j = 0
+    while j < ny:
+        k = j
+        while k + 1 < ny and rows[k + 1] == rows[j]:
+            k += 1
+        out.extend((a, j, b, k + 1) for a, b in rows[j] if b > a)
+        j = k + 1
+    return out
+
+
 def _and(m: CpModel, a: Any, b: Any) -> Any:
     v = m.new_bool_var("")
     m.add_bool_and([a, b]).only_enforce_if(v)
@@ -121,9 +145,11 @@ def build_layout_model(spec: RoomSpec) -> LayoutModel:
         bs.append(b)
         fx.append(ix)
         fy.append(iy)
-    fixed = [o for o in spec.obstacles if o.kind in ("outside", "door")]
-    ox = [m.new_fixed_size_interval_var(o.rect[0], o.rect[2] - o.rect[0], "") for o in fixed]
-    oy = [m.new_fixed_size_interval_var(o.rect[1], o.rect[3] - o.rect[1], "") for o in fixed]
+    # fixed boxes in one AddNoOverlap2D must not overlap each other (two doors by a corner do, and
+    # a door zone may reach into the floor outside): their union as disjoint rectangles
+    blocked = disjoint([o.rect for o in spec.obstacles if o.kind in ("outside", "door")], spec.nx, spec.ny)
+    ox = [m.new_fixed_size_interval_var(r[0], r[2] - r[0], "") for r in blocked]
+    oy = [m.new_fixed_size_interval_var(r[1], r[3] - r[1], "") for r in blocked]
     m.add_no_overlap_2d([v for iv in fx for v in iv] + ox, [v for iv in fy for v in iv] + oy)
     for o in spec.obstacles:
         if o.kind != "window":
@@ -133,7 +159,9 @@ def build_layout_model(spec: RoomSpec) -> LayoutModel:
             wx = m.new_fixed_size_interval_var(o.rect[0], o.rect[2] - o.rect[0], "")
             wy = m.new_fixed_size_interval_var(o.rect[1], o.rect[3] - o.rect[1], "")
             m.add_no_overlap_2d([wx] + [v for i in tall for v in fx[i]], [wy] + [v for i in tall for v in fy[i]])
-    outside = [(a, c) for a, c, o in zip(ox, oy, fixed, strict=True) if o.kind == "outside"]
+    outside = [(m.new_fixed_size_interval_var(o.rect[0], o.rect[2] - o.rect[0], ""),
+                m.new_fixed_size_interval_var(o.rect[1], o.rect[3] - o.rect[1], ""))
+               for o in spec.obstacles if o.kind == "outside"]  # disjoint by construction (outside_cells)
     for i, it in enumerate(spec.items):
         for q, exempt in enumerate(it.exempt):
             # one alternative per requirement is chosen and kept free: its zone (one optional interval
@@ -370,4 +398,4 @@ def solve_layout(lm: LayoutModel, time_limit_s: float, workers: int = 1, seed: i
                          tuple(lm.placement(solver)))
 
 
-__all__ = ["LayoutModel", "LayoutOutcome", "build_layout_model", "solve_layout"]
+__all__ = ["LayoutModel", "LayoutOutcome", "build_layout_model", "disjoint", "solve_layout"]
