@@ -377,18 +377,16 @@ def solve_layout(lm: LayoutModel, time_limit_s: float, workers: int = 1, seed: i
                  deterministic: bool = False) -> LayoutOutcome:
     """Solve ``lm`` (its cuts included) within ``time_limit_s`` (``deterministic``: one worker and
     a deterministic time limit of ``time_limit_s``, so the same inputs give the same layout)."""
-    from cpscene.models.cpsat import status_name
+    from cpscene.models.cpsat import SolverSetup, make_solver, solve_interruptibly, status_name
 
-    solver = CpSolver()
-    if deterministic:
-        solver.parameters.max_deterministic_time = float(time_limit_s)
-        solver.parameters.num_workers = 1
-    else:
-        solver.parameters.max_time_in_seconds = float(time_limit_s)
-        solver.parameters.num_workers = int(workers)
-    solver.parameters.random_seed = int(seed)
+    # cpscene's solver conventions (CP-SAT's SIGINT handler off, the 9.15 presolve workaround);
+    # Ctrl-C stops this search and keeps its best layout (solve_interruptibly)
+    solver = make_solver(SolverSetup(time_limit_s=float(time_limit_s), det_time_limit=None, rel_gap=0.0,
+                                     abs_gap=0.0, workers=int(workers), seed=int(seed), deterministic=deterministic,
+                                     presolve=True, log=False, linearization_level=1))
     t0 = time.perf_counter()
-    st = status_name(solver.solve(lm.model))
+    code, _interrupted = solve_interruptibly(solver, lm.model)
+    st = status_name(code)
     dt = time.perf_counter() - t0
     if st not in ("OPTIMAL", "FEASIBLE"):
         return LayoutOutcome(st, time_s=dt)
