@@ -56,6 +56,26 @@ class CpsceneRoom(BaseModel):
     forbidden: list[str] | None = None
 
 
+Segment = Annotated[list[Annotated[list[float], Field(min_length=2, max_length=2)]], Field(min_length=2, max_length=2)]
+
+
+class CpsceneDoor(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    id: str
+    rooms: list[str] = Field(min_length=1, max_length=2, description="the one or two rooms the door joins")
+    segment: Segment = Field(description="[[x0, y0], [x1, y1]] on the rooms' boundary, metres")
+    swing: str | None = Field(None, description="the room the leaf opens into (default the first); null: no leaf")
+
+
+class CpsceneWindow(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    id: str
+    room: str
+    segment: Segment = Field(description="[[x0, y0], [x1, y1]] on the room's boundary, metres")
+    sill: float | None = Field(None, ge=0, description="height of the sill (m, default 0.9)")
+    height: float | None = Field(None, ge=0, description="height of the window (m, default 1.2)")
+
+
 class CpsceneHouse(BaseModel):
     """The cpscene house schema (docs/house.md)."""
 
@@ -63,6 +83,8 @@ class CpsceneHouse(BaseModel):
     name: str
     style: str | None = None
     rooms: list[CpsceneRoom] = Field(min_length=1)
+    doors: list[CpsceneDoor] | None = None
+    windows: list[CpsceneWindow] | None = None
 
 
 class ThorPoint(BaseModel):
