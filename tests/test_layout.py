@@ -190,7 +190,7 @@ def test_arranged_scene_exports_its_poses() -> None:
 def test_doors_by_a_corner_with_overlapping_zones() -> None:
     # the two swing zones overlap in the corner: the model's fixed boxes must be made disjoint
     # (AddNoOverlap2D over overlapping constants would be infeasible before any search)
-    from cpscene.models.layout import disjoint
+    from cpscene.layout.spec import disjoint
 
     assert disjoint([(0, 0, 4, 2), (2, 1, 6, 3)], 8, 4) == [(0, 0, 4, 1), (0, 1, 6, 2), (2, 2, 6, 3)]
     d1 = Opening("a", "door", ("r",), ((2.2, 0.0), (3.0, 0.0)), swing="r")

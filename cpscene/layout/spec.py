@@ -170,23 +170,37 @@ def outside_cells(polygon: Sequence[tuple[float, float]], origin: tuple[float, f
                     continue
                 x0, _, x1, _ = part.bounds
                 spans.append((max(0, _down((x0 - ox) / grid)), min(nx, _up((x1 - ox) / grid))))
-        spans.sort()
+        rows.append(spans)
+    return _rows_to_rects(rows)
+
+
+def _rows_to_rects(rows: Sequence[Sequence[tuple[int, int]]]) -> list[Rect]:
+    """Per row of cells the runs (x0, x1), merged where they touch; equal consecutive rows become
+    one rectangle."""
+    merged_rows = []
+    for spans in rows:
         merged: list[tuple[int, int]] = []
-        for a, b in spans:
+        for a, b in sorted(spans):
             if merged and a <= merged[-1][1]:
                 merged[-1] = (merged[-1][0], max(merged[-1][1], b))
             else:
                 merged.append((a, b))
-        rows.append(merged)
+        merged_rows.append(merged)
     out: list[Rect] = []
     j = 0
-    while j < ny:
+    while j < len(merged_rows):
         k = j
-        while k + 1 < ny and rows[k + 1] == rows[j]:
+        while k + 1 < len(merged_rows) and merged_rows[k + 1] == merged_rows[j]:
             k += 1
-        out.extend((a, j, b, k + 1) for a, b in rows[j] if b > a)
+        out.extend((a, j, b, k + 1) for a, b in merged_rows[j] if b > a)
         j = k + 1
     return out
+
+
+def disjoint(rects: Sequence[Rect], nx: int, ny: int) -> list[Rect]:
+    """The union of grid rectangles (clipped to the ``nx x ny`` grid) as disjoint rectangles."""
+    return _rows_to_rects([[(max(0, r[0]), min(nx, r[2])) for r in rects if r[1] <= j < r[3] and r[2] > r[0]]
+                           for j in range(ny)])
 
 
 def inward_normal(polygon: Sequence[tuple[float, float]], segment: tuple[tuple[float, float], tuple[float, float]]
@@ -454,5 +468,5 @@ def build_spec(room: RoomProblem, scene: RoomScene, grid: float = GRID_M, reach:
                     tuple(room.openings), tuple(others), tuple(entries), corridors if reach else 0)
 
 
-__all__ = ["GRID_M", "MODES", "ItemSpec", "Obstacle", "RelationSpec", "RoomSpec", "Shape", "WallSlot", "build_spec",
+__all__ = ["GRID_M", "MODES", "disjoint", "ItemSpec", "Obstacle", "RelationSpec", "RoomSpec", "Shape", "WallSlot", "build_spec",
            "inward_normal", "opening_zone", "outside_cells", "wall_slots"]

@@ -26,7 +26,7 @@ from typing import Any
 from ortools.sat.python.cp_model import CpModel, CpSolver
 
 from cpscene.layout.rules import direction
-from cpscene.layout.spec import RoomSpec
+from cpscene.layout.spec import RoomSpec, disjoint
 from cpscene.scene import Pose
 
 #: the cost (m) of a relation pair whose rotations disagree (``beside_head``).
@@ -79,30 +79,6 @@ class LayoutModel:
             lits.append(~self.b[i][s])
         m.add_bool_or(lits)
         self.cuts += 1
-
-
-def disjoint(rects: Sequence[tuple[int, int, int, int]], nx: int, ny: int) -> list[tuple[int, int, int, int]]:
-    """The union of grid rectangles as disjoint rectangles: per row of cells the merged runs,
-    equal consecutive rows merged into one rectangle."""
-    rows: list[list[tuple[int, int]]] = []
-    for j in range(ny):
-        runs = sorted((max(0, r[0]), min(nx, r[2])) for r in rects if r[1] <= j < r[3] and r[2] > r[0])
-        merged: list[tuple[int, int]] = []
-        for a, b in runs:
-            if merged and a <= merged[-1][1]:
-                merged[-1] = (merged[-1][0], max(merged[-1][1], b))
-            else:
-                merged.append((a, b))
-        rows.append(merged)
-    out: list[tuple[int, int, int, int]] = []
-    j = 0
-    while j < ny:
-        k = j
-        while k + 1 < ny and rows[k + 1] == rows[j]:
-            k += 1
-        out.extend((a, j, b, k + 1) for a, b in rows[j] if b > a)
-        j = k + 1
-    return out
 
 
 def _and(m: CpModel, a: Any, b: Any) -> Any:
@@ -396,4 +372,4 @@ def solve_layout(lm: LayoutModel, time_limit_s: float, workers: int = 1, seed: i
                          tuple(lm.placement(solver)))
 
 
-__all__ = ["LayoutModel", "LayoutOutcome", "build_layout_model", "disjoint", "solve_layout"]
+__all__ = ["LayoutModel", "LayoutOutcome", "build_layout_model", "solve_layout"]
