@@ -16,6 +16,7 @@ from cpscene.problem import Problem
 from cpscene.solve.coupled import relaxed, solve_coupled
 from cpscene.solve.explain import explain_room
 from cpscene.solve.arrange import arrange_stage
+from cpscene.solve.explain import explain_room
 from cpscene.solve.joint import solve_joint
 from cpscene.solve.result import Incumbent, Result, SolveParams
 from cpscene.solve.rooms import _solve_by_rooms, separable

@@ -277,6 +277,7 @@ def arrange_stage(problem: Problem, res: Result, params: SolveParams,
     decomposition only that room is solved again and the house's bound is the sum of the rooms'
     bounds (the re-solved room's bound holds for placeable answers); otherwise the whole house is
     solved again with the cuts."""
+    from cpscene.certificate import gaps, status_of
     from cpscene.solve.rooms import room_subproblem, separable
     from cpscene.solve.whole import _solve_whole
     from cpscene.verify import evaluate
@@ -357,16 +358,15 @@ def arrange_stage(problem: Problem, res: Result, params: SolveParams,
     base = resolved if resolved is not None else res
     ev = evaluate(problem, arranged)
     lb = min(sum(bounds.values()), ev.g) if per_room else (base.certified_lower_bound or 0.0)
-    gap = ev.g - lb
-    tol = base.tolerance if base.tolerance is not None else params.abs_gap + params.rel_gap * max(1.0, abs(ev.g))
-    proven = ("proven_optimal", "optimal_within_gap")
-    statuses = [base.status, *sub_statuses]
-    status = ("feasible" if gap > tol or any(st not in proven for st in statuses)
-              else "proven_optimal" if all(st == "proven_optimal" for st in statuses) else "optimal_within_gap")
+    gap, rel = gaps(ev.g, lb)
+    # the certificate's rule (cpscene.certificate): proven by the house's relative gap; the search is
+    # complete only when every re-solved room's is
+    complete = all(st in ("proven_optimal", "optimal_within_gap") for st in (base.status, *sub_statuses))
+    status = status_of(rel, complete, params.rel_gap)
     notes = tuple(f"room {c['room_id']}: layout Benders cut {c['round']}: {c['core']}" for c in log)
     return dataclasses.replace(
         base, scene=arranged, evaluation=ev, g_exact=ev.g, terms=dict(ev.terms), certified_lower_bound=lb,
-        gap_abs=gap, gap_rel=gap / max(1.0, abs(ev.g)), status=status, room_bounds=bounds, layout=report,
+        gap_abs=gap, gap_rel=rel, status=status, room_bounds=bounds, layout=report,
         explanation=base.explanation + notes, time_s=res.time_s + (time.perf_counter() - t0),
     )
 

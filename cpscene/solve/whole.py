@@ -30,10 +30,7 @@ def _solve_whole(
     from cpscene.models.instances import build_instance_model
 
     def with_cuts(model: Any) -> Any:
-        for rid, cores in (cuts or {}).items():
-            for core in cores:
-                model.add_layout_cut(rid, core)
-        return model
+        return _with_cuts(model, cuts)
 
     t0 = time.perf_counter()
     common: dict[str, Any] = {"seed": params.seed, "workers": 1 if params.deterministic else params.workers,
@@ -99,7 +96,8 @@ def _solve_whole(
     res = _certified_result(out, out.best.evaluation.g, im, fp, t0, params, common)
     if params.refine and res.status == "optimal_within_gap":
         centre = evaluate(problem, hint).g if refine is not None and hint is not None else None
-        res = _refine(problem, im, out, res, params, t0 + tl, on_incumbent, stop_event, fp, t0, common, centre)
+        res = _refine(problem, im, out, res, params, t0 + tl, on_incumbent, stop_event, fp, t0, common, centre,
+                      cuts)
     if res.status != "proven_optimal" and res.gap_rel is not None:
         res = dataclasses.replace(res, explanation=(*res.explanation, _what_limits(res, params)))
     return res
@@ -117,6 +115,14 @@ def _search_params(params: SolveParams) -> SolveParams:
     return dataclasses.replace(params, rel_gap=params.rel_gap / 4, abs_gap=0.0)
 
 
+def _with_cuts(model: Any, cuts: Mapping[str, Sequence[Sequence[tuple[str, Sequence[str], int]]]] | None) -> Any:
+    """``model`` with the layout stage's Benders cuts (``InstanceModel.add_layout_cut``)."""
+    for rid, cores in (cuts or {}).items():
+        for core in cores:
+            model.add_layout_cut(rid, core)
+    return model
+
+
 def _refinement_around(problem: Problem, scene: Scene) -> Any:
     """The :class:`~cpscene.models.instances.Refinement` centred on a verified answer (None if
     the answer is not feasible)."""
@@ -130,7 +136,8 @@ def _refinement_around(problem: Problem, scene: Scene) -> Any:
 
 def _refine(problem: Problem, im: Any, out: _Outcome, res: Result, params: SolveParams, deadline: float,
             on_incumbent: Callable[[Incumbent], None] | None, stop_event: threading.Event | None, fp: str,
-            t0: float, common: dict[str, Any], centre: float | None) -> Result:
+            t0: float, common: dict[str, Any], centre: float | None,
+            cuts: Mapping[str, Sequence[Sequence[tuple[str, Sequence[str], int]]]] | None = None) -> Result:
     """CP-SAT proved its surrogate optimal but the certified gap is above the tolerance: the gap
     is discretisation error. Re-solve a finer surrogate around the best answer
     (:class:`~cpscene.models.instances.Refinement`: finer roundings, the windows its G allows,
@@ -154,7 +161,7 @@ def _refine(problem: Problem, im: Any, out: _Outcome, res: Result, params: Solve
             break  # the model is already centred on this answer: a new round would be the same model
         centre = out.best.exact
         refine = _refinement_around(problem, out.best.scene)
-        rim = with_cuts(build_instance_model(problem, refine=refine, scale=im.scale))
+        rim = _with_cuts(build_instance_model(problem, refine=refine, scale=im.scale), cuts)
         rim.add_hint(out.best.scene)
 
         def score(values: list[int], rim: Any = rim) -> tuple[float, Scene, Evaluation, Any] | None:
