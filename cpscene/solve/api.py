@@ -13,9 +13,8 @@ from cpscene.certificate import COMPLETE_STATUSES
 from cpscene.errors import InfeasibleError, InputError
 from cpscene.formulation import Formulation
 from cpscene.problem import Problem
-from cpscene.solve.coupled import relaxed, solve_coupled
-from cpscene.solve.explain import explain_room
 from cpscene.solve.arrange import arrange_stage
+from cpscene.solve.coupled import relaxed, solve_coupled
 from cpscene.solve.explain import explain_room
 from cpscene.solve.joint import solve_joint
 from cpscene.solve.result import Incumbent, Result, SolveParams
