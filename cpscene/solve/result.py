@@ -14,9 +14,11 @@ from cpscene.certificate import ANSWER_STATUSES
 from cpscene.certificate import GAP_FORMULA as GAP_FORMULA
 from cpscene.certificate import STATUSES as STATUSES
 from cpscene.errors import InfeasibleError, InputError
+from cpscene.layout.params import LayoutParams
 from cpscene.limits import check_seed
 from cpscene.problem import Problem
 from cpscene.scene import Scene
+from cpscene.values import typed
 from cpscene.verify import Evaluation
 
 Mode = Literal["sequential", "joint", "instances", "lists"]
@@ -50,6 +52,9 @@ class SolveParams:
     #: spread the rooms over a Dask cluster: a scheduler address, or "local" for a LocalCluster of
     #: ``jobs`` workers ("" = no Dask).
     dask: str = ""
+    #: the arrangement stage after the instance stage (``[solve.layout]`` in a TOML file); None:
+    #: no arrangement (the library default; ``cpscene solve`` and ``cpscene demo`` arrange).
+    layout: LayoutParams | None = None
 
     def __post_init__(self) -> None:
         if self.mode not in ("sequential", "joint", "instances", "lists"):
@@ -74,26 +79,14 @@ class SolveParams:
             if k not in fields:
                 raise InputError(f"unknown key {k!r} (allowed: {', '.join(sorted(fields))})", f"{source}.{k}")
             default = fields[k].default
-            if k == "det_time_limit":
+            if k == "layout":
+                kwargs[k] = v if v is None or isinstance(v, LayoutParams) else LayoutParams.from_dict(v, f"{source}.{k}")
+            elif k == "det_time_limit":
                 if v is not None and (isinstance(v, bool) or not isinstance(v, int | float)):
                     raise InputError(f"expected a number, got {v!r}", f"{source}.{k}")
                 kwargs[k] = None if v is None else float(v)
-            elif isinstance(default, bool):
-                if not isinstance(v, bool):
-                    raise InputError(f"expected true or false, got {v!r}", f"{source}.{k}")
-                kwargs[k] = v
-            elif isinstance(default, int):
-                if isinstance(v, bool) or not isinstance(v, int):
-                    raise InputError(f"expected an integer, got {v!r}", f"{source}.{k}")
-                kwargs[k] = v
-            elif isinstance(default, float):
-                if isinstance(v, bool) or not isinstance(v, int | float):
-                    raise InputError(f"expected a number, got {v!r}", f"{source}.{k}")
-                kwargs[k] = float(v)
             else:
-                if not isinstance(v, str):
-                    raise InputError(f"expected a string, got {v!r}", f"{source}.{k}")
-                kwargs[k] = v
+                kwargs[k] = typed(default, v, f"{source}.{k}")
         return cls(**kwargs)
 
     @classmethod
@@ -156,6 +149,11 @@ class Result:
     tolerance: float | None = None
     #: status ``partial``: room id -> why the room has no answer (it is left empty in ``scene``).
     unfurnished: dict[str, str] = field(default_factory=dict)
+    #: the per-room decomposition: every room's certified lower bound (its share of G).
+    room_bounds: dict[str, float] = field(default_factory=dict)
+    #: the arrangement stage (when it ran): per room its status, reason, relation cost and time,
+    #: and the Benders cuts added to the instance stage with their infeasibility proofs.
+    layout: dict[str, Any] | None = None
 
     @property
     def feasible(self) -> bool:
@@ -195,6 +193,7 @@ class Result:
             "lists": self.lists,
             "explanation": list(self.explanation),
             "unfurnished": dict(self.unfurnished),
+            "layout": self.layout,
         }
 
 

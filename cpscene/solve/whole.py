@@ -5,7 +5,7 @@ from __future__ import annotations
 import dataclasses
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 from cpscene.log import logger
@@ -24,8 +24,13 @@ def _solve_whole(
     on_incumbent: Callable[[Incumbent], None] | None,
     stop_event: threading.Event | None,
     hint_scene: Scene | None = None,
+    cuts: Mapping[str, Sequence[Sequence[tuple[str, Sequence[str], int]]]] | None = None,
 ) -> Result:
+    """``cuts``: per room id the layout stage's cores to cut off (``InstanceModel.add_layout_cut``)."""
     from cpscene.models.instances import build_instance_model
+
+    def with_cuts(model: Any) -> Any:
+        return _with_cuts(model, cuts)
 
     t0 = time.perf_counter()
     common: dict[str, Any] = {"seed": params.seed, "workers": 1 if params.deterministic else params.workers,
@@ -37,7 +42,7 @@ def _solve_whole(
     # with a known answer the first model is already the finer surrogate around it (as fast to
     # solve, and its bound is valid); the refinement rounds below re-centre it on better answers
     refine = _refinement_around(problem, hint) if params.refine and hint is not None else None
-    im = build_instance_model(problem, refine=refine)
+    im = with_cuts(build_instance_model(problem, refine=refine))
     fp = im.fingerprint()
     if params.hint and hint is not None:
         im.add_hint(hint)
@@ -62,7 +67,7 @@ def _solve_whole(
     if out.best.scene is None and out.status in ("OPTIMAL", "FEASIBLE"):
         # every incumbent broke the exact ceiling inside the relaxed rounding margin: re-solve with
         # the strict (rounded-up) ceiling for the answer; the relaxed model's bound stays valid.
-        strict = build_instance_model(problem, strict_ceiling=True, scale=im.scale, refine=refine)
+        strict = with_cuts(build_instance_model(problem, strict_ceiling=True, scale=im.scale, refine=refine))
 
         def score_strict(values: list[int]) -> tuple[float, Scene, Evaluation, Any] | None:
             sc = strict.decode_values(values)
@@ -91,7 +96,8 @@ def _solve_whole(
     res = _certified_result(out, out.best.evaluation.g, im, fp, t0, params, common)
     if params.refine and res.status == "optimal_within_gap":
         centre = evaluate(problem, hint).g if refine is not None and hint is not None else None
-        res = _refine(problem, im, out, res, params, t0 + tl, on_incumbent, stop_event, fp, t0, common, centre)
+        res = _refine(problem, im, out, res, params, t0 + tl, on_incumbent, stop_event, fp, t0, common, centre,
+                      cuts)
     if res.status != "proven_optimal" and res.gap_rel is not None:
         res = dataclasses.replace(res, explanation=(*res.explanation, _what_limits(res, params)))
     return res
@@ -109,6 +115,14 @@ def _search_params(params: SolveParams) -> SolveParams:
     return dataclasses.replace(params, rel_gap=params.rel_gap / 4, abs_gap=0.0)
 
 
+def _with_cuts(model: Any, cuts: Mapping[str, Sequence[Sequence[tuple[str, Sequence[str], int]]]] | None) -> Any:
+    """``model`` with the layout stage's Benders cuts (``InstanceModel.add_layout_cut``)."""
+    for rid, cores in (cuts or {}).items():
+        for core in cores:
+            model.add_layout_cut(rid, core)
+    return model
+
+
 def _refinement_around(problem: Problem, scene: Scene) -> Any:
     """The :class:`~cpscene.models.instances.Refinement` centred on a verified answer (None if
     the answer is not feasible)."""
@@ -122,7 +136,8 @@ def _refinement_around(problem: Problem, scene: Scene) -> Any:
 
 def _refine(problem: Problem, im: Any, out: _Outcome, res: Result, params: SolveParams, deadline: float,
             on_incumbent: Callable[[Incumbent], None] | None, stop_event: threading.Event | None, fp: str,
-            t0: float, common: dict[str, Any], centre: float | None) -> Result:
+            t0: float, common: dict[str, Any], centre: float | None,
+            cuts: Mapping[str, Sequence[Sequence[tuple[str, Sequence[str], int]]]] | None = None) -> Result:
     """CP-SAT proved its surrogate optimal but the certified gap is above the tolerance: the gap
     is discretisation error. Re-solve a finer surrogate around the best answer
     (:class:`~cpscene.models.instances.Refinement`: finer roundings, the windows its G allows,
@@ -146,7 +161,7 @@ def _refine(problem: Problem, im: Any, out: _Outcome, res: Result, params: Solve
             break  # the model is already centred on this answer: a new round would be the same model
         centre = out.best.exact
         refine = _refinement_around(problem, out.best.scene)
-        rim = build_instance_model(problem, refine=refine, scale=im.scale)
+        rim = _with_cuts(build_instance_model(problem, refine=refine, scale=im.scale), cuts)
         rim.add_hint(out.best.scene)
 
         def score(values: list[int], rim: Any = rim) -> tuple[float, Scene, Evaluation, Any] | None:
