@@ -4,6 +4,9 @@ Run from the repository root (about 2 s per house on one core)::
 
     python instances/thor_export_check.py                 # the examples and 20 generated houses
     python instances/thor_export_check.py --count 5 --time-limit 2
+    python instances/thor_export_check.py --count 0 --thor    # the examples and instances/thor/ houses
+
+Every solve arranges its rooms with the CP-SAT layout stage (``--no-layout``: the display packing).
 
 Per house: solve (``--time-limit``, 1 worker, any feasible answer), export with
 :func:`cpscene.export.ai2thor.check_export` (object count = the scene's copies, every ``assetId`` in
@@ -32,14 +35,22 @@ import thor_houses  # noqa: E402
 def main(argv: Sequence[str] | None = None) -> int:
     from cpscene.export.ai2thor import check_export
     from cpscene.house import House, load_house, parse_house
+    from cpscene.layout.params import LayoutParams
     from cpscene.solve import SolveParams, solve
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--count", type=int, default=thor_houses.DEFAULT_COUNT, help="generated houses (default 20)")
     ap.add_argument("--time-limit", type=float, default=1.0, help="seconds per solve (default 1)")
+    ap.add_argument("--no-layout", action="store_true",
+                    help="export the display packing instead of the CP-SAT arrangement (LayoutParams())")
+    ap.add_argument("--thor", action="store_true",
+                    help="also the 20 AI2-THOR houses with doors of instances/thor/ (instances/thor/generate.py)")
     args = ap.parse_args(argv)
-    params = SolveParams(time_limit_s=args.time_limit, workers=1, rel_gap=1.0)
+    layout = None if args.no_layout else LayoutParams()
+    params = SolveParams(time_limit_s=args.time_limit, workers=1, rel_gap=1.0, layout=layout)
     houses: list[tuple[str, House]] = [(p.stem, load_house(p)) for p in sorted((HERE / "examples").glob("*.json"))]
+    if args.thor:
+        houses += [(p.stem, load_house(p)) for p in sorted((HERE / "thor").glob("thor*.json"))]
     for i in range(args.count):
         seed = thor_houses.BASE + i
         houses.append((f"thor-{seed}", parse_house(thor_houses.thor_house(seed))))
