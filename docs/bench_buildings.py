@@ -17,7 +17,6 @@ exit code; a Markdown table is printed at the end.
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import os
 import subprocess
@@ -25,6 +24,8 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+
+from cpscene.bench.files import write_rows_csv
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -75,10 +76,7 @@ def main(argv: list[str] | None = None) -> int:
             row = run_one(house, t, jobs, dask, args.workers)
             rows.append(row)
             print(json.dumps(row), file=sys.stderr, flush=True)
-            with open(args.output, "w", newline="", encoding="utf-8") as fh:
-                w = csv.DictWriter(fh, fieldnames=list(rows[0]))
-                w.writeheader()
-                w.writerows(rows)
+            write_rows_csv(Path(args.output), rows)
     print("| house | rooms | jobs | dask | -t (s) | wall (s) | peak RSS (MB) | status | G | certified gap |")
     print("|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:

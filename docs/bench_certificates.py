@@ -16,11 +16,12 @@ the deterministic time used and the wall time; and a Markdown table.
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import sys
 import time
 from pathlib import Path
+
+from cpscene.bench.files import write_rows_csv
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -56,10 +57,7 @@ def main(argv: list[str] | None = None) -> int:
                    "wall_s": round(time.perf_counter() - t0, 1)}
             rows.append(row)
             print(json.dumps(row), file=sys.stderr, flush=True)
-            with open(args.output, "w", newline="", encoding="utf-8") as fh:
-                w = csv.DictWriter(fh, fieldnames=list(rows[0]))
-                w.writeheader()
-                w.writerows(rows)
+            write_rows_csv(Path(args.output), rows)
     print("| instance | rooms | status | G | certified bound | gap (G - bound) / G | det. time | wall (s) |")
     print("|---|---|---|---|---|---|---|---|")
     for r in rows:

@@ -109,3 +109,14 @@ def test_performance_profile_and_geomean() -> None:
     assert prof["b"] == [1.0, 1.0, 1.0]
     assert shifted_geomean([1.0, 3.0], shift=1.0) == pytest.approx(math.sqrt(2 * 4) - 1)
     assert shifted_geomean([]) is None
+
+
+def test_write_rows_csv_writes_header_and_rows_atomically(tmp_path: Path) -> None:
+    from cpscene.bench.files import write_rows_csv
+
+    out = tmp_path / "sub" / "t.csv"
+    write_rows_csv(out, [{"a": 1, "b": None}, {"a": 2, "b": "x"}])
+    assert list(csv.DictReader(out.open(encoding="utf-8"))) == [{"a": "1", "b": ""}, {"a": "2", "b": "x"}]
+    write_rows_csv(out, [{"a": 3, "b": 4}])
+    assert list(csv.DictReader(out.open(encoding="utf-8"))) == [{"a": "3", "b": "4"}]
+    assert not [p for p in out.parent.iterdir() if p != out]  # no temp file left behind

@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+import csv
+import io
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 from cpscene.errors import InputError
 from cpscene.io import atomic_write_text as io_atomic_write_text
@@ -13,6 +16,18 @@ def atomic_write_text(path: Path, text: str) -> None:
     """:func:`cpscene.io.atomic_write_text`, creating the parent folders first."""
     path.parent.mkdir(parents=True, exist_ok=True)
     io_atomic_write_text(path, text)
+
+
+def write_rows_csv(path: Path, rows: Sequence[Mapping[str, Any]]) -> None:
+    """Write ``rows`` (the first row's keys are the header) as CSV, atomically: a benchmark that
+    rewrites its table after every run never leaves a half-written file behind."""
+    if not rows:
+        return
+    buf = io.StringIO(newline="")
+    w = csv.DictWriter(buf, fieldnames=list(rows[0]))
+    w.writeheader()
+    w.writerows(rows)
+    atomic_write_text(path, buf.getvalue())
 
 
 def find_instances(paths: Iterable[str | Path]) -> list[Path]:
