@@ -48,9 +48,39 @@ def test_extras_hold_the_service_the_cluster_and_the_tests() -> None:
     def of(extra: str) -> set[str]:
         return {_name(r) for r in reqs if f'extra == "{extra}"' in r.replace("'", '"')}
 
-    assert {"fastapi", "uvicorn"} <= of("service")
+    assert {"fastapi", "uvicorn", "httpx"} <= of("service")
     assert {"dask"} <= of("dask")
     assert {"cpscene", "pytest", "httpx", "jsonschema", "openapi-spec-validator", "mkdocs"} <= of("test")
+
+
+def test_the_service_tests_need_only_the_service_extra() -> None:
+    """``pip install ".[service]" pytest`` runs the service tests: every module they import at
+    module level is the standard library, pytest, cpscene and its test helpers, or a module of a
+    distribution that the core or the ``service`` extra requires (optional checkers go through
+    ``pytest.importorskip``)."""
+    import ast
+
+    reqs = md.requires("cpscene") or []
+    allowed_dists = {_name(r) for r in reqs
+                     if "extra ==" not in r.replace("'", '"') or 'extra == "service"' in r.replace("'", '"')}
+    by_module = md.packages_distributions()
+    files = sorted((ROOT / "tests").glob("test_service*.py")) + [ROOT / "tests" / "service_helpers.py",
+                                                                   ROOT / "tests" / "service_fake_solver.py"]
+    assert len(files) >= 5
+    ours = {"cpscene", "pytest", "_pytest", "service_helpers", "service_fake_solver"}
+    bad: list[str] = []
+    for f in files:
+        for node in ast.parse(f.read_text(encoding="utf-8")).body:
+            names = ([a.name for a in node.names] if isinstance(node, ast.Import)
+                     else [node.module or ""] if isinstance(node, ast.ImportFrom) and node.level == 0 else [])
+            for name in names:
+                top = name.split(".")[0]
+                if top in sys.stdlib_module_names or top in ours or top == "__future__":
+                    continue
+                dists = {d.lower().replace("_", "-") for d in by_module.get(top, [])}
+                if not dists & allowed_dists:
+                    bad.append(f"{f.name}: {name} ({', '.join(sorted(dists)) or 'no distribution'})")
+    assert not bad, bad
 
 
 def test_one_version_and_an_spdx_licence() -> None:

@@ -23,4 +23,11 @@ def solve_batch(requests: list[dict[str, Any]], scheduler: Any = None, **kwargs:
     return _solve_batch(requests, scheduler, **kwargs)
 
 
-__all__ = ["Limits", "ServiceConfig", "create_app", "solve_batch"]
+def ServiceClient(base_url: str, **kwargs: Any) -> Any:  # noqa: N802 (a lazily imported class)
+    """A client of a running service (:class:`cpscene.service.client.ServiceClient`; httpx)."""
+    from cpscene.service.client import ServiceClient as _Client
+
+    return _Client(base_url, **kwargs)
+
+
+__all__ = ["Limits", "ServiceClient", "ServiceConfig", "create_app", "solve_batch"]
