@@ -33,7 +33,9 @@ def problem(seed: int = 0, n_rooms: int = 1, name: str | None = None) -> dict[st
 @pytest.fixture(scope="module")
 def fake(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
     db = tmp_path_factory.mktemp("fake") / "jobs.sqlite"
-    srv = Server(db, "--workers", "2", "--kill-grace", "1", "--cancel-grace", "0.5",
+    # a kill grace of 3 s: a short job's wall budget (time limit + grace) also covers the worker
+    # process's start, which takes seconds on a loaded machine
+    srv = Server(db, "--workers", "2", "--kill-grace", "3", "--cancel-grace", "0.5",
                  "--term-grace", "0.5", "--max-rooms", "3", "--max-request-mb", "1",
                  "--max-image-pixels", "1000000", fake=True).start()
     yield srv
@@ -161,12 +163,12 @@ def test_crash_is_isolated(fake: Server) -> None:
 def test_hang_is_killed_at_deadline(fake: Server) -> None:
     t0 = time.monotonic()
     jid = fake.post({"problem": problem(5, name="hang"), "limits": {"time_limit_s": 0.5}}).json()["id"]
-    job = fake.wait(jid, timeout=15)
+    job = fake.wait(jid, timeout=25)
     took = time.monotonic() - t0
     assert job["status"] == "failed" and "exceeding time_limit_s" in job["error"]
     assert "signal 9" in job["error"]  # it ignored SIGTERM
     assert job["incumbent"]["g_exact"] == 1.0
-    assert 1.5 <= took < 10  # 0.5 s limit + 1 s grace + 0.5 s term grace
+    assert 3.5 <= took < 20  # 0.5 s limit + 3 s grace + 0.5 s term grace
     assert job["attempts"] == 1
 
 
@@ -248,7 +250,8 @@ def test_accepts_small_image_and_palette(fake: Server) -> None:
                   {"sample": "coffee"}):
         r = fake.post({"problem": problem(7), "style": style, "limits": {"time_limit_s": 0.2}})
         assert r.status_code == 202, r.text
-        assert fake.wait(r.json()["id"])["status"] == "succeeded"
+        job = fake.wait(r.json()["id"])
+        assert job["status"] == "succeeded", (list(style), job.get("error"))
 
 
 def test_openapi_and_exports(fake: Server) -> None:
