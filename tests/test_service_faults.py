@@ -421,7 +421,7 @@ def test_retention_and_quota(authed: Server) -> None:
     from PIL import Image
 
     rng = np.random.default_rng(0)
-    codes = []
+    codes, ids = [], []
     for i in range(5):
         buf = io.BytesIO()
         Image.fromarray(rng.integers(0, 255, (300, 300, 3), dtype=np.uint8)).save(buf, format="PNG")
@@ -432,7 +432,11 @@ def test_retention_and_quota(authed: Server) -> None:
         if r.status_code == 507:
             assert r.json()["error"] == "storage_full" and "quota" in r.json()["detail"]
         else:
-            httpx.post(f"{base}/v1/solves/{r.json()['id']}/cancel", headers=_as(TOKEN_A))
+            ids.append(r.json()["id"])
+    # cancelled only now: a job cancelled in the loop finishes, and on a slow machine the 2 s
+    # retention deleted it (freeing its bytes) before the next image arrived
+    for jid in ids:
+        httpx.post(f"{base}/v1/solves/{jid}/cancel", headers=_as(TOKEN_A))
     assert codes[0] == 202 and 507 in codes, codes
 
 
