@@ -13,7 +13,7 @@ Sections and keys (all optional; defaults are the corrected cpscene formulation)
 ``[g2]`` variant (csr|magic_decorator), xi, level (tone|finish), smoothing, shift, resolution,
     encoding (classes|transport|pairs)
 ``[g3]`` variant (corrected|paper), hue (circular|linear), distance (hsv|ciede2000),
-    w (3 floats), sigma, matching (nearest|weighted), fidelity, resolution, pwl_breakpoints,
+    w (3 floats), sigma, matching (nearest|weighted|extracted), fidelity, resolution, pwl_breakpoints,
     hybrid (matched|literal)
 ``[h]`` h2 (expectation|jaccard|paper), multilabel (sum|normalised), score_threshold, resolution
 ``[lists]`` similarity_threshold, max_cooccurrence, min_probability, max_categories
@@ -91,8 +91,12 @@ class G3Params:
     sigma: float = 1.0
     #: nearest: every target colour is matched to its nearest used finish colour and the room's
     #: distance is the plain sum over target colours (the paper's sum over 5); weighted: the same
-    #: with each target colour's term scaled by 5 * its pixel share.
-    matching: Literal["nearest", "weighted"] = "nearest"
+    #: with each target colour's term scaled by 5 * its pixel share; extracted: the paper's M between
+    #: the target and the five-colour palette extracted from the furnished room's surface colours
+    #: weighted by area (``cpscene.style.extract_surface_palette``), colour i paired with colour i.
+    #: Not exactly encodable: solved through an encodable surrogate and a local search under the
+    #: exact score (``cpscene.solve.extracted``).
+    matching: Literal["nearest", "weighted", "extracted"] = "nearest"
     #: weight of the area-weighted palette fidelity in D_i (0: coverage only, the pre-0.2 G3):
     #: D_i = coverage_i + fidelity * n_t * sum_u a_u min_t M(t, u) / A_ref_i (docs/formulation.md).
     fidelity: float = 1.0

@@ -103,6 +103,9 @@ class RoomEvaluation:
     palette_fidelity: float = 0.0
     #: visible surface (m2) of each used finish, in the order of ``used_finishes``.
     used_areas: tuple[float, ...] = ()
+    #: HSV of the palette extracted from the room's surfaces (``g3.matching = "extracted"``, in
+    #: the order paired with the target; empty otherwise).
+    room_palette: tuple[tuple[float, float, float], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -123,11 +126,12 @@ class Evaluation:
             "rooms": {
                 rid: {
                     **{k: v for k, v in asdict(r).items()
-                   if k not in ("target_distances", "used_finishes", "used_colours", "used_areas")},
+                   if k not in ("target_distances", "used_finishes", "used_colours", "used_areas", "room_palette")},
                     "target_distances": list(r.target_distances),
                     "used_finishes": list(r.used_finishes),
                     "used_colours": [list(c) for c in r.used_colours],
                     "used_areas": list(r.used_areas),
+                    "room_palette": [list(c) for c in r.room_palette],
                 }
                 for rid, r in self.rooms.items()
             },
@@ -184,6 +188,91 @@ def palette_distances(
     else:
         total = sum(d)
     return d, total
+
+
+#: colours of the palette extracted from a furnished room (the paper's five-colour p_i(o)).
+ROOM_PALETTE_SIZE = 5
+
+
+def room_palette(colours: list[Colour], areas: list[float]) -> tuple[Colour, ...]:
+    """p_i(o): the :data:`ROOM_PALETTE_SIZE`-colour palette of a room's surfaces, extracted by
+    ``cpscene.style.extract_surface_palette`` (the image extractor's weighted k-means in CIELAB, on
+    the surface colours weighted by their areas; deterministic, seed 0). Empty when no surface has
+    a positive area."""
+    if not any(a > 0 for a in areas):
+        return ()
+    # the extraction depends only on the multiset of (CIELAB, area): memoised on it
+    key = tuple(sorted((tuple(c.lab), float(a)) for c, a in zip(colours, areas, strict=True) if a > 0))
+    hit = _ROOM_PALETTES.get(key)
+    if hit is None:
+        from cpscene.style.extract import extract_surface_palette
+
+        hit = extract_surface_palette(colours, areas, k=ROOM_PALETTE_SIZE, seed=0).colours
+        if len(_ROOM_PALETTES) >= 100_000:
+            _ROOM_PALETTES.clear()
+        _ROOM_PALETTES[key] = hit
+    return hit
+
+
+_ROOM_PALETTES: dict[tuple[tuple[tuple[float, ...], float], ...], tuple[Colour, ...]] = {}
+
+
+def extracted_distances(targets: tuple[Colour, ...], palette: tuple[Colour, ...],
+                        form: Formulation) -> tuple[tuple[float, ...], float]:
+    """(per target colour, M) of the paper's ``M(p_t, p_i(o))`` with the paper's pairing: target
+    colour i with room colour i (both ordered by weight); a target colour left over when the room
+    has fewer colours is paired with its nearest room colour, a room colour left over with its
+    nearest target colour (``cpscene.style.match_palettes(..., matching="ordered")``), and each
+    pair's distance is added to its target colour. No room colour: M_max per target colour."""
+    if not targets:
+        return (), 0.0
+    if not palette:
+        m = max_colour_distance(form)
+        return tuple(m for _ in targets), m * len(targets)
+    from cpscene.style import Palette, match_palettes
+
+    g3 = form.g3
+    pairs = match_palettes(Palette(targets), Palette(palette), g3.w, g3.hue, matching="ordered", metric=g3.distance)
+    per = [0.0] * len(targets)
+    for i, j in pairs:
+        per[i] += colour_distance(targets[i], palette[j], form)
+    return tuple(per), float(sum(per))
+
+
+def room_distances(targets: tuple[Colour, ...], colours: list[Colour], areas: list[float],
+                   form: Formulation) -> tuple[tuple[float, ...], float, tuple[Colour, ...]]:
+    """(d_it per target, D_i, the room palette) under ``g3.matching``: the nearest-colour coverage
+    (``nearest``, ``weighted``; no room palette) or the paper's M against the palette extracted
+    from the room (``extracted``)."""
+    if form.g3.matching == "extracted":
+        pal = room_palette(colours, areas)
+        d, total = extracted_distances(targets, pal, form)
+        return d, total, pal
+    d, total = palette_distances(targets, colours, form)
+    return d, total, ()
+
+
+def colour_distance_bound(t: Colour, form: Formulation) -> float:
+    """The largest M(t, c) over every colour c: per HSV channel the farther end of [0, 1] (every
+    HSV triple in [0, 1]^3 is a colour; circular hue: 0.5), under CIEDE2000 M_max."""
+    if form.g3.distance == "ciede2000":
+        return max_colour_distance(form)
+    h, sat, v = (float(x) for x in t.hsv)
+    wh, ws, wv = form.g3.w
+    dh = 0.5 if form.g3.hue == "circular" else max(h, 1.0 - h)
+    return wh * dh * dh + ws * max(sat, 1.0 - sat) ** 2 + wv * max(v, 1.0 - v) ** 2
+
+
+def extracted_distance_bound(targets: tuple[Colour, ...], form: Formulation) -> float:
+    """An upper bound on M(p_t, p_i(o)) over every furnishing of the room (``matching =
+    "extracted"``): the pairs are the target colours and at most ROOM_PALETTE_SIZE - n_t room
+    colours left over, each at most its colour's :func:`colour_distance_bound`; an empty room
+    scores n_t * M_max."""
+    if not targets:
+        return 0.0
+    b = [colour_distance_bound(t, form) for t in targets]
+    furnished = sum(b) + max(0, ROOM_PALETTE_SIZE - len(targets)) * max(b)
+    return max(furnished, len(targets) * max_colour_distance(form))
 
 
 def nearest_target_distance(targets: tuple[Colour, ...], colour: Colour, form: Formulation) -> float:
@@ -246,6 +335,8 @@ class RoomParts:
     used_areas: tuple[float, ...] = ()
     #: (category, instance family) of every present placement (G4).
     families: tuple[tuple[str, str], ...] = ()
+    #: HSV of the extracted room palette (``g3.matching = "extracted"``).
+    room_palette: tuple[tuple[float, float, float], ...] = ()
 
 
 def _finish_index(room: RoomProblem) -> dict[str, FinishOption]:
@@ -387,12 +478,12 @@ def evaluate_room(room: RoomProblem, scene: RoomScene | None, form: Formulation)
     names = tuple(sorted(used))
     colours = [used[n] for n in names]
     areas = [used_area.get(n, 0.0) for n in names]
-    d, coverage = palette_distances(room.target_palette, colours, form)
+    d, coverage, pal = room_distances(room.target_palette, colours, areas, form)
     fidelity = palette_fidelity(room, colours, areas, form)
     hsv = tuple(c.hsv for c in colours)
     families = tuple(sorted((c, inst.family_id) for c, (t, inst, _) in chosen.items() if t >= 1 and inst is not None))
     return RoomParts(occupation, sq, g2, pair_costs, d, coverage, names, hsv, tuple(vio),
-                     fidelity, tuple(areas), families)
+                     fidelity, tuple(areas), families, tuple(c.hsv for c in pal))
 
 
 def coherence_strength(form: Formulation) -> float:
@@ -468,6 +559,7 @@ def combine(problem: Problem, parts: list[RoomParts], extra: tuple[Violation, ..
             used_colours=p.used_colours,
             palette_fidelity=p.palette_fidelity,
             used_areas=p.used_areas,
+            room_palette=p.room_palette,
         )
         violations.extend(p.violations)
     return Evaluation(
@@ -512,17 +604,21 @@ def layout_violations(problem: Problem, rooms: Mapping[str, RoomScene]) -> list[
 
 
 __all__ = [
+    "ROOM_PALETTE_SIZE",
     "VIOLATION_CODES",
     "Evaluation",
     "RoomEvaluation",
     "RoomParts",
     "Violation",
     "colour_distance",
+    "colour_distance_bound",
     "coherence_strength",
     "combine",
     "evaluate",
     "evaluate_room",
     "exclusive_violations",
+    "extracted_distance_bound",
+    "extracted_distances",
     "g1_square",
     "layout_violations",
     "g3_combine",
@@ -531,4 +627,6 @@ __all__ = [
     "nearest_target_distance",
     "palette_distances",
     "palette_fidelity",
+    "room_distances",
+    "room_palette",
 ]

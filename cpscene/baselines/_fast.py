@@ -32,7 +32,7 @@ from cpscene.problem import (
     usable_instances,
 )
 from cpscene.scene import Placement, RoomScene, Scene
-from cpscene.verify import colour_distance, max_colour_distance
+from cpscene.verify import colour_distance, max_colour_distance, room_distances
 
 #: tolerance of the occupation ceiling (the verifier's).
 CEILING_TOL = 1e-12
@@ -83,6 +83,12 @@ class FastRoom:
         #: per class: global colour index of each finish.
         self.fglob: list[list[int]] = [[gidx[n] for n in fn] for fn in self.fnames]
         self.n_colours = len(names)
+        self.colours = colours
+        self.form = form
+        #: matching = "extracted": D_i from the palette extracted from the room's surfaces,
+        #: memoised per multiset of (colour, area).
+        self.extracted = form.g3.matching == "extracted"
+        self._d_memo: dict[tuple[tuple[int, float], ...], float] = {}
         t = room.target_palette
         self.mdist = np.array(
             [[colour_distance(tc, u, form) for u in colours] for tc in t], dtype=float
@@ -157,6 +163,7 @@ class FastRoom:
         except for the paper variant."""
         area = 0.0
         used: set[int] = set()
+        surface: dict[int, float] = {}
         fidelity = 0.0
         for i, (t, j, fs) in enumerate(st.items):
             if t <= 0:
@@ -166,6 +173,7 @@ class FastRoom:
             for k, f, sf in zip(sd.cls[j], fs, sd.surf[j], strict=True):
                 u = self.fglob[k][f]
                 used.add(u)
+                surface[u] = surface.get(u, 0.0) + t * sf
                 fidelity += t * sf * float(self.mnear[u])
         dev = (area / self.room.area - self.room.delta) / self.g1_sigma
         g2 = 0.0
@@ -183,11 +191,29 @@ class FastRoom:
                     if m is not None:
                         c += float(m[fa[xa], fb[xb]])
             g2 += wgt * c
-        d = float(self.mdist[:, sorted(used)].min(axis=1) @ self.tweights) if used else self.d_empty
+        if self.extracted:
+            d = self.extracted_distance(surface)
+        else:
+            d = float(self.mdist[:, sorted(used)].min(axis=1) @ self.tweights) if used else self.d_empty
         a_i = self.c1 * dev * dev + self.c2 * g2 + self.c3 * self.fid * fidelity
         if not self.paper:
             a_i += self.c3 * (1.0 - math.exp(-d / self.sigma3))
         return a_i, d, area
+
+
+    def extracted_distance(self, surface: dict[int, float]) -> float:
+        """The paper's M against the palette extracted from the room's surfaces (colour index ->
+        visible m2), as :func:`cpscene.verify.room_distances` computes it; memoised."""
+        key = tuple(sorted((u, round(a, 12)) for u, a in surface.items()))
+        d = self._d_memo.get(key)
+        if d is None:
+            us = sorted(surface)
+            d = room_distances(self.room.target_palette, [self.colours[u] for u in us],
+                               [surface[u] for u in us], self.form)[1]
+            if len(self._d_memo) > 100_000:
+                self._d_memo.clear()
+            self._d_memo[key] = d
+        return d
 
 
 @dataclass

@@ -4,7 +4,8 @@ Magic Decorator (Chen et al. 2015) assigns materials by simulated annealing over
 energy; here the energy is the exact G of ``docs/formulation.md`` and the state is a complete
 answer (per slot: theta, instance, one finish per part class).
 
-**Start.** The greedy answer (:mod:`cpscene.baselines.greedy`); the best state is never worse
+**Start.** The greedy answer (:mod:`cpscene.baselines.greedy`), or a given answer (``start``, the
+CP-SAT surrogate's answer under ``g3.matching = "extracted"``); the best state is never worse
 than it, since the best is only replaced by a strictly better one.
 
 **Moves** (one room, one slot chosen uniformly among the slots that can be present):
@@ -46,6 +47,7 @@ from cpscene.baselines._fast import FastProblem, RoomState
 from cpscene.baselines.greedy import greedy_states
 from cpscene.baselines.result import BaselineResult, IncumbentCallback, Tracker
 from cpscene.problem import Problem
+from cpscene.scene import Scene
 from cpscene.verify import evaluate
 
 ALPHA = 0.95
@@ -158,11 +160,14 @@ def solve_anneal(
     seed: int = 0,
     on_incumbent: IncumbentCallback | None = None,
     max_iterations: int | None = None,
+    start: Scene | None = None,
 ) -> BaselineResult:
-    """Simulated annealing from the greedy answer (see the module docstring)."""
+    """Simulated annealing from the greedy answer, or from ``start`` when its choices are all in
+    the usable domains (see the module docstring)."""
     tr = Tracker(on_incumbent)
     fp = FastProblem(problem)
-    states, _ = greedy_states(fp)
+    given = fp.states_from_scene(start) if start is not None else None
+    states = given if given is not None else greedy_states(fp)[0]
     rnd = _Rand(seed)
     parts = [fr.parts(st) for fr, st in zip(fp.rooms, states, strict=True)]
     sum_a = sum(p[0] for p in parts)

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Iterator
+from collections.abc import Hashable, Iterator
 from dataclasses import dataclass
 
 from cpscene.errors import InfeasibleError, InputError
@@ -39,6 +39,7 @@ from cpscene.verify import (
     g4_value,
     palette_distances,
     palette_fidelity,
+    room_distances,
 )
 
 
@@ -93,6 +94,8 @@ class _Option:
     finishes: frozenset[str]
     #: the placement's share of the palette fidelity (additive over placements).
     fidelity: float = 0.0
+    #: (finish name, visible surface in m2) of every part class, in the placement's class order.
+    surfaces: tuple[tuple[str, float], ...] = ()
 
 
 def room_candidates(room: RoomProblem, form: Formulation) -> list[tuple[float, float, float, float, RoomScene]]:
@@ -126,7 +129,8 @@ def room_candidates(room: RoomProblem, form: Formulation) -> list[tuple[float, f
             surf = inst.class_surfaces()
             fid = palette_fidelity(room, [colour_of[p.finishes[k]] for k in inst.classes],
                                    [p.theta * surf[k] for k in inst.classes], form)
-            opts.append(_Option(p, area, inst, frozenset(p.finishes.values()), fid))
+            opts.append(_Option(p, area, inst, frozenset(p.finishes.values()), fid,
+                                tuple((p.finishes[k], p.theta * surf.get(k, 0.0)) for k in p.finishes)))
         if not opts:
             return []
         per_slot.append(opts)
@@ -153,7 +157,8 @@ def room_candidates(room: RoomProblem, form: Formulation) -> list[tuple[float, f
     for k in sorted(room.finishes):
         for f in room.finishes[k]:
             colours.setdefault(f.name, f.colour)
-    d_cache: dict[frozenset[str], float] = {}
+    d_cache: dict[Hashable, float] = {}
+    extracted = form.g3.matching == "extracted"
     out: list[tuple[float, float, float, float, RoomScene]] = []
     exclusive = [(index[a], index[b]) for a, b in room.exclusive if a in index and b in index]
     for combo in itertools.product(*(range(len(o)) for o in per_slot)):
@@ -163,11 +168,22 @@ def room_candidates(room: RoomProblem, form: Formulation) -> list[tuple[float, f
         occupation = sum(o.area for o in opts) / room.area if room.area > 0 else 0.0
         if occupation > room.ceiling + 1e-12:
             continue
-        used = frozenset().union(*(o.finishes for o in opts))
-        d = d_cache.get(used)
+        if extracted:  # the room palette depends on the surfaces, summed as the verifier does
+            acc: dict[str, float] = {}
+            for o in opts:
+                for nm, a in o.surfaces:
+                    acc[nm] = acc.get(nm, 0.0) + a
+            key: Hashable = tuple(sorted(acc.items()))
+        else:
+            key = frozenset().union(*(o.finishes for o in opts))
+        d = d_cache.get(key)
         if d is None:
-            d = palette_distances(room.target_palette, [colours[u] for u in sorted(used)], form)[1]
-            d_cache[used] = d
+            if extracted:
+                names = sorted(acc)
+                d = room_distances(room.target_palette, [colours[u] for u in names], [acc[u] for u in names], form)[1]
+            else:
+                d = palette_distances(room.target_palette, [colours[u] for u in sorted(key)], form)[1]  # type: ignore[arg-type]
+            d_cache[key] = d
         fid = sum(o.fidelity for o in opts)
         g2 = 0.0
         for ia, ib, table in pair_tables:

@@ -99,6 +99,25 @@ def paper_tangent(scale: float, R3: float, p0: float, pmax: int) -> tuple[int, i
     return q, a, b
 
 
+def paper_envelope(lines: Sequence[tuple[int, int, int]], scale: float, R3: float, grid: Any) -> Any:
+    """A lower estimate of ``max_j ceil((a_j P + b_j) / q_j)`` over the :func:`paper_tangent` lines
+    (sorted by slope) at every P of ``grid``, in O(len(grid)): at each P only the lines whose
+    touching points are nearest (where the convex curve's tangents dominate). Never above the true
+    maximum, so an error computed from it against the curve's upper side is conservative."""
+    Q = np.array([t[0] for t in lines], dtype=np.float64)
+    A = np.array([t[1] for t in lines], dtype=np.float64)
+    B = np.array([t[2] for t in lines], dtype=np.float64)
+    with np.errstate(divide="ignore"):
+        touch = np.where(A < 0, -R3 * np.log(np.maximum(-A * R3 / (Q * scale), 1e-300)), np.inf)
+    touch = np.maximum.accumulate(np.maximum(touch, 0.0))
+    j = np.searchsorted(touch, grid)
+    Y = np.zeros_like(grid)
+    for shift in (-2, -1, 0, 1):
+        k = np.clip(j + shift, 0, len(lines) - 1)
+        Y = np.maximum(Y, np.ceil((A[k] * grid + B[k]) / Q[k]))
+    return Y
+
+
 def _segment_error(fv: Any, b0: int, b1: int) -> float:
     F0, num, q = segment_line(fv, b0, b1)
     grid = np.arange(b0, b1 + 1, dtype=np.float64)
@@ -888,19 +907,19 @@ class Builder:
         step = max(1, R3 // 40)
         reach = int(R3 * math.log(max(2.0, scale))) + step  # beyond it the term is below one unit
         pts = sorted({*range(0, min(pmax, reach) + 1, step), pmax})
-        lines = sorted({paper_tangent(scale, R3, p0, pmax) for p0 in pts})
+        lines = sorted({paper_tangent(scale, R3, p0, pmax) for p0 in pts}, key=lambda t: (t[1] / t[0], t))
         grid = np.arange(0, pmax + 1, dtype=np.float64)
-        Y = np.zeros_like(grid)
-        for q, a, b in lines:
-            Y = np.maximum(Y, np.ceil((a * grid + b) / q))
-        y = m.new_int_var(0, int(Y.max()) + 1, "g3")
+        Y = paper_envelope(lines, scale, R3, grid)
+        y = m.new_int_var(0, int(math.ceil(scale)) + 1, "g3")
         for q, a, b in lines:
             m.add(q * y >= a * ptot + b)
         # the exact total distance lies in [P - E, P] (rounded up)
         fhi = scale * np.exp(-np.maximum(0.0, grid - E) / R3)
         flo = scale * np.exp(-grid / R3)
         err = np.maximum(np.abs(Y - flo), np.abs(Y - fhi)) / self.S
-        over = max(0.0, float((Y - flo).max()) / self.S)
+        # every line stays under q f for real P (paper_tangent), so the smallest y the lines allow is
+        # at most ceil(f(P)) < f(P) + 1 <= f(exact P) + 1: the surrogate exceeds the term by under a unit
+        over = 1.0 / self.S
         return [(1, y)], float(err.max()) * (1 + 1e-9) + 1e-12, over * (1 + 1e-9) + 1e-12
 
     def coherence(self, blocks: Sequence[RoomBlock]) -> tuple[list[tuple[int, Any]], float, float]:
@@ -1068,6 +1087,17 @@ class InstanceModel(CertifiedModel):
         return True
 
 
+def check_encodable(form: Formulation) -> None:
+    """Refuse a formulation no CP-SAT model encodes exactly: G3 with the palette extracted from the
+    furnished room (``g3.matching = "extracted"``; ``cpscene.solve`` solves it through a surrogate)."""
+    if form.g3.matching == "extracted" and form.weights.mu3 > 0:
+        from cpscene.errors import InputError
+
+        raise InputError("g3.matching = 'extracted' (the palette extracted from the furnished room) is not "
+                         "exactly encodable in CP-SAT; cpscene.solve solves it through the nearest-colour "
+                         "surrogate and a local search (cpscene.solve.extracted)", "g3.matching")
+
+
 def build_instance_model(problem: Problem, *, strict_ceiling: bool = False, scale: int | None = None,
                          refine: Refinement | None = None) -> InstanceModel:
     """The CP-SAT model of ``problem`` (see the module docstring).
@@ -1078,6 +1108,7 @@ def build_instance_model(problem: Problem, *, strict_ceiling: bool = False, scal
     ``refine``: a finer surrogate around a known answer (:class:`Refinement`).
     """
     form = problem.formulation
+    check_encodable(form)
     n = max(1, len(problem.rooms))
     S = scale if scale is not None else choose_scale(problem.rooms, form, n)
     model = CpModel()
@@ -1099,5 +1130,5 @@ def build_instance_model(problem: Problem, *, strict_ceiling: bool = False, scal
     return InstanceModel(problem, model, b, blocks, S, errors, over, strict_ceiling, refine)
 
 
-__all__ = ["Builder", "CertifiedModel", "InstanceModel", "Refinement", "RoomBlock", "SlotVars", "build_instance_model", "interchangeable_groups",
+__all__ = ["Builder", "CertifiedModel", "check_encodable", "InstanceModel", "Refinement", "RoomBlock", "SlotVars", "build_instance_model", "interchangeable_groups",
            "usable_instances"]

@@ -21,7 +21,14 @@ from cpscene.errors import InputError
 from cpscene.formulation import Formulation
 from cpscene.lists import evaluate_lists, label_pairs, pair_distance, repeated_rooms
 from cpscene.models.cpsat import CpModel, CpSolver
-from cpscene.models.instances import Builder, CertifiedModel, RoomBlock, scale_for, upper_bounds
+from cpscene.models.instances import (
+    Builder,
+    CertifiedModel,
+    RoomBlock,
+    check_encodable,
+    scale_for,
+    upper_bounds,
+)
 from cpscene.problem import ListOption, ListProblem, Problem, RoomProblem
 from cpscene.scene import Scene
 
@@ -125,6 +132,7 @@ def h_coefficients(lp: ListProblem) -> tuple[list[list[float]], dict[tuple[int, 
 
 def build_joint_model(jp: JointProblem) -> JointModel:
     form = jp.formulation
+    check_encodable(form)
     lp = ListProblem(jp.list_problem.name, jp.list_problem.rooms, form)
     if [jr.room_id for jr in jp.rooms] != [lr.room_id for lr in lp.rooms]:
         raise InputError("the joint problem's rooms differ from its list problem's rooms")

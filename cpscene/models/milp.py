@@ -50,6 +50,7 @@ from ortools.linear_solver import pywraplp
 
 from cpscene.baselines._fast import FastProblem, FastRoom
 from cpscene.errors import InputError
+from cpscene.models.instances import check_encodable
 from cpscene.problem import Problem
 from cpscene.scene import Placement, RoomScene, Scene
 
@@ -349,6 +350,7 @@ def build_milp(problem: Problem, *, g2_mode: G2Mode = "auto") -> MilpModel:
     """The SCIP MILP of ``problem`` (see the module docstring)."""
     if problem.formulation.coherent:
         raise InputError("the MILP baseline does not encode the coherence term G4 (coherence.variant)", "milp")
+    check_encodable(problem.formulation)
     s = pywraplp.Solver.CreateSolver("SCIP")
     if s is None:
         raise InputError("SCIP is not available in this OR-Tools build", "milp")

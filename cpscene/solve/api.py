@@ -16,6 +16,7 @@ from cpscene.problem import Problem
 from cpscene.solve.arrange import arrange_stage
 from cpscene.solve.coupled import relaxed, solve_coupled
 from cpscene.solve.explain import explain_room
+from cpscene.solve.extracted import extracted, solve_extracted
 from cpscene.solve.joint import solve_joint
 from cpscene.solve.result import Incumbent, Result, SolveParams
 from cpscene.solve.rooms import _solve_by_rooms, separable
@@ -44,7 +45,10 @@ def solve_problem(
         unfurnishable = {room.room_id: reasons for room in problem.rooms if (reasons := explain_room(room))}
         if unfurnishable and len(unfurnishable) < len(problem.rooms):
             return _partial(problem, unfurnishable, params, tl, on_incumbent, stop_event)
-    if params.decompose and len(problem.rooms) > 1 and separable(problem):
+    if extracted(problem):
+        # the paper-literal palette term is not encodable: relaxation, surrogate, local search
+        res = solve_extracted(problem, params, tl, on_incumbent, stop_event)
+    elif params.decompose and len(problem.rooms) > 1 and separable(problem):
         res = _solve_by_rooms(problem, params, tl, on_incumbent, stop_event)
     elif params.decompose and len(problem.rooms) > 1 and separable(relaxed(problem)) and not params.deterministic:
         # only G4 couples the rooms: the rooms without it bound the coupled optimum from below

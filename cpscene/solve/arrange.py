@@ -285,6 +285,10 @@ def arrange_stage(problem: Problem, res: Result, params: SolveParams,
     lp = params.layout
     if lp is None or not lp.enabled or res.scene is None or not res.feasible:
         return res
+    if problem.formulation.g3.matching == "extracted" and problem.formulation.weights.mu3 > 0:
+        # no CP-SAT model of the extracted palette to add cuts to (cpscene.solve.extracted): the
+        # rooms are arranged, an unplaceable one is reported, nothing is solved again
+        benders = False
     t0 = time.perf_counter()
     workers = 1 if params.deterministic else params.workers
     per_room = params.decompose and len(problem.rooms) > 1 and separable(problem) and bool(res.room_bounds)

@@ -1,10 +1,11 @@
 """Coupled objectives solved with a decomposition bound (docs/solver.md, "Coupled objectives").
 
-The coherence term G4 >= 0 couples the rooms. Its house is solved in two steps within the time
-limit: first every room on its own without G4 (``_solve_by_rooms`` on the relaxed problem, half of
-the time), whose certified bounds add up to a lower bound on the coupled optimum (dropping a
-non-negative term can only lower the optimum); then the coupled whole-house model, warm-started
-from that answer, for the time left. The answer is the better of the two under the exact coupled
+The coherence term G4 >= 0 and the paper's palette term ``exp(-sum_i D_i)`` >= 0 couple the rooms.
+Such a house is solved in two steps within the time limit: first every room on its own without the
+coupling terms (``_solve_by_rooms`` on the :func:`relaxed` problem, half of the time), whose
+certified bounds add up to a lower bound on the coupled optimum (dropping a non-negative term can
+only lower the optimum); then the coupled whole-house model, warm-started from that answer, for the
+time left. The answer is the better of the two under the exact coupled
 G, and the certified lower bound the larger of the two bounds.
 """
 
@@ -26,8 +27,13 @@ FIRST_SHARE = 0.5
 
 
 def relaxed(problem: Problem) -> Problem:
-    """The problem without the coupling term G4 (a separable lower bound of the coupled G)."""
-    return dataclasses.replace(problem, formulation=problem.formulation.replace(**{"coherence.variant": "off"}))
+    """The problem without its coupling terms, a separable lower bound of the coupled G: G4 off
+    and, under the paper's G3 ``exp(-sum_i D_i) + 1/n sum_i F_i`` (both parts >= 0), mu3 = 0."""
+    form = problem.formulation
+    changes: dict[str, object] = {"coherence.variant": "off"}
+    if form.g3.variant == "paper" and form.weights.mu3 > 0:
+        changes["weights.mu3"] = 0.0
+    return dataclasses.replace(problem, formulation=form.replace(**changes))
 
 
 def solve_coupled(
@@ -62,8 +68,8 @@ def solve_coupled(
     # the coupled search is complete when the whole model's was (its CP-SAT status was OPTIMAL)
     complete = whole.status in ("proven_optimal", "optimal_within_gap")
     status = status_of(rel, complete, params.rel_gap)
-    note = (f"coupled (G4): bound = max(whole model {whole.certified_lower_bound}, rooms without G4 "
-            f"{first.certified_lower_bound})")
+    note = (f"coupled rooms: bound = max(whole model {whole.certified_lower_bound}, rooms without the "
+            f"coupling terms {first.certified_lower_bound})")
     base = whole if whole.scene is not None else first
     return dataclasses.replace(
         base, status=status, g_exact=g, terms=dict(ev.terms), certified_lower_bound=lb, gap_abs=gap,

@@ -24,6 +24,8 @@ def separable(problem: Problem) -> bool:
     """Whether G is a sum of independent per-room terms (true unless G3 is the paper's
     ``exp(-sum_i D_i)`` or the coherence term G4 is on: both couple the rooms)."""
     form = problem.formulation
+    if form.g3.matching == "extracted" and form.weights.mu3 > 0:
+        return False  # not encodable at all (cpscene.solve.extracted)
     return (form.g3.variant != "paper" or form.weights.mu3 == 0) and not form.coherent
 
 
