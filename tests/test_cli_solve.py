@@ -246,6 +246,28 @@ def test_e2e_solve_one_room_house(house: Path, tmp_path: Path) -> None:
     assert json.loads(ver.stdout)["g"] == pytest.approx(doc["house"]["g"], abs=1e-9)
 
 
+def test_e2e_paper_formulation_solves_and_verifies_to_the_printed_g(tmp_path: Path) -> None:
+    """`--formulation paper` (the palette extracted from the furnished room) end to end: the solve
+    prints a G and an honest certificate, and `cpscene verify` re-scores the scene.json under the
+    formulation it records to that G, every claim holding (exit 0)."""
+    two = {"name": "two", "style": "sample:coffee", "rooms": [
+        TINY["rooms"][0], {"id": "bed", "labels": ["bedroom"], "polygon": [[2.4, 0], [6, 0], [6, 3.5], [2.4, 3.5]]}]}
+    house = tmp_path / "two.json"
+    house.write_text(json.dumps(two))
+    proc = _cli("solve", str(house), "--formulation", "paper", "-t", "4", "-o", "out", "--json", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    data = json.loads(proc.stdout)
+    assert data["status"] in ("proven_optimal", "feasible")
+    assert any("extracted" in line for line in data["explanation"])
+    doc = json.loads((tmp_path / "out" / "scene.json").read_text())
+    assert doc["house"]["formulation_values"]["g3"]["matching"] == "extracted"
+    ver = _cli("verify", str(house), str(tmp_path / "out" / "scene.json"), "--json", cwd=tmp_path)
+    assert ver.returncode == 0, ver.stdout + ver.stderr
+    out = json.loads(ver.stdout)
+    assert out["formulation"] == "paper"
+    assert out["g"] == pytest.approx(data["g_exact"], rel=1e-12)
+
+
 def test_e2e_bad_input_in_a_subprocess_has_no_traceback(tmp_path: Path) -> None:
     bad = _write(tmp_path, "bad.json", "{ nope")
     proc = _cli("solve", bad, "--style", "sample:coffee", "-o", "out", cwd=tmp_path)

@@ -23,7 +23,8 @@ bounds, required and forbidden categories and the footprint hold by construction
 
 **Acceptance and schedule.** Metropolis: accept a delta <= 0 always, a delta > 0 with
 probability ``exp(-delta / T)``. ``T0`` is set from 200 random moves of the start state so that
-the mean uphill delta is accepted with probability 1/2 (``T0 = mean(delta > 0) / ln 2``). Geometric
+the mean uphill delta is accepted with probability 1/2 (``T0 = mean(delta > 0) / ln 2``; fewer
+samples when a clock-bounded run's time is up first). Geometric
 cooling ``T <- alpha T`` with ``alpha = 0.95`` every ``moves_per_temp = max(100, 5 * slots)``
 moves. When ``T < 1e-3 T0`` the search reheats from the best state to ``T0 / 2^k`` (k-th reheat).
 The run stops at ``time_limit_s`` or after ``max_iterations`` moves, whichever comes first.
@@ -182,10 +183,13 @@ def solve_anneal(
     start_feasible = all(fr.fits(st) for fr, st in zip(fp.rooms, states, strict=True))
     movable = [(r, i) for r, fr in enumerate(fp.rooms) for i, sd in enumerate(fr.slots) if sd.hi >= 1 and sd.insts]
     iterations = 0
+    deadline = tr.start + time_limit_s
     if movable and start_feasible:
-        # T0 from the deltas of random moves of the start state
+        # T0 from the deltas of random moves of the start state (fewer when the time is up first)
         ups = []
-        for _ in range(T0_SAMPLES):
+        for n_sample in range(T0_SAMPLES):
+            if (n_sample & 15) == 15 and max_iterations is None and time.perf_counter() >= deadline:
+                break
             mv = _propose(fp, states, movable, rnd)
             if mv is None:
                 continue
@@ -199,7 +203,6 @@ def solve_anneal(
         per_temp = max(100, 5 * len(movable))
         reheats = 0
         in_temp = 0
-        deadline = tr.start + time_limit_s
         while True:
             if max_iterations is not None and iterations >= max_iterations:
                 break

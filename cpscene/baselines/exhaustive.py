@@ -168,21 +168,20 @@ def room_candidates(room: RoomProblem, form: Formulation) -> list[tuple[float, f
         occupation = sum(o.area for o in opts) / room.area if room.area > 0 else 0.0
         if occupation > room.ceiling + 1e-12:
             continue
+        used = frozenset().union(*(o.finishes for o in opts))
+        acc: dict[str, float] = {}
         if extracted:  # the room palette depends on the surfaces, summed as the verifier does
-            acc: dict[str, float] = {}
             for o in opts:
                 for nm, a in o.surfaces:
                     acc[nm] = acc.get(nm, 0.0) + a
-            key: Hashable = tuple(sorted(acc.items()))
-        else:
-            key = frozenset().union(*(o.finishes for o in opts))
+        key: Hashable = tuple(sorted(acc.items())) if extracted else used
         d = d_cache.get(key)
         if d is None:
+            order = sorted(used)
             if extracted:
-                names = sorted(acc)
-                d = room_distances(room.target_palette, [colours[u] for u in names], [acc[u] for u in names], form)[1]
+                d = room_distances(room.target_palette, [colours[u] for u in order], [acc[u] for u in order], form)[1]
             else:
-                d = palette_distances(room.target_palette, [colours[u] for u in sorted(key)], form)[1]  # type: ignore[arg-type]
+                d = palette_distances(room.target_palette, [colours[u] for u in order], form)[1]
             d_cache[key] = d
         fid = sum(o.fidelity for o in opts)
         g2 = 0.0

@@ -42,10 +42,13 @@ from cpscene.solve.result import Incumbent, Result, SolveParams
 from cpscene.verify import Evaluation, evaluate, extracted_distance_bound
 
 #: shares of the time limit of the relaxation and the surrogate; the local search gets the rest.
-RELAX_SHARE = 0.4
-SURROGATE_SHARE = 0.3
+RELAX_SHARE = 0.6
+SURROGATE_SHARE = 0.2
 #: deterministic mode: the local search runs this many moves instead of reading the clock.
 LOCAL_SEARCH_MOVES = 20_000
+#: below this much time (s) the surrogate is skipped; the local search keeps at least the other.
+SURROGATE_MIN_S = 0.5
+LOCAL_SEARCH_MIN_S = 0.5
 
 
 def extracted(problem: Problem) -> bool:
@@ -61,8 +64,9 @@ def surrogate(problem: Problem) -> Problem:
 
 def without_palette(problem: Problem) -> Problem:
     """The problem without G3 and G4 (``mu3 = 0``, coherence off): its optimum is at most
-    ``min G - mu3 * min G3``, and it separates by room."""
-    form = problem.formulation.replace(**{"weights.mu3": 0.0, "coherence.variant": "off"})
+    ``min G - mu3 * min G3``, and it separates by room. (Its G3 weighs nothing, so it is scored
+    with the cheap nearest-colour coverage instead of extracting palettes for every answer.)"""
+    form = problem.formulation.replace(**{"weights.mu3": 0.0, "coherence.variant": "off", "g3.matching": "nearest"})
     return dataclasses.replace(problem, formulation=form)
 
 
@@ -126,16 +130,19 @@ def solve_extracted(
                 logger.exception("on_incumbent callback failed")
 
     offer(first.scene, "relaxation")
-    sur_time = SURROGATE_SHARE * tl if params.deterministic else min(SURROGATE_SHARE * tl, 0.6 * left())
-    sur = _stage(surrogate(problem), params, sur_time, stop_event, hint=first.scene)
-    offer(sur.scene, "surrogate")
+    sur_time = SURROGATE_SHARE * tl if params.deterministic else min(SURROGATE_SHARE * tl, left() - LOCAL_SEARCH_MIN_S)
+    sur: Result | None = None
+    if sur_time >= SURROGATE_MIN_S and (stop_event is None or not stop_event.is_set()):
+        sur = _stage(surrogate(problem), params, sur_time, stop_event, hint=first.scene)
+        offer(sur.scene, "surrogate")
     start = min(candidates, key=lambda c: c[0])[1]
     if stop_event is None or not stop_event.is_set():
         if params.deterministic:
             ls = solve_anneal(problem, time_limit_s=3600.0, seed=params.seed, max_iterations=LOCAL_SEARCH_MOVES,
                               start=start)
         else:
-            ls = solve_anneal(problem, time_limit_s=max(0.05, left() - 0.05), seed=params.seed, start=start)
+            ls = solve_anneal(problem, time_limit_s=max(0.05, tl - (time.perf_counter() - t0) - 0.05),
+                              seed=params.seed, start=start)
         offer(ls.scene, "local search")
     g, scene, ev, source = min(candidates, key=lambda c: c[0])
     mu3 = problem.formulation.weights.mu3
@@ -145,7 +152,8 @@ def solve_extracted(
     status = status_of(rel, False, params.rel_gap)
     what = (f"G3 compares each target with the palette extracted from the furnished room (g3.matching = "
             f"'extracted'), which no CP-SAT model encodes exactly: CP-SAT solved the problem without G3 "
-            f"({first.status}) and the nearest-colour surrogate ({sur.status}), then a local search under the "
+            f"({first.status}) and the nearest-colour surrogate "
+            f"({sur.status if sur is not None else 'skipped: no time left'}), then a local search under the "
             f"exact score; the answer is the {source}'s")
     bound = ("no certified bound (the relaxation has none)" if lb is None else
              f"certified bound = the relaxation's bound {first.certified_lower_bound:.6g} + mu3 * {floor:.3g} "
@@ -153,8 +161,8 @@ def solve_extracted(
     return dataclasses.replace(
         first, status=status, g_exact=g, terms=dict(ev.terms), certified_lower_bound=lb, gap_abs=gap,
         gap_rel=rel, scene=scene, evaluation=ev, tolerance=params.rel_gap, problem=problem,
-        time_s=time.perf_counter() - t0, incumbents=first.incumbents + sur.incumbents,
-        deterministic_time=first.deterministic_time + sur.deterministic_time, room_bounds={},
+        time_s=time.perf_counter() - t0, incumbents=first.incumbents + (sur.incumbents if sur else 0),
+        deterministic_time=first.deterministic_time + (sur.deterministic_time if sur else 0.0), room_bounds={},
         explanation=(what, bound),
     )
 
