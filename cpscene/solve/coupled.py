@@ -68,8 +68,11 @@ def solve_coupled(
     # the coupled search is complete when the whole model's was (its CP-SAT status was OPTIMAL)
     complete = whole.status in ("proven_optimal", "optimal_within_gap")
     status = status_of(rel, complete, params.rel_gap)
-    note = (f"coupled rooms: bound = max(whole model {whole.certified_lower_bound}, rooms without the "
-            f"coupling terms {first.certified_lower_bound})")
+    form = problem.formulation
+    coupling = " and ".join(t for t, on in (("G4", form.coherent),
+                                           ("exp(-sum D)", form.g3.variant == "paper" and form.weights.mu3 > 0)) if on)
+    note = (f"coupled ({coupling}): bound = max(whole model {whole.certified_lower_bound}, rooms without "
+            f"{coupling} {first.certified_lower_bound})")
     base = whole if whole.scene is not None else first
     return dataclasses.replace(
         base, status=status, g_exact=g, terms=dict(ev.terms), certified_lower_bound=lb, gap_abs=gap,
