@@ -261,6 +261,11 @@ def test_e2e_paper_formulation_solves_and_verifies_to_the_printed_g(tmp_path: Pa
     assert any("extracted" in line for line in data["explanation"])
     doc = json.loads((tmp_path / "out" / "scene.json").read_text())
     assert doc["house"]["formulation_values"]["g3"]["matching"] == "extracted"
+    assert all(1 <= len(r["objective"]["room_palette"]) <= 5 for r in doc["rooms"])
+    from cpscene.export.scene_json import load_schema
+    from cpscene.export.schema_check import validation_errors
+
+    assert validation_errors(doc, load_schema()) == []
     ver = _cli("verify", str(house), str(tmp_path / "out" / "scene.json"), "--json", cwd=tmp_path)
     assert ver.returncode == 0, ver.stdout + ver.stderr
     out = json.loads(ver.stdout)

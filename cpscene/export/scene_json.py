@@ -137,6 +137,8 @@ def _room_json(room: RoomProblem, rv: ResultView, layout: RoomLayout) -> dict[st
             "target_distances": list(ev.target_distances),
             "pair_costs": dict(sorted(ev.pair_costs.items())),
         }
+        if ev.room_palette:  # g3.matching = "extracted": the palette extracted from the room
+            out["objective"]["room_palette"] = [list(c) for c in ev.room_palette]
     return out
 
 

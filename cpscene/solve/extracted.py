@@ -13,7 +13,8 @@ time limit:
    certified as usual. Its certified bound bounds ``G - mu3 G3`` from below;
 2. **surrogate** (``SURROGATE_SHARE``): the same problem with the encodable nearest-colour coverage
    (``matching = "nearest"``), exactly encoded, warm-started from step 1;
-3. **local search** (the time left): the annealer of ``cpscene.baselines.anneal`` under the exact
+3. **local search** (the time left; steps 2 and 3 are skipped once the bound below proves the best
+   answer within the tolerance): the annealer of ``cpscene.baselines.anneal`` under the exact
    score (its index-based evaluator extracts the room palettes as the verifier does) from the
    best answer of steps 1 and 2 under the exact G.
 
@@ -129,14 +130,25 @@ def solve_extracted(
             except Exception:  # noqa: BLE001 - a user callback must not kill the solve
                 logger.exception("on_incumbent callback failed")
 
+    mu3 = problem.formulation.weights.mu3
+    floor = palette_floor(problem)
+
+    def proven() -> bool:
+        """The relaxation's bound already closes the gap of the best answer to the tolerance."""
+        if first.certified_lower_bound is None or not candidates:
+            return False
+        g = min(c[0] for c in candidates)
+        return status_of(gaps(g, min(first.certified_lower_bound + mu3 * floor, g))[1], False,
+                         params.rel_gap) == "proven_optimal"
+
     offer(first.scene, "relaxation")
     sur_time = SURROGATE_SHARE * tl if params.deterministic else min(SURROGATE_SHARE * tl, left() - LOCAL_SEARCH_MIN_S)
     sur: Result | None = None
-    if sur_time >= SURROGATE_MIN_S and (stop_event is None or not stop_event.is_set()):
+    if sur_time >= SURROGATE_MIN_S and not proven() and (stop_event is None or not stop_event.is_set()):
         sur = _stage(surrogate(problem), params, sur_time, stop_event, hint=first.scene)
         offer(sur.scene, "surrogate")
     start = min(candidates, key=lambda c: c[0])[1]
-    if stop_event is None or not stop_event.is_set():
+    if not proven() and (stop_event is None or not stop_event.is_set()):
         if params.deterministic:
             ls = solve_anneal(problem, time_limit_s=3600.0, seed=params.seed, max_iterations=LOCAL_SEARCH_MOVES,
                               start=start)
@@ -145,16 +157,14 @@ def solve_extracted(
                               seed=params.seed, start=start)
         offer(ls.scene, "local search")
     g, scene, ev, source = min(candidates, key=lambda c: c[0])
-    mu3 = problem.formulation.weights.mu3
-    floor = palette_floor(problem)
     lb = None if first.certified_lower_bound is None else min(first.certified_lower_bound + mu3 * floor, g)
     gap, rel = gaps(g, lb)
     status = status_of(rel, False, params.rel_gap)
     what = (f"G3 compares each target with the palette extracted from the furnished room (g3.matching = "
             f"'extracted'), which no CP-SAT model encodes exactly: CP-SAT solved the problem without G3 "
             f"({first.status}) and the nearest-colour surrogate "
-            f"({sur.status if sur is not None else 'skipped: no time left'}), then a local search under the "
-            f"exact score; the answer is the {source}'s")
+            f"({sur.status if sur is not None else 'skipped'}), then a local search under the exact score "
+            f"(skipped once the bound proves the answer); the answer is the {source}'s")
     bound = ("no certified bound (the relaxation has none)" if lb is None else
              f"certified bound = the relaxation's bound {first.certified_lower_bound:.6g} + mu3 * {floor:.3g} "
              f"(the least value of the palette term over every palette); gap {rel:.3%} of G")
