@@ -10,7 +10,7 @@ time limit:
 
 1. **relaxation** (a share ``RELAX_SHARE`` of the time): the problem without its palette term
    (``mu3 = 0``, coherence off; both dropped terms are >= 0), solved by rooms with CP-SAT and
-   certified as usual. Its certified bound bounds ``G - mu3 G3`` from below;
+   certified as usual. Its certified bound bounds G without those two terms from below;
 2. **surrogate** (``SURROGATE_SHARE``): the same problem with the encodable nearest-colour coverage
    (``matching = "nearest"``), exactly encoded, warm-started from step 1;
 3. **local search** (the time left; steps 2 and 3 are skipped once the bound below proves the best
@@ -111,6 +111,8 @@ def solve_extracted(
     if first.status == "infeasible" or first.scene is None:
         return dataclasses.replace(first, problem=problem, time_s=time.perf_counter() - t0)
     candidates: list[tuple[float, Scene, Evaluation, str]] = []
+    mu3 = problem.formulation.weights.mu3
+    floor = palette_floor(problem)
 
     def offer(scene: Scene | None, source: str) -> None:
         if scene is None:
@@ -122,16 +124,13 @@ def solve_extracted(
         best = min(candidates, key=lambda c: c[0])
         if on_incumbent is not None and best[3] == source:
             lb = first.certified_lower_bound
-            low = -math.inf if lb is None else min(lb + problem.formulation.weights.mu3 * palette_floor(problem), ev.g)
+            low = -math.inf if lb is None else min(lb + mu3 * floor, ev.g)
             gap, rel = gaps(ev.g, low)
             try:
                 on_incumbent(Incumbent(ev.g, low, gap if gap is not None else math.inf,
                                        rel if rel is not None else math.inf, time.perf_counter() - t0, scene))
             except Exception:  # noqa: BLE001 - a user callback must not kill the solve
                 logger.exception("on_incumbent callback failed")
-
-    mu3 = problem.formulation.weights.mu3
-    floor = palette_floor(problem)
 
     def proven() -> bool:
         """The relaxation's bound already closes the gap of the best answer to the tolerance."""
@@ -142,6 +141,8 @@ def solve_extracted(
                          params.rel_gap) == "proven_optimal"
 
     offer(first.scene, "relaxation")
+    if not candidates:  # pragma: no cover - the relaxation has the same hard constraints
+        return dataclasses.replace(first, problem=problem, time_s=time.perf_counter() - t0)
     sur_time = SURROGATE_SHARE * tl if params.deterministic else min(SURROGATE_SHARE * tl, left() - LOCAL_SEARCH_MIN_S)
     sur: Result | None = None
     if sur_time >= SURROGATE_MIN_S and not proven() and (stop_event is None or not stop_event.is_set()):
