@@ -315,3 +315,28 @@ def test_paper_tangents_stay_under_the_curve_and_close_to_it(scale: float) -> No
         assert (v <= f + 1e-9).all()
         best = np.maximum(best, v)
     assert float(np.max(f - np.maximum(best, 0.0))) <= max(1.0, 1e-3 * scale)
+
+
+@pytest.mark.parametrize("scale", [3.3e6, 1e4, 50.0])
+def test_paper_envelope_never_exceeds_the_max_of_the_tangents(scale: float) -> None:
+    """The O(P_max) evaluation of the tangents' maximum (``paper_envelope``, used for the error
+    table) is never above the true maximum over every line (so the error it gives is conservative),
+    and on these grids it is the true maximum."""
+    import math
+
+    import numpy as np
+
+    from cpscene.models.instances import paper_envelope, paper_tangent
+
+    R3, pmax = 10_000, 200_000
+    step = R3 // 40
+    reach = int(R3 * math.log(max(2.0, scale))) + step
+    lines = sorted({paper_tangent(scale, R3, p0, pmax) for p0 in [*range(0, min(pmax, reach) + 1, step), pmax]},
+                   key=lambda t: (t[1] / t[0], t))
+    grid = np.arange(0, pmax + 1, dtype=np.float64)
+    full = np.zeros_like(grid)
+    for q, a, b in lines:
+        full = np.maximum(full, np.ceil((a * grid + b) / q))
+    Y = paper_envelope(lines, scale, R3, grid)
+    assert (Y <= full).all()
+    assert np.array_equal(Y, full)
