@@ -15,7 +15,7 @@ Sections and keys (all optional; defaults are the corrected cpscene formulation)
 ``[g3]`` variant (corrected|paper), hue (circular|linear), distance (hsv|ciede2000),
     w (3 floats), sigma, matching (nearest|weighted|extracted), fidelity, resolution, pwl_breakpoints,
     hybrid (matched|literal)
-``[h]`` h2 (expectation|jaccard|paper), multilabel (sum|normalised), score_threshold, resolution
+``[h]`` h2 (expectation|distinct|jaccard|paper), multilabel (sum|normalised), score_threshold, resolution
 ``[lists]`` similarity_threshold, max_cooccurrence, min_probability, max_categories
 ``[joint]`` h_weight
 ``[coherence]`` variant (off|family), strength, weight
@@ -115,8 +115,10 @@ class HParams:
     #: expectation: H2 rewards, for every pair of rooms sharing a label, the match expectation
     #: of the categories in which their lists differ (half of each side's E over the symmetric
     #: difference; same units as H1); jaccard: the Jaccard distance of the two category sets;
-    #: paper: H2 as printed (does not reward dissimilarity).
-    h2: Literal["expectation", "jaccard", "paper"] = "expectation"
+    #: paper: H2 as printed (does not reward dissimilarity); distinct: the expectation distance
+    #: plus, for two different lists, one mean category of the two rooms
+    #: (:func:`cpscene.lists.pair_unit`), which pays for a difference already for two rooms.
+    h2: Literal["expectation", "distinct", "jaccard", "paper"] = "distinct"
     #: multi-label rooms: the paper's sum of label probabilities, or their mean.
     multilabel: Literal["sum", "normalised"] = "sum"
     #: knowledge score above which a category must appear at least once (theta >= 1).

@@ -18,6 +18,15 @@ rooms of g whose list holds c. The form applies when every option carries contri
 its score is their sum and a category's contribution does not depend on the option; otherwise
 (and for ``jaccard`` / ``paper``) the list model uses the pairwise form of
 :func:`cpscene.lists.integer_coefficients`.
+
+``h2 = "distinct"`` adds ``u_ij [L_i != L_j]`` to each pair's distance (``u_ij`` the pair's
+:func:`cpscene.lists.pair_unit`). Options of a room are distinct category sets, so the pairs of
+equal lists inside a group are ``sum_S C(n_gS, 2)`` and between two groups ``sum_S n_gS n_hS``,
+``n_gS`` the number of rooms of g whose list *is* S: the same two kinds of terms as the
+categories', with items "list equals S" besides "list holds c", and a constant
+``lambda sum_pairs u_ij``:
+
+    + lambda sum_{i<j} u_ij - sum_g sum_S lambda u_g C(n_gS, 2) - sum_{g<h} sum_S lambda u_gh n_gS n_hS
 """
 
 from __future__ import annotations
@@ -42,16 +51,30 @@ def interchangeable_rooms(lp: ListProblem) -> list[list[int]]:
     return list(groups.values())
 
 
+#: what a term counts per group: a category (the rooms whose list holds it) or a category set
+#: (the rooms whose list is exactly that set, ``h2 = "distinct"``).
+Item = str | frozenset[str]
+
+
+def holds(categories: Sequence[str], item: Item) -> bool:
+    """Whether a list with ``categories`` counts for ``item``."""
+    return item in categories if isinstance(item, str) else frozenset(categories) == item
+
+
 @dataclass(frozen=True)
 class CategoryForm:
     #: room indices per group.
     groups: tuple[tuple[int, ...], ...]
     #: per group and option: s(o) (1 + lambda deg / 2).
     unary: tuple[tuple[float, ...], ...]
-    #: (group, category) -> lambda E_g(c), the coefficient of C(n_gc, 2) (groups of 2+ rooms).
-    within: Mapping[tuple[int, str], float]
-    #: (group, group, category) -> lambda / 2 (E_g(c) + E_h(c)), the coefficient of n_gc n_hc.
-    cross: Mapping[tuple[int, int, str], float]
+    #: (group, item) -> the coefficient of C(n_g,item, 2) (groups of 2+ rooms): lambda E_g(c)
+    #: for a category, lambda u_g for a category set.
+    within: Mapping[tuple[int, Item], float]
+    #: (group, group, item) -> the coefficient of n_g,item n_h,item: lambda / 2 (E_g(c) + E_h(c))
+    #: for a category, lambda u_gh for a category set.
+    cross: Mapping[tuple[int, int, Item], float]
+    #: lambda sum_pairs u_ij (``distinct``; 0 otherwise).
+    constant: float = 0.0
 
     def size(self, g: int) -> int:
         return len(self.groups[g])
@@ -71,9 +94,9 @@ def _contributions(lp: ListProblem, k: int) -> dict[str, float] | None:
 
 def category_form(lp: ListProblem) -> CategoryForm | None:
     """The category form of ``lp``'s H, or None when it does not apply."""
-    from cpscene.lists import label_pairs
+    from cpscene.lists import label_pairs, pair_unit
 
-    if lp.formulation.h.h2 != "expectation":
+    if lp.formulation.h.h2 not in ("expectation", "distinct"):
         return None
     contrib = [_contributions(lp, k) for k in range(len(lp.rooms))]
     if any(c is None for c in contrib):
@@ -89,30 +112,33 @@ def category_form(lp: ListProblem) -> CategoryForm | None:
     unary = tuple(
         tuple(o.score * (1.0 + lam * deg[rooms[0]] / 2.0) for o in lp.rooms[rooms[0]].options) for rooms in groups
     )
-    within: dict[tuple[int, str], float] = {}
-    cross: dict[tuple[int, int, str], float] = {}
+    within: dict[tuple[int, Item], float] = {}
+    cross: dict[tuple[int, int, Item], float] = {}
+    constant = 0.0
     for i, j in pairs:
         g, h = group_of[i], group_of[j]
         ci, cj = contrib[i], contrib[j]
         assert ci is not None and cj is not None
-        for c in sorted(set(ci) & set(cj)):
+        coef: dict[Item, float] = {c: lam / 2.0 * (ci[c] + cj[c]) for c in sorted(set(ci) & set(cj))}
+        unit = pair_unit(lp, i, j)
+        if unit:
+            constant += lam * unit
+            sets_i = {frozenset(o.categories) for o in lp.rooms[i].options}
+            coef.update({s: lam * unit for s in sets_i & {frozenset(o.categories) for o in lp.rooms[j].options}})
+        for item, w in coef.items():
             if g == h:
-                within[(g, c)] = lam * ci[c]
+                within[(g, item)] = w
             else:
-                key = (g, h, c) if g < h else (h, g, c)
-                cross[key] = lam / 2.0 * (ci[c] + cj[c])
-    return CategoryForm(tuple(tuple(g) for g in groups), unary, within, cross)
+                cross[(g, h, item) if g < h else (h, g, item)] = w
+    return CategoryForm(tuple(tuple(g) for g in groups), unary, within, cross, constant)
 
 
-def _counts(lp: ListProblem, form: CategoryForm, option_index: Sequence[int]) -> list[dict[str, int]]:
-    out: list[dict[str, int]] = []
-    for rooms in form.groups:
-        n: dict[str, int] = {}
-        for i in rooms:
-            for c in lp.rooms[i].options[option_index[i]].categories:
-                n[c] = n.get(c, 0) + 1
-        out.append(n)
-    return out
+def _counts(lp: ListProblem, form: CategoryForm, option_index: Sequence[int]) -> dict[tuple[int, Item], int]:
+    items = [*form.within, *((g, item) for g, _, item in form.cross), *((h, item) for _, h, item in form.cross)]
+    return {
+        (g, item): sum(holds(lp.rooms[i].options[option_index[i]].categories, item) for i in form.groups[g])
+        for g, item in items
+    }
 
 
 def form_objective(lp: ListProblem, form: CategoryForm, option_index: Sequence[int], resolution: int | None) -> float:
@@ -124,9 +150,9 @@ def form_objective(lp: ListProblem, form: CategoryForm, option_index: Sequence[i
 
     group_of = {i: g for g, rooms in enumerate(form.groups) for i in rooms}
     n = _counts(lp, form, option_index)
-    total = sum(r(form.unary[group_of[i]][option_index[i]]) for i in range(len(lp.rooms)))
-    total -= sum(r(w) * math.comb(n[g].get(c, 0), 2) for (g, c), w in form.within.items())
-    total -= sum(r(w) * n[g].get(c, 0) * n[h].get(c, 0) for (g, h, c), w in form.cross.items())
+    total = r(form.constant) + sum(r(form.unary[group_of[i]][option_index[i]]) for i in range(len(lp.rooms)))
+    total -= sum(r(w) * math.comb(n[(g, item)], 2) for (g, item), w in form.within.items())
+    total -= sum(r(w) * n[(g, item)] * n[(h, item)] for (g, h, item), w in form.cross.items())
     return total
 
 
@@ -137,7 +163,8 @@ def form_rounding_error(form: CategoryForm, resolution: int) -> float:
     def err(v: float) -> float:
         return abs(resolution * v - round(resolution * v)) / resolution
 
-    total = sum(form.size(g) * max((err(v) for v in row), default=0.0) for g, row in enumerate(form.unary))
+    total = err(form.constant)
+    total += sum(form.size(g) * max((err(v) for v in row), default=0.0) for g, row in enumerate(form.unary))
     total += sum(err(w) * math.comb(form.size(g), 2) for (g, _), w in form.within.items())
     total += sum(err(w) * form.size(g) * form.size(h) for (g, h, _), w in form.cross.items())
     return total
@@ -148,5 +175,6 @@ __all__ = [
     "category_form",
     "form_objective",
     "form_rounding_error",
+    "holds",
     "interchangeable_rooms",
 ]

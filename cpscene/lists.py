@@ -548,11 +548,32 @@ def expectation_distance(a: ListOption, b: ListOption) -> float:
     return 0.5 * (value(a, sa - sb) + value(b, sb - sa))
 
 
-def pair_distance(a: ListOption, b: ListOption, h2: str) -> float:
-    """The H2 dissimilarity of two rooms' options for ``h2`` in {expectation, jaccard}."""
+def distinct_unit(room: ListRoom) -> float:
+    """The value of one mean category of the room: its best-scoring option's score divided by
+    its number of categories (first such option; 0 without categories)."""
+    if not room.options:
+        return 0.0
+    best = max(room.options, key=lambda o: o.score)
+    return best.score / len(best.categories) if best.categories else 0.0
+
+
+def pair_unit(lp: ListProblem, i: int, j: int) -> float:
+    """The ``distinct`` H2's reward for rooms i and j holding different lists: the mean of the
+    two rooms' :func:`distinct_unit` (0 for the other forms)."""
+    if lp.formulation.h.h2 != "distinct":
+        return 0.0
+    return 0.5 * (distinct_unit(lp.rooms[i]) + distinct_unit(lp.rooms[j]))
+
+
+def pair_distance(a: ListOption, b: ListOption, h2: str, unit: float = 0.0) -> float:
+    """The H2 dissimilarity of two rooms' options for ``h2`` in {expectation, distinct,
+    jaccard}; ``distinct`` adds ``unit`` (:func:`pair_unit`) when the category sets differ."""
     if h2 == "jaccard":
         return jaccard_distance(a.categories, b.categories)
-    return expectation_distance(a, b)
+    d = expectation_distance(a, b)
+    if h2 == "distinct" and set(a.categories) != set(b.categories):
+        d += unit
+    return d
 
 
 def label_pairs(lp: ListProblem) -> list[tuple[int, int]]:
@@ -588,7 +609,8 @@ def evaluate_lists(lp: ListProblem, choice: Mapping[str, str]) -> dict[str, floa
         h2 = sum(o.score for k, o in enumerate(chosen) if k in rep)
     else:
         h1 = sum(o.score for o in chosen)
-        h2 = sum(pair_distance(chosen[i], chosen[j], lp.formulation.h.h2) for i, j in label_pairs(lp))
+        h2 = sum(pair_distance(chosen[i], chosen[j], lp.formulation.h.h2, pair_unit(lp, i, j))
+                 for i, j in label_pairs(lp))
     return {"H1": h1, "H2": h2, "H": h1 + lam * h2, "lambda": lam}
 
 
@@ -602,8 +624,9 @@ def exact_coefficients(lp: ListProblem) -> tuple[list[list[float]], dict[tuple[i
     pairwise: dict[tuple[int, int], list[list[float]]] = {}
     if not paper:
         for i, j in label_pairs(lp):
+            unit = pair_unit(lp, i, j)
             pairwise[(i, j)] = [
-                [lam * pair_distance(a, b, lp.formulation.h.h2) for b in lp.rooms[j].options]
+                [lam * pair_distance(a, b, lp.formulation.h.h2, unit) for b in lp.rooms[j].options]
                 for a in lp.rooms[i].options
             ]
     return unary, pairwise
@@ -710,6 +733,7 @@ __all__ = [
     "category_model",
     "cooccurrence",
     "cosine_matrix",
+    "distinct_unit",
     "enumerate_lists",
     "evaluate_lists",
     "exact_coefficients",
@@ -718,6 +742,8 @@ __all__ = [
     "integer_objective",
     "jaccard_distance",
     "label_pairs",
+    "pair_distance",
+    "pair_unit",
     "ppmi_svd",
     "reduced_variants",
     "room_options",

@@ -94,7 +94,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
     from cpscene.house import load_house
     from cpscene.solve import SolveParams, solve
 
-    form = load_formulation("cpscene")
+    form = load_formulation(args.formulation)
     if args.lam is not None:
         form = form.replace(**{"weights.lambda": args.lam})
     out = Path(args.dir)
@@ -180,27 +180,38 @@ def cmd_table(args: argparse.Namespace) -> int:
 
 
 def cmd_lists(args: argparse.Namespace) -> int:
-    """The list stage alone (no instance stage): identical category lists of same-type pairs."""
+    """The list stage alone (no instance stage): identical category lists of same-type pairs,
+    in total and by the labels the two rooms share, and the houses whose list stage is not
+    proven optimal on the exact H within the time limit."""
     from cpscene.formulation import load_formulation
     from cpscene.house import load_house
     from cpscene.models.lists import solve_lists
     from cpscene.prepare import build_list_problem
 
-    form = load_formulation("cpscene")
+    form = load_formulation(args.formulation)
     if args.lam is not None:
         form = form.replace(**{"weights.lambda": args.lam})
     acc: dict[str, list[int]] = {}
+    by_type: dict[str, dict[str, list[int]]] = {}
+    unproven: list[str] = []
     for fam, path in houses(args.plans):
         group = "outside" if fam == "outside" else "suite + examples"
         lp = build_list_problem(load_house(path), form)
         sol = solve_lists(lp, time_limit=args.time_limit)
+        if sol.certified_status != "proven_optimal":
+            unproven.append(f"{lp.name} ({len(lp.rooms)} rooms, gap {sol.gap_rel:.2g})")
         for a, b in itertools.combinations(lp.rooms, 2):
-            if set(a.labels) & set(b.labels):
-                row = acc.setdefault(group, [0, 0])
-                row[0] += int(set(sol.categories[a.room_id]) == set(sol.categories[b.room_id]))
-                row[1] += 1
+            shared = sorted(set(a.labels) & set(b.labels))
+            if shared:
+                same = int(set(sol.categories[a.room_id]) == set(sol.categories[b.room_id]))
+                for row in (acc.setdefault(group, [0, 0]), by_type.setdefault(group, {}).setdefault("+".join(shared), [0, 0])):
+                    row[0] += same
+                    row[1] += 1
     for group, (same, pairs) in acc.items():
-        print(f"lambda {form.weights.lam:g}, {group}: {same} / {pairs} identical lists ({100.0 * same / pairs:.0f} %)")
+        print(f"{form.name}, lambda {form.weights.lam:g}, {group}: {same} / {pairs} identical lists "
+              f"({100.0 * same / pairs:.0f} %); by shared labels: "
+              + ", ".join(f"{t} {a} / {b}" for t, (a, b) in sorted(by_type[group].items())))
+    print(f"not proven optimal in {args.time_limit:g} s: {', '.join(unproven) or 'none'}")
     return 0
 
 
@@ -216,11 +227,13 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--lambda", dest="lam", type=float, default=None)
     p.add_argument("--time-limit", type=float, default=5.0)
     p.add_argument("--only", nargs="*", default=None)
+    p.add_argument("--formulation", default="cpscene", help="formulation name or TOML file")
     p.set_defaults(func=cmd_solve)
     p = sub.add_parser("lists")
     p.add_argument("--plans", default=None)
     p.add_argument("--lambda", dest="lam", type=float, default=None)
     p.add_argument("--time-limit", type=float, default=10.0)
+    p.add_argument("--formulation", default="cpscene", help="formulation name or TOML file")
     p.set_defaults(func=cmd_lists)
     p = sub.add_parser("table")
     p.add_argument("dirs", nargs="+")

@@ -60,7 +60,7 @@ def random_problem(seed: int, lam: float, h2: str, contributions: bool = False) 
 
 @settings(max_examples=40, deadline=None)
 @given(seed=st.integers(0, 10_000), lam=st.sampled_from([0.0, 0.5, 1.0, 3.0]),
-       h2=st.sampled_from(["expectation", "jaccard", "paper"]), contributions=st.booleans())
+       h2=st.sampled_from(["expectation", "distinct", "jaccard", "paper"]), contributions=st.booleans())
 def test_cpsat_equals_enumeration(seed: int, lam: float, h2: str, contributions: bool) -> None:
     lp = random_problem(seed, lam, h2, contributions)
     sol = solve_lists(lp)
@@ -85,11 +85,12 @@ def test_cpsat_equals_enumeration(seed: int, lam: float, h2: str, contributions:
 
 
 @settings(max_examples=30, deadline=None)
-@given(seed=st.integers(0, 10_000), lam=st.sampled_from([0.0, 1.0, 3.0]))
-def test_category_form_is_h(seed: int, lam: float) -> None:
+@given(seed=st.integers(0, 10_000), lam=st.sampled_from([0.0, 1.0, 3.0]),
+       h2=st.sampled_from(["expectation", "distinct"]))
+def test_category_form_is_h(seed: int, lam: float, h2: str) -> None:
     """The category form's exact value is H of every choice, and applies exactly when the
     options carry contributions that sum to their scores."""
-    lp = random_problem(seed, lam, "expectation", contributions=True)
+    lp = random_problem(seed, lam, h2, contributions=True)
     form = category_form(lp)
     assert form is not None
     assert category_form(random_problem(seed, lam, "jaccard", contributions=True)) is None

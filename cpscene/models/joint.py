@@ -19,7 +19,7 @@ from typing import Any
 
 from cpscene.errors import InputError
 from cpscene.formulation import Formulation
-from cpscene.lists import evaluate_lists, label_pairs, pair_distance, repeated_rooms
+from cpscene.lists import evaluate_lists, exact_coefficients
 from cpscene.models.cpsat import CpModel, CpSolver
 from cpscene.models.instances import (
     Builder,
@@ -113,21 +113,9 @@ class JointModel(CertifiedModel):
                 self.builder.hint_block(blk, scene.room(jr.room_id) if on else None)
 
 
-def h_coefficients(lp: ListProblem) -> tuple[list[list[float]], dict[tuple[int, int], list[list[float]]]]:
-    """H = sum of the unary terms of the chosen options + sum of the pair terms of the chosen
-    option pairs (floats; the same split as ``cpscene.lists.integer_coefficients``)."""
-    lam = lp.formulation.weights.lam
-    paper = lp.formulation.h.h2 == "paper"
-    rep = repeated_rooms(lp)
-    unary = [[(lam if paper and k in rep else 1.0) * o.score for o in r.options] for k, r in enumerate(lp.rooms)]
-    pairwise: dict[tuple[int, int], list[list[float]]] = {}
-    if not paper:
-        for i, j in label_pairs(lp):
-            pairwise[(i, j)] = [
-                [lam * pair_distance(a, b, lp.formulation.h.h2) for b in lp.rooms[j].options]
-                for a in lp.rooms[i].options
-            ]
-    return unary, pairwise
+#: H = sum of the unary terms of the chosen options + sum of the pair terms of the chosen
+#: option pairs (floats; the split of ``cpscene.lists.integer_coefficients``).
+h_coefficients = exact_coefficients
 
 
 def build_joint_model(jp: JointProblem) -> JointModel:

@@ -31,7 +31,7 @@ from ortools.sat.python import cp_model
 
 from cpscene.errors import InfeasibleError, InputError
 from cpscene.limits import check_seed
-from cpscene.listform import CategoryForm, category_form, interchangeable_rooms
+from cpscene.listform import CategoryForm, Item, category_form, holds, interchangeable_rooms
 from cpscene.lists import evaluate_lists, integer_coefficients, integer_objective, rounding_error
 from cpscene.problem import ListProblem
 
@@ -184,45 +184,49 @@ def _category_model(
                 terms.append(coef * v)
         m.add(sum(row) == k)
         counts.append(row)
-        for c in sorted({c for o in room.options for c in o.categories}):
-            expr = sum(v for v, o in zip(row, room.options, strict=True) if c in o.categories)
-            if k == 1:
-                n[(g, c)] = expr
-            else:
-                nv = m.new_int_var(0, k, f"n[{g},{c}]")
-                m.add(nv == expr)
-                n[(g, c)] = nv
-    for (g, c), w in form.within.items():
-        coef = round(res * w)
-        k = form.size(g)
-        if coef == 0 or k < 2:
-            continue
-        t = m.new_int_var(0, math.comb(k, 2), f"t[{g},{c}]")
-        if coef > 0:  # minimised: the tangents of C(n, 2) at the integers give it exactly
-            for q in range(k):
-                m.add(t >= math.comb(q, 2) + q * (n[(g, c)] - q))
+    items = [*form.within, *((g, item) for g, _, item in form.cross), *((h, item) for _, h, item in form.cross)]
+    for g, item in dict.fromkeys(items):
+        row, room = counts[g], lp.rooms[form.groups[g][0]]
+        held = [v for v, o in zip(row, room.options, strict=True) if holds(o.categories, item)]
+        if len(held) == 1:
+            n[(g, item)] = held[0]
+        elif form.size(g) == 1:
+            n[(g, item)] = sum(held)
         else:
-            sq = m.new_int_var(0, k * k, f"sq[{g},{c}]")
-            m.add_multiplication_equality(sq, [n[(g, c)], n[(g, c)]])
-            m.add(2 * t == sq - n[(g, c)])
-        terms.append(-coef * t)
+            nv = m.new_int_var(0, form.size(g), f"n[{g},{_name(item)}]")
+            m.add(nv == sum(held))
+            n[(g, item)] = nv
+    # n_g n_h of two groups of 2+ rooms is C(n_g + n_h, 2) - C(n_g, 2) - C(n_h, 2) (exact on the
+    # integers): the two C(n, 2) join the groups' own terms, so a product only remains where that
+    # leaves a negative coefficient, and then with the (small) difference of the two weights
+    within = {key: round(res * w) for key, w in form.within.items()}
+    joined: dict[tuple[int, int, Item], int] = {}
     for (g, h, c), w in form.cross.items():
         coef = round(res * w)
+        kg, kh = form.size(g), form.size(h)
         if coef == 0:
             continue
-        kg, kh = form.size(g), form.size(h)
-        p = m.new_int_var(0, kg * kh, f"p[{g},{h},{c}]")
-        if kg == 1 and kh == 1 and coef > 0:  # minimised AND of two Booleans
-            m.add(p >= n[(g, c)] + n[(h, c)] - 1)
-        else:
-            ng, nh = n[(g, c)], n[(h, c)]
-            if kg == 1:
-                ng = _as_var(m, ng, 1, f"b[{g},{c}]")
-            if kh == 1:
-                nh = _as_var(m, nh, 1, f"b[{h},{c}]")
-            m.add_multiplication_equality(p, [ng, nh])
+        if min(kg, kh) > 1:
+            joined[(g, h, c)] = coef
+            within[(g, c)] = within.get((g, c), 0) - coef
+            within[(h, c)] = within.get((h, c), 0) - coef
+            continue
+        p = m.new_int_var(0, kg * kh, f"p[{g},{h},{_name(c)}]")
+        # a count times a Boolean: linear and exact (an AND for two Booleans)
+        b, cnt, big = (n[(g, c)], n[(h, c)], kh) if kg == 1 else (n[(h, c)], n[(g, c)], kg)
+        if coef > 0:  # minimised: p = cnt * b is the least p >= cnt - big (1 - b)
+            m.add(p >= cnt - big * (1 - b))
+        else:  # maximised: the largest p <= cnt, p <= big * b
+            m.add(p <= cnt)
+            m.add(p <= big * b)
         terms.append(-coef * p)
-    m.maximize(sum(terms))
+    for (g, c), coef in within.items():
+        if coef and form.size(g) > 1:
+            terms.append(-coef * _comb2(m, n[(g, c)], form.size(g), coef, f"{g},{_name(c)}"))
+    for (g, h, c), coef in joined.items():
+        both = n[(g, c)] + n[(h, c)]
+        terms.append(-coef * _comb2(m, both, form.size(g) + form.size(h), coef, f"{g}+{h},{_name(c)}"))
+    m.maximize(sum(terms) + round(res * form.constant))
 
     def decode(value: Callable[[Any], int]) -> list[int]:
         out = [0] * len(lp.rooms)
@@ -235,10 +239,23 @@ def _category_model(
     return decode
 
 
-def _as_var(m: cp_model.CpModel, expr: Any, ub: int, name: str) -> Any:
-    v = m.new_int_var(0, ub, name)
-    m.add(v == expr)
-    return v
+def _comb2(m: cp_model.CpModel, count: Any, k: int, coef: int, name: str) -> Any:
+    """A variable equal to C(count, 2) where the objective term ``-coef * t`` needs it, for an
+    integer ``count`` in [0, k]: for ``coef > 0`` (minimised) the tangents of C(n, 2) at the
+    integers (exact and the convex envelope), else the product ``count * count``."""
+    t = m.new_int_var(0, math.comb(k, 2), f"t[{name}]")
+    if coef > 0:
+        for q in range(k):
+            m.add(t >= math.comb(q, 2) + q * (count - q))
+    else:
+        sq = m.new_int_var(0, k * k, f"sq[{name}]")
+        m.add_multiplication_equality(sq, [count, count])
+        m.add(2 * t == sq - count)
+    return t
+
+
+def _name(item: Item) -> str:
+    return item if isinstance(item, str) else "=" + "+".join(sorted(item))
 
 
 def solve_lists(lp: ListProblem, time_limit: float = 10.0, workers: int = 1, seed: int = 0,
