@@ -1,4 +1,4 @@
-"""The category form of the list objective: H with the expectation H2 written over category
+"""The category form of the list objective: H with the expectation (or distinct) H2 written over category
 counts of groups of interchangeable rooms (what the CP-SAT list model solves; the enumerator
 evaluates the same integers).
 

@@ -74,8 +74,8 @@ VARIANT_RULE = True
 #: A room type's variants also come without one or two of their optional (non-typical)
 #: categories (:func:`reduced_variants`), so that rooms of one type can differ where the type
 #: has few variants (a bathroom: toilet, side table, tall dresser) or many rooms (16-20 bedrooms
-#: of a hotel floor). With the expectation H2 at lambda = 1 a reduced list pays only from three
-#: rooms of a type on (it loses E(c) of H1 and wins lambda * E(c) / 2 per partner that keeps c).
+#: of a hotel floor). With the default distinct H2 a reduced list pays already for two rooms
+#: (the expectation H2 alone: only from three rooms on, docs/formulation.md).
 SUBLISTS = True
 #: the most optional categories one reduced variant drops (every subset of 1..MAX_DROPPED).
 MAX_DROPPED = 2
@@ -614,6 +614,43 @@ def evaluate_lists(lp: ListProblem, choice: Mapping[str, str]) -> dict[str, floa
     return {"H1": h1, "H2": h2, "H": h1 + lam * h2, "lambda": lam}
 
 
+def greedy_lists(lp: ListProblem) -> list[int]:
+    """A good choice without a solver (option index per room, conflicting options skipped): the
+    better by exact H of every room's best-scoring option and a sequential greedy, in which each
+    room takes the option with the largest exact gain of H given the rooms before it (its score,
+    weighted by lambda for a repeated room under ``paper``, plus lambda times its distance to
+    every earlier room sharing a label). The list model's hint and its fallback."""
+    lam = lp.formulation.weights.lam
+    h2 = lp.formulation.h.h2
+    allowed = [[i for i, o in enumerate(r.options) if not lp.option_conflicts(o)] or list(range(len(r.options)))
+               for r in lp.rooms]
+
+    def top(r: ListRoom, a: list[int]) -> int:
+        return max(a, key=lambda i: (r.options[i].score, -i))
+
+    best = [top(r, a) for r, a in zip(lp.rooms, allowed, strict=True)]
+    if h2 == "paper" or lam == 0:
+        return best
+    partners: dict[int, list[int]] = defaultdict(list)
+    for i, j in label_pairs(lp):
+        partners[j].append(i)
+    greedy: list[int] = []
+    for k, r in enumerate(lp.rooms):
+        units = {j: pair_unit(lp, j, k) for j in partners[k]}
+
+        def gain(i: int, k: int = k, r: ListRoom = r, units: dict[int, float] = units) -> tuple[float, int]:
+            o = r.options[i]
+            d = sum(pair_distance(lp.rooms[j].options[greedy[j]], o, h2, u) for j, u in units.items())
+            return (o.score + lam * d, -i)
+
+        greedy.append(max(allowed[k], key=gain))
+
+    def value(index: list[int]) -> float:
+        return evaluate_lists(lp, {r.room_id: r.options[i].id for r, i in zip(lp.rooms, index, strict=True)})["H"]
+
+    return greedy if value(greedy) > value(best) else best
+
+
 def exact_coefficients(lp: ListProblem) -> tuple[list[list[float]], dict[tuple[int, int], list[list[float]]]]:
     """The objective's coefficients as floats (units of H): per room and option, and per
     label-sharing room pair and option pair; H of a choice is the sum of its coefficients."""
@@ -738,6 +775,7 @@ __all__ = [
     "evaluate_lists",
     "exact_coefficients",
     "glove",
+    "greedy_lists",
     "integer_coefficients",
     "integer_objective",
     "jaccard_distance",

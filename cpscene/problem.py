@@ -361,9 +361,10 @@ class ListProblem:
     """The house-level list recommendation problem (paper 5.2.2).
 
     H = H1 + lambda * H2 with H1 = sum of the chosen options' scores and H2 a sum over room
-    pairs that share a label of a dissimilarity of their chosen lists: for the default
-    ``h2 = "expectation"`` half the match expectation of the symmetric difference (each side's
-    categories valued with their own room's contributions), for ``"jaccard"`` the Jaccard
+    pairs that share a label of a dissimilarity of their chosen lists: for ``h2 = "expectation"``
+    half the match expectation of the symmetric difference (each side's categories valued with
+    their own room's contributions), for the default ``"distinct"`` that plus one mean category
+    when the lists differ (:func:`cpscene.lists.pair_unit`), for ``"jaccard"`` the Jaccard
     distance of the category sets.
     """
 

@@ -162,12 +162,52 @@ def test_expectation_h2_values_the_differing_categories() -> None:
 
 
 def test_packaged_two_bedrooms_split_at_lambda_one() -> None:
-    """With the default (expectation) H2 the paper's lambda = 1 diversifies two bedrooms."""
+    """With the default (distinct) H2 the paper's lambda = 1 diversifies two bedrooms."""
     house = House("two-bed", (Room("b1", ("bedroom",), SQUARE), Room("b2", ("bedroom",), SQUARE)))
     s0 = solve_lists(lists.build_list_problem(house, Formulation().replace(**{"weights.lambda": 0.0})))
     assert s0.choice["b1"] == s0.choice["b2"]
     s1 = solve_lists(lists.build_list_problem(house, Formulation()))
     assert s1.choice["b1"] != s1.choice["b2"] and s1.H2 > 0
+
+
+def _two_bathrooms(h2: str) -> ListProblem:
+    """Two bathrooms; the second option drops the cheapest category, the third two."""
+    f = Formulation().replace(**{"h.h2": h2})
+    value = {"toilet": 1.0, "side_table": 0.1, "plant": 0.02}
+
+    def opt(oid: str, cats: tuple[str, ...]) -> ListOption:
+        return ListOption(oid, cats, sum(value[c] for c in cats), tuple((c, value[c]) for c in cats))
+
+    opts = (opt("full", ("toilet", "side_table", "plant")), opt("no_plant", ("toilet", "side_table")),
+            opt("toilet", ("toilet",)))
+    return ListProblem("baths", (ListRoom("a", ("bathroom",), opts), ListRoom("b", ("bathroom",), opts)), f)
+
+
+def test_distinct_h2_splits_two_rooms_at_the_cheapest_difference() -> None:
+    """Expectation H2: dropping the plant from one of two rooms loses 0.02 of H1 and wins
+    0.01 of H2, so both keep the full list. Distinct H2: a difference also wins one mean
+    category of the full list (1.12 / 3), so one room drops the plant, and no more (dropping
+    the side table as well costs 0.1 and wins 0.05)."""
+    same = solve_lists(_two_bathrooms("expectation"))
+    assert same.choice == {"a": "full", "b": "full"} and same.objective == pytest.approx(2.24)
+    lp = _two_bathrooms("distinct")
+    diff = solve_lists(lp)
+    assert sorted(diff.choice.values()) == ["full", "no_plant"]
+    assert diff.H2 == pytest.approx(0.01 + 1.12 / 3)
+    assert diff.objective == pytest.approx(2.22 + 0.01 + 1.12 / 3) and diff.optimal
+    assert category_form(lp) is not None  # the fast form, not the pairwise one
+    assert lists.enumerate_lists(lp, diff.resolution)[1] == diff.objective_units
+
+
+def test_packaged_two_bathrooms_split_with_the_default_h2() -> None:
+    house = House("two-bath", (Room("a", ("bathroom",), SQUARE), Room("b", ("bathroom",), SQUARE)))
+    old = solve_lists(lists.build_list_problem(house, Formulation().replace(**{"h.h2": "expectation"})))
+    assert old.categories["a"] == old.categories["b"]
+    new = solve_lists(lists.build_list_problem(house, Formulation()))
+    assert set(new.categories["a"]) != set(new.categories["b"]) and new.optimal
+    # they differ in one optional category; both keep the toilet
+    assert len(set(new.categories["a"]) ^ set(new.categories["b"])) == 1
+    assert all("toilet" in c for c in new.categories.values())
 
 
 def test_packaged_two_bedrooms_split_above_break_even_lambda() -> None:

@@ -2,11 +2,12 @@
 
 Two exact forms of H = H1 + lambda * H2, both maximised in integer units:
 
-- the **category form** (default ``h2 = "expectation"``, :mod:`cpscene.listform`): per group of
+- the **category form** (``h2 = "distinct"`` (default) and ``"expectation"``, :mod:`cpscene.listform`): per group of
   interchangeable rooms (equal labels and options) the number of rooms taking each option, per
-  category the number of the group's lists holding it, and H2 through C(n, 2) inside a group and
-  n_g * n_h between groups that share a label. Its size grows with categories, not with pairs of
-  options, and identical rooms carry no symmetry;
+  category (and, for ``distinct``, per category set) the number of the group's lists holding it
+  (being it), and H2 through C(n, 2) inside a group and n_g * n_h between groups that share a
+  label. Its size grows with categories and options, not with pairs of options, and identical
+  rooms carry no symmetry;
 - the **pairwise form** (``jaccard``, ``paper`` and options without per-category contributions):
   ``x[r, o]`` per room and option, and for every label-sharing room pair ``y[a, b, i, j]`` with the
   aggregated transportation constraints ``sum_j y[i, j] = x[a, i]``, ``sum_i y[i, j] = x[b, j]``
@@ -32,7 +33,13 @@ from ortools.sat.python import cp_model
 from cpscene.errors import InfeasibleError, InputError
 from cpscene.limits import check_seed
 from cpscene.listform import CategoryForm, Item, category_form, holds, interchangeable_rooms
-from cpscene.lists import evaluate_lists, integer_coefficients, integer_objective, rounding_error
+from cpscene.lists import (
+    evaluate_lists,
+    greedy_lists,
+    integer_coefficients,
+    integer_objective,
+    rounding_error,
+)
 from cpscene.problem import ListProblem
 
 
@@ -110,20 +117,24 @@ def list_certificate(h_exact: float, bound_units: int, resolution: int, error: f
     return {"certified_bound": bound, "gap_abs": gap_abs, "gap_rel": gap_rel, "rounding_error": error}
 
 
-def _hint_index(lp: ListProblem, k: int) -> int:
-    """The best-scoring option of room k without a conflict pair (the hint and the fallback)."""
-    r = lp.rooms[k]
-    allowed = [i for i, o in enumerate(r.options) if not lp.option_conflicts(o)] or list(range(len(r.options)))
-    return max(allowed, key=lambda i: (r.options[i].score, -i))
+def _hint(lp: ListProblem) -> list[int]:
+    """:func:`cpscene.lists.greedy_lists` with the rooms of each interchangeable group in option
+    order (the models' symmetry breaking): the hint and the fallback."""
+    index = greedy_lists(lp)
+    for group in interchangeable_rooms(lp):
+        for i, o in zip(group, sorted(index[i] for i in group), strict=True):
+            index[i] = o
+    return index
 
 
-def _pairwise_model(m: cp_model.CpModel, lp: ListProblem, res: int) -> Callable[[Callable[[Any], int]], list[int]]:
+def _pairwise_model(
+    m: cp_model.CpModel, lp: ListProblem, res: int, hinted: list[int]
+) -> Callable[[Callable[[Any], int]], list[int]]:
     """Per-room option Booleans, per label-sharing pair the product Booleans y[i, j] with the
     aggregated transportation constraints (exact for any sign of lambda); rooms with equal
     labels and options ordered (they are interchangeable in H). Returns the decoder."""
     unary, pairwise = integer_coefficients(lp, res)
     x = [[m.new_bool_var(f"x[{r.room_id},{o.id}]") for o in r.options] for r in lp.rooms]
-    hinted = [_hint_index(lp, k) for k in range(len(lp.rooms))]
     for k, (r, row) in enumerate(zip(lp.rooms, x, strict=True)):
         m.add_exactly_one(row)
         for o, v in zip(r.options, row, strict=True):
@@ -158,26 +169,25 @@ def _pairwise_model(m: cp_model.CpModel, lp: ListProblem, res: int) -> Callable[
 
 
 def _category_model(
-    m: cp_model.CpModel, lp: ListProblem, form: CategoryForm, res: int
+    m: cp_model.CpModel, lp: ListProblem, form: CategoryForm, res: int, hinted: list[int]
 ) -> Callable[[Callable[[Any], int]], list[int]]:
     """The category form (:mod:`cpscene.listform`): per group of interchangeable rooms the
-    number of rooms taking each option, per category its count n_gc; C(n, 2) of a group by its
-    tangents at the integers (exact, the coefficient is >= 0 for lambda >= 0) or by a product,
-    n_gc n_hc of two groups by a product (an AND of Booleans for single rooms). Returns the
-    decoder (rooms of a group take the group's options in option order)."""
+    number of rooms taking each option, per item (category or category set) its count; C(n, 2)
+    of a group by :func:`_comb2`, a count times a single room's Boolean by one linear
+    inequality, the counts of two groups through C(n_g + n_h, 2). Returns the decoder (rooms of
+    a group take the group's options in option order)."""
     terms: list[cp_model.LinearExprT] = []
     counts: list[list[Any]] = []
-    n: dict[tuple[int, str], Any] = {}
+    n: dict[tuple[int, Item], Any] = {}
     for g, rooms in enumerate(form.groups):
         k = len(rooms)
         room = lp.rooms[rooms[0]]
-        hint = _hint_index(lp, rooms[0])
         row = []
         for o_idx, o in enumerate(room.options):
             v = m.new_bool_var(f"m[{g},{o.id}]") if k == 1 else m.new_int_var(0, k, f"m[{g},{o.id}]")
             if lp.option_conflicts(o):
                 m.add(v == 0)  # two size variants the corpus does not show together
-            m.add_hint(v, k if o_idx == hint else 0)
+            m.add_hint(v, sum(hinted[i] == o_idx for i in rooms))
             row.append(v)
             coef = round(res * form.unary[g][o_idx])
             if coef:
@@ -272,7 +282,8 @@ def solve_lists(lp: ListProblem, time_limit: float = 10.0, workers: int = 1, see
     res = certifying_resolution(lp)
     form = category_form(lp)
     m = cp_model.CpModel()
-    decode = _pairwise_model(m, lp, res) if form is None else _category_model(m, lp, form, res)
+    hinted = _hint(lp)
+    decode = _pairwise_model(m, lp, res, hinted) if form is None else _category_model(m, lp, form, res, hinted)
     solver = cp_model.CpSolver()
     solver.parameters.max_time_in_seconds = float(time_limit)
     solver.parameters.num_workers = int(workers)
@@ -291,8 +302,8 @@ def solve_lists(lp: ListProblem, time_limit: float = 10.0, workers: int = 1, see
     if status in (cp_model.INFEASIBLE, cp_model.MODEL_INVALID):
         raise InfeasibleError(f"list model: {name}", [f"house {lp.name}"])
     found = status in (cp_model.OPTIMAL, cp_model.FEASIBLE)
-    # no answer within the limit (a very large house): the hinted best-score choice
-    index = decode(solver.value) if found else [_hint_index(lp, k) for k in range(len(lp.rooms))]
+    # no answer within the limit (a very large house): the hint (greedy_lists)
+    index = decode(solver.value) if found else hinted
     choice = {r.room_id: r.options[i].id for r, i in zip(lp.rooms, index, strict=True)}
     cats = {r.room_id: r.options[i].categories for r, i in zip(lp.rooms, index, strict=True)}
     ev = evaluate_lists(lp, choice)
