@@ -24,6 +24,7 @@ CHANGES: dict[str, dict[str, Any]] = {
     "weighted-palette": {"g3.matching": "weighted"},
     "paper-h2": {"h.h2": "paper"},
     "jaccard-h2": {"h.h2": "jaccard"},
+    "expectation-h2": {"h.h2": "expectation"},
     "sigma-g1": {"g1.variant": "sigma"},
     "g1-product": {"g1.encoding": "product"},
     "g1-coarse": {"g1.encoding": "coarse"},
