@@ -49,6 +49,15 @@ class Pose:
 ARRANGEMENT_NONE = "none"
 #: ``RoomScene.arrangement`` when ``poses`` are the layout stage's answer.
 ARRANGEMENT_SOLVED = "solved"
+#: ``RoomScene.arrangement`` (followed by ": " and why CP-SAT gave none) when ``poses`` are the
+#: layout stage's fallback: random sampling's layout, verified by the same checks
+#: (docs/arrangement.md).
+ARRANGEMENT_SAMPLED = "sampled"
+
+
+def is_arranged(arrangement: str) -> bool:
+    """Whether a room with this ``arrangement`` has a verified layout (``solved`` or ``sampled``)."""
+    return arrangement == ARRANGEMENT_SOLVED or arrangement.split(":", 1)[0] == ARRANGEMENT_SAMPLED
 
 
 @dataclass(frozen=True)
@@ -58,7 +67,8 @@ class RoomScene:
     placements: tuple[Placement, ...]
     #: one pose per copy (theta of each placement) when the room is arranged, else empty.
     poses: tuple[Pose, ...] = ()
-    #: ``"solved"`` when ``poses`` come from the layout model, else ``"none"`` or the reason.
+    #: ``"solved"`` when ``poses`` come from the layout model, ``"sampled: <why>"`` when they come
+    #: from the layout stage's random-sampling fallback, else ``"none"`` or the reason.
     arrangement: str = ARRANGEMENT_NONE
 
     def placement(self, category: str) -> Placement | None:
@@ -221,4 +231,4 @@ def _str(d: Mapping[str, Any], key: str, at: str) -> str:
         raise InputError(f"{key} must be a non-empty string, got {value!r}", f"{at}.{key}")
     return value
 
-__all__ = ["ARRANGEMENT_NONE", "ARRANGEMENT_SOLVED", "SCENE_SCHEMA_VERSION", "Placement", "Pose", "RoomScene", "Scene"]
+__all__ = ["ARRANGEMENT_NONE", "ARRANGEMENT_SAMPLED", "ARRANGEMENT_SOLVED", "is_arranged", "SCENE_SCHEMA_VERSION", "Placement", "Pose", "RoomScene", "Scene"]

@@ -6,8 +6,10 @@ Run from the repository root, for example::
 
     python docs/bench_arrangement.py instances/examples/*.json instances/thor/*.json --out bench.json
 
-``--baseline`` also runs ``cpscene.baselines.layout_random`` on every room, with the time the
-CP-SAT stage spent on it (at least 0.5 s). Prints the summary tables in Markdown.
+``--time-limit`` is the wall clock of the whole solve (lists, instances and layout; the CLI's
+``-t``). ``--baseline`` also runs ``cpscene.baselines.layout_random`` on every room, with the time
+the CP-SAT stage spent on it (at least 0.5 s). Prints the summary tables in Markdown, per family
+(the houses' directory) and in total; ``--summary bench.json`` prints them again from a saved run.
 """
 
 from __future__ import annotations
@@ -23,14 +25,19 @@ from pathlib import Path
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("houses", nargs="+", type=Path)
-    ap.add_argument("--time-limit", type=float, default=10.0, help="instance-stage time limit (s)")
+    ap.add_argument("houses", nargs="*", type=Path)
+    ap.add_argument("--time-limit", type=float, default=20.0, help="wall clock of each house's solve (s)")
     ap.add_argument("--layout-time", type=float, default=2.0, help="layout time limit per solve (s)")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--baseline", action="store_true")
     ap.add_argument("--out", type=Path)
     ap.add_argument("--style", default="sample:coffee", help="style of a house without one")
+    ap.add_argument("--summary", type=Path, help="print the tables of a saved --out file and stop")
     args = ap.parse_args(argv)
+    if args.summary:
+        saved = json.loads(args.summary.read_text(encoding="utf-8"))
+        summary(saved["houses"], saved["rooms"])
+        return 0
 
     from cpscene.baselines.layout_random import random_layout
     from cpscene.errors import InputError
@@ -55,16 +62,16 @@ def main(argv: list[str] | None = None) -> int:
         for v in (res.evaluation.violations if res.evaluation else ()):
             if v.code.startswith("layout_"):
                 vio[v.code] = vio.get(v.code, 0) + 1
-        houses.append({"house": path.stem, "status": res.status, "time_s": wall, "layout_time_s": lay["time_s"],
+        houses.append({"house": path.stem, "family": path.parent.name, "status": res.status, "time_s": wall, "layout_time_s": lay["time_s"],
                        "rooms": len(lay["rooms"]), "arranged": sum(1 for r in lay["rooms"].values() if r["status"] == "solved"),
                        "benders_cuts": len(lay["benders_cuts"]), "violations": vio})
         for rid, r in lay["rooms"].items():
-            row = dict(r, house=path.stem, copies=0)
+            row = dict(r, house=path.stem, family=path.parent.name, copies=0)
             rs = res.scene.room(rid) if res.scene else None
             room = res.problem.room(rid) if res.problem else None
             if rs is not None:
                 row["copies"] = sum(p.theta for p in rs.placements)
-            if rs is not None and room is not None and r["status"] == "solved":
+            if rs is not None and room is not None and r["status"] in ("solved", "sampled"):
                 row["exact_cost"] = relation_cost(room, rs)
             if args.baseline and rs is not None and room is not None:
                 b = random_layout(room, dataclasses.replace(rs, poses=()), max(0.5, r["time_s"]), seed=0)
@@ -80,37 +87,39 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
+STATUSES = ("solved", "sampled", "infeasible", "unknown", "unreachable")
+
+
 def summary(houses: list[dict], rooms: list[dict]) -> None:  # type: ignore[type-arg]
     def q(xs: list[float]) -> str:
         return f"{statistics.median(xs):.2f} / {max(xs):.2f}" if xs else "-"
 
-    by: dict[str, int] = {}
-    for r in rooms:
-        by[r["status"]] = by.get(r["status"], 0) + 1
-    vio: dict[str, int] = {}
-    for h in houses:
-        for k, v in h["violations"].items():
-            vio[k] = vio.get(k, 0) + v
-    print("| houses | rooms | " + " | ".join(sorted(by)) + " | Benders cuts | layout violations |")
-    print("|---|---|" + "---|" * len(by) + "---|---|")
-    print(f"| {len(houses)} | {len(rooms)} | " + " | ".join(str(by[k]) for k in sorted(by))
-          + f" | {sum(h['benders_cuts'] for h in houses)} | {sum(vio.values())} {vio if vio else ''} |")
-    print()
-    print("| measure | median / max (s) |")
-    print("|---|---|")
-    print(f"| layout time per room | {q([r['time_s'] for r in rooms])} |")
-    print(f"| layout time per house | {q([h['layout_time_s'] for h in houses])} |")
-    print(f"| whole house, end to end | {q([h['time_s'] for h in houses])} |")
-    base = [r for r in rooms if "baseline" in r and r["status"] == "solved"]
+    families = sorted({h.get("family", "") for h in houses})
+    print("| family | houses | rooms | " + " | ".join(STATUSES) + " | Benders cuts | layout violations "
+          "| layout per room, median / max (s) | whole house, median / max (s) |")
+    print("|---|---|---|" + "---|" * len(STATUSES) + "---|---|---|---|")
+    for fam in [*families, None] if len(families) > 1 else families:
+        hs = [h for h in houses if fam is None or h.get("family", "") == fam]
+        rs = [r for r in rooms if fam is None or r.get("family", "") == fam]
+        vio = sum(v for h in hs for v in h["violations"].values())
+        counts = " | ".join(str(sum(1 for r in rs if r["status"] == k)) for k in STATUSES)
+        print(f"| {fam if fam is not None else '**all**'} | {len(hs)} | {len(rs)} | {counts} | "
+              f"{sum(h['benders_cuts'] for h in hs)} | {vio} | {q([r['time_s'] for r in rs])} | "
+              f"{q([h['time_s'] for h in hs])} |")
+    base = [r for r in rooms if "baseline" in r and r["status"] in ("solved", "sampled")]
     if base:
-        ok = [r for r in base if r["baseline"]["valid"]]
-        both = [r for r in ok if r.get("exact_cost") is not None and r["baseline"]["cost"] is not None]
         print()
-        print("| method (same rooms, same time) | rooms with a valid layout | mean relation cost (m) on rooms both solve |")
+        print("| method (same rooms, same time) | rooms with a valid layout | mean relation cost (m) on rooms both "
+              "solve |")
         print("|---|---|---|")
-        print(f"| CP-SAT layout | {len(base)}/{len(base)} | {statistics.mean([r['exact_cost'] for r in both]) if both else 0:.3f} |")
-        print(f"| random rectangle sampling | {len(ok)}/{len(base)} | "
-              f"{statistics.mean([r['baseline']['cost'] for r in both]) if both else 0:.3f} |")
+        for label, subset in (("CP-SAT layout", [r for r in base if r["status"] == "solved"]),
+                              ("the stage (CP-SAT, else sampled)", base)):
+            ok = [r for r in subset if r["baseline"]["valid"]]
+            both = [r for r in ok if r.get("exact_cost") is not None and r["baseline"]["cost"] is not None]
+            print(f"| {label} | {len(subset)}/{len(subset)} | "
+                  f"{statistics.mean([r['exact_cost'] for r in both]) if both else 0:.3f} |")
+            print(f"| random rectangle sampling, on the same rooms | {len(ok)}/{len(subset)} | "
+                  f"{statistics.mean([r['baseline']['cost'] for r in both]) if both else 0:.3f} |")
 
 
 if __name__ == "__main__":

@@ -200,3 +200,50 @@ def test_doors_by_a_corner_with_overlapping_zones() -> None:
     a = arrange_room(r, rs, LP)
     assert a.status == "solved", a.reason
     assert check_room(r, dataclasses.replace(rs, poses=a.poses)) == []
+
+
+def test_fallback_gives_a_verified_sampled_layout_when_cpsat_gives_none(monkeypatch: pytest.MonkeyPatch) -> None:
+    # CP-SAT neither arranges the room nor proves it infeasible (here: made to give up); the stage's
+    # fallback is random sampling's layout, checked by the verifier, and the reason stays CP-SAT's
+    import cpscene.solve.arrange as arrange
+    from cpscene.solve.arrange import RoomArrangement
+
+    door = Opening("d", "door", ("r",), ((1.1, 0.0), (1.9, 0.0)), swing="r")
+    r = room(rect(3.0, 3.0), [BED, ("side_table", "ST", 0.45, 0.4, 0.55, 1, 1)], (door,))
+    rs = scene(r, {"bed": ("BED", 1), "side_table": ("ST", 1)})
+    monkeypatch.setattr(arrange, "_cpsat_room", lambda *a, **k: RoomArrangement("r", "unknown", (), "gave up"))
+    a = arrange.arrange_room(r, rs, LP, deterministic=True)
+    assert a.status == "sampled" and a.arrangement == "sampled: CP-SAT: unknown: gave up"
+    assert check_room(r, dataclasses.replace(rs, poses=a.poses)) == []
+    from cpscene.scene import is_arranged
+
+    assert is_arranged(a.arrangement) and not is_arranged("unknown: gave up")
+    # without the fallback the room keeps CP-SAT's answer
+    off = arrange.arrange_room(r, rs, dataclasses.replace(LP, fallback_s=0.0), deterministic=True)
+    assert off.status == "unknown" and not off.poses
+
+
+def test_a_relaxed_proof_cuts_every_instance_that_dominates_in_the_same_orientation() -> None:
+    # on the relaxation a bed's sides carry its clearances: a bed at least as wide, as deep and as
+    # tall is cut with the proven one; a bed that is only larger turned by 90 degrees is not
+    from cpscene.solve.arrange import _dominating
+
+    r = room(rect(3.0, 3.0), [("bed", "B", 1.4, 2.0, 0.6, 1, 1), ("bed", "WIDER", 1.6, 2.1, 0.6, 1, 1),
+                              ("bed", "LOW", 1.6, 2.1, 0.4, 1, 1), ("bed", "TURNED", 2.1, 1.5, 0.6, 1, 1)])
+    assert _dominating(r, "bed", "B", "relaxed") == ("B", "WIDER")
+    assert _dominating(r, "bed", "B", "footprint") == ("B", "TURNED", "WIDER")
+
+
+def test_room_label_stays_inside_a_narrow_room() -> None:
+    from cpscene.export.layout import Item, RoomLayout
+    from cpscene.export.plan import CHAR_EM, _room_label
+
+    r = room(rect(2.3, 3.6), [BED])
+    bed = Item("r", "bed", 0, "BED", 1.4, 2.0, 0.6, True, (), 0.8, 1.0, False, True)
+    lay = RoomLayout("r", (bed,), False, "unknown: no layout within 0.8 s (UNKNOWN); random sampling "
+                     "found no valid layout in 1.0 s")
+    scale = 0.9
+    x, _, text, size = _room_label(r, lay, scale)
+    half = max(len(line) for line in text.split("\n")) * CHAR_EM * size / 72 / scale / 2
+    assert 0.0 <= x - half and x + half <= 2.3 and "INDICATIVE" in text
+

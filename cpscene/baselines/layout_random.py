@@ -32,6 +32,9 @@ class RandomLayoutResult:
     complete: int
     valid: int
     time_s: float
+    #: the best valid layout on the grid: (shape, x, y) of every copy of the spec (as
+    #: ``cpscene.models.layout.LayoutModel.placement``), to hint the CP-SAT model with; () if none.
+    placement: tuple[tuple[int, int, int], ...] = ()
 
 
 Rect = tuple[int, int, int, int]
@@ -55,8 +58,10 @@ def _fits(spec: RoomSpec, placed: list[Rect], box: Rect, zones: list[Rect], bloc
 
 
 def random_layout(room: RoomProblem, rs: RoomScene, time_limit_s: float = 2.0, seed: int = 0, tries: int = 200,
-                  grid: float = 0.05) -> RandomLayoutResult:
-    """The best valid layout found by random sampling within ``time_limit_s`` (see the module)."""
+                  grid: float = 0.05, max_attempts: int | None = None, settle_s: float | None = None) -> RandomLayoutResult:
+    """The best valid layout found by random sampling within ``time_limit_s`` (see the module);
+    ``max_attempts`` also caps the attempts (with a large time limit: the same inputs give the same
+    layout); ``settle_s``: stop after that many seconds once a valid layout is found."""
     from cpscene.layout.mounted import place_mounted
 
     rng = random.Random(seed)
@@ -64,12 +69,15 @@ def random_layout(room: RoomProblem, rs: RoomScene, time_limit_s: float = 2.0, s
     order = sorted(range(len(spec.items)), key=lambda i: -(spec.items[i].width * spec.items[i].depth))
     outside = [o.rect for o in spec.obstacles if o.kind == "outside"]
     t0 = time.perf_counter()
-    best: tuple[float, tuple[Pose, ...]] | None = None
+    best: tuple[float, tuple[Pose, ...], tuple[tuple[int, int, int], ...]] | None = None
     attempts = complete = valid = 0
-    while time.perf_counter() - t0 < time_limit_s:
+    while time.perf_counter() - t0 < time_limit_s and (max_attempts is None or attempts < max_attempts):
+        if best is not None and settle_s is not None and time.perf_counter() - t0 >= settle_s:
+            break
         attempts += 1
         placed: list[tuple[int, int, int, int]] = []
         poses: list[Pose] = []
+        grid_at: dict[int, tuple[int, int, int]] = {}
         ok = True
         for i in order:
             it = spec.items[i]
@@ -100,6 +108,7 @@ def random_layout(room: RoomProblem, rs: RoomScene, time_limit_s: float = 2.0, s
             si, gx, gy, box = found
             placed.append(box)
             poses.append(spec.pose(i, si, gx, gy))
+            grid_at[i] = (si, gx, gy)
         if not ok:
             continue
         complete += 1
@@ -112,9 +121,9 @@ def random_layout(room: RoomProblem, rs: RoomScene, time_limit_s: float = 2.0, s
         valid += 1
         cost = relation_cost(room, trial)
         if best is None or cost < best[0]:
-            best = (cost, trial.poses)
+            best = (cost, trial.poses, tuple(grid_at[i] for i in range(len(spec.items))))
     return RandomLayoutResult(best[1] if best else (), best[0] if best else None, attempts, complete, valid,
-                              time.perf_counter() - t0)
+                              time.perf_counter() - t0, best[2] if best else ())
 
 
 __all__ = ["RandomLayoutResult", "random_layout"]

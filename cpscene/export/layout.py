@@ -1,7 +1,7 @@
 """The positions of the chosen objects for display: the layout stage's poses where a room is
 arranged, else an *indicative* packing.
 
-A room whose ``RoomScene.arrangement`` is ``"solved"`` takes its copies' poses from the layout
+A room whose ``RoomScene.arrangement`` is ``"solved"`` (or ``"sampled: ..."``) takes its copies' poses from the layout
 stage (``cpscene.models.layout``; ``RoomLayout.arranged`` is True). A room without a layout (the
 layout stage off, or the room proven infeasible or undecided) still needs positions to be drawn,
 so this module packs the copies of such a room with a simple
@@ -232,10 +232,10 @@ def _pack_room(room: RoomProblem, scene: Scene) -> RoomLayout:
 
 def _posed_room(room: RoomProblem, scene: Scene) -> RoomLayout | None:
     """The layout stage's poses of the room as items, or None when the room is not arranged."""
-    from cpscene.scene import ARRANGEMENT_SOLVED
+    from cpscene.scene import is_arranged
 
     rs = scene.room(room.room_id)
-    if rs is None or rs.arrangement != ARRANGEMENT_SOLVED:
+    if rs is None or not is_arranged(rs.arrangement):
         return None
     by_key = {(q.category, q.copy): q for q in rs.poses}
     items = []

@@ -89,7 +89,39 @@ def _room_label_point(room: RoomProblem, layout: RoomLayout) -> tuple[float, flo
     return float(p.x), float(p.y)
 
 
-def _draw_plan(ax: Any, problem: Problem, layouts: dict[str, RoomLayout]) -> None:
+#: the room label's font size (pt) at most, and the width of one of its characters in font sizes
+LABEL_PT = 7.5
+CHAR_EM = 0.62
+
+
+def _room_label(room: RoomProblem, layout: RoomLayout, scale: float) -> tuple[float, float, str, float]:
+    """Where the room's label goes, its text and font size: the text wrapped to the room's width
+    (its reason, for a room without a layout, shortened), the font made smaller until the widest
+    line fits in the room, and the centre moved so the label's box stays inside the room's extent
+    (``scale``: inches of the drawing per metre)."""
+    xs = [p[0] for p in room.polygon]
+    lx, ly = _room_label_point(room, layout)
+    width_in = (max(xs) - min(xs)) * scale * 0.92
+    labels = " + ".join(room.labels)
+    lines = [room.room_id] if labels == room.room_id else [room.room_id, labels]
+    lines.append(f"{room.area:.1f} m²")
+    if layout.arranged and layout.arrangement != "solved":
+        lines.append("SAMPLED layout")
+    if not layout.arranged and layout.items:
+        why = layout.arrangement
+        lines.append("INDICATIVE")
+        if why not in ("none", ""):
+            chars = max(12, int(width_in * 72 / (CHAR_EM * 6.0)))
+            lines += textwrap.wrap(f"({textwrap.shorten(why, 60)})", width=chars, max_lines=3, placeholder="...)")
+    widest = max(len(line) for line in lines)
+    size = max(4.5, min(LABEL_PT, width_in * 72 / (CHAR_EM * widest)))
+    half = widest * CHAR_EM * size / 72 / scale / 2 + 0.05  # metres
+    lo, hi = min(xs) + half, max(xs) - half
+    lx = min(max(lx, lo), hi) if lo <= hi else (min(xs) + max(xs)) / 2
+    return lx, ly, "\n".join(lines), size
+
+
+def _draw_plan(ax: Any, problem: Problem, layouts: dict[str, RoomLayout], scale: float = 1.0) -> None:
     from matplotlib.patches import Polygon as MplPolygon
     from matplotlib.patches import Rectangle
 
@@ -100,14 +132,8 @@ def _draw_plan(ax: Any, problem: Problem, layouts: dict[str, RoomLayout]) -> Non
     for room in problem.rooms:
         for it in layouts[room.room_id].items:
             _draw_item(ax, it, Rectangle)
-        lx, ly = _room_label_point(room, layouts[room.room_id])
-        labels = " + ".join(room.labels)
-        head = room.room_id if labels == room.room_id else f"{room.room_id}\n{labels}"
-        text = f"{head}\n{room.area:.1f} m²"
-        if not layouts[room.room_id].arranged and layouts[room.room_id].items:
-            why = layouts[room.room_id].arrangement
-            text += "\nINDICATIVE" + ("" if why in ("none", "") else f" ({textwrap.shorten(why, 40)})")
-        ax.text(lx, ly, text, ha="center", va="center", fontsize=7.5, color="#222222", zorder=5,
+        lx, ly, text, size = _room_label(room, layouts[room.room_id], scale)
+        ax.text(lx, ly, text, ha="center", va="center", fontsize=size, color="#222222", zorder=5,
                 bbox={"boxstyle": "round,pad=0.2", "facecolor": "white", "edgecolor": "#999999",
                       "alpha": 0.85, "linewidth": 0.5})
 
@@ -266,15 +292,17 @@ def _figure(problem: Problem, result: Any) -> Any:
     ax.set_xlim(minx - 0.3, maxx + 0.3)
     ax.set_ylim(miny - 0.3, maxy + 0.3)
     ax.axis("off")
-    _draw_plan(ax, problem, layouts)
+    _draw_plan(ax, problem, layouts, scale)
     axp = fig.add_axes(((plan_w + 0.35) / fig_w, 0.5 / fig_h, panel_w / fig_w, (fig_h - 1.2) / fig_h))
     _draw_palettes(axp, problem, rv, layouts)
     fig.suptitle(_title(problem, rv), fontsize=9, y=1 - 0.18 / fig_h, va="top")
     arranged = sum(1 for lay in layouts.values() if lay.arranged)
+    sampled = sum(1 for lay in layouts.values() if lay.arranged and lay.arrangement != "solved")
+    how = "CP-SAT layout" + (f" ({sampled} room(s) SAMPLED: random sampling's verified layout)" if sampled else "")
     if arranged == len(layouts):
-        note, ink = "Object positions: CP-SAT layout of every room (thick edge = front). Colour = main finish.", "#225522"
+        note, ink = f"Object positions: {how} of every room (thick edge = front). Colour = main finish.", "#225522"
     elif arranged:
-        note, ink = (f"Object positions: CP-SAT layout in {arranged} of {len(layouts)} rooms; rooms marked INDICATIVE "
+        note, ink = (f"Object positions: {how} in {arranged} of {len(layouts)} rooms; rooms marked INDICATIVE "
                      "are packed for display only. Colour = main finish."), "#aa3300"
     else:
         note, ink = ("Object positions are an INDICATIVE ARRANGEMENT (packed for display; no layout was computed). "

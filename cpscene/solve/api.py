@@ -38,13 +38,18 @@ def solve_problem(
     certified lower bound is the sum of the rooms' certified bounds, its G the verifier's G of
     the assembled scene (equal to the sum of the rooms' G)."""
     params = params or SolveParams(mode="instances")
+    t0 = time.perf_counter()
     tl = float(time_limit if time_limit is not None else params.time_limit_s)
     if not tl > 0:
         raise InputError(f"time limit must be positive, got {tl}", "time_limit_s")
+    deadline = t0 + tl
+    tl = _instance_share(params, tl)
     if not params.strict and len(problem.rooms) > 1:
         unfurnishable = {room.room_id: reasons for room in problem.rooms if (reasons := explain_room(room))}
         if unfurnishable and len(unfurnishable) < len(problem.rooms):
-            return _partial(problem, unfurnishable, params, tl, on_incumbent, stop_event)
+            # the other rooms' solve, both stages, within the wall clock left
+            return _partial(problem, unfurnishable, params, max(0.1, deadline - time.perf_counter()), on_incumbent,
+                            stop_event)
     if extracted(problem):
         # the paper-literal palette term is not encodable: relaxation, surrogate, local search
         res = solve_extracted(problem, params, tl, on_incumbent, stop_event)
@@ -55,8 +60,19 @@ def solve_problem(
         res = solve_coupled(problem, params, tl, on_incumbent, stop_event)
     else:
         res = _solve_whole(problem, params, tl, on_incumbent, stop_event)
-    # the arrangement stage (params.layout), a step of its own after the instance stage
-    return arrange_stage(problem, res, params, stop_event)
+    # the arrangement stage (params.layout), a step of its own after the instance stage, until
+    # the deadline
+    return arrange_stage(problem, res, params, stop_event, deadline=deadline)
+
+
+def _instance_share(params: SolveParams, tl: float) -> float:
+    """The instance stage's part of a wall-clock limit ``tl`` that also covers the layout stage:
+    ``1 - layout.time_share`` of it (all of it without a layout stage, and in deterministic mode,
+    whose limits are per search)."""
+    lp = params.layout
+    if lp is None or not lp.enabled or params.deterministic:
+        return tl
+    return tl * (1.0 - lp.time_share)
 
 
 def _partial(problem: Problem, unfurnishable: dict[str, list[str]], params: SolveParams, tl: float,
@@ -121,9 +137,10 @@ def solve(
             jp = joint_problem_from_options(lp2, options, form, name=getattr(house, "name", None))
         remaining = max(0.1, params.time_limit_s - (time.perf_counter() - t0))
         res = solve_joint(jp, params, on_incumbent=on_incumbent, stop_event=stop_event,
-                          time_limit=remaining if not params.deterministic else params.time_limit_s)
+                          time_limit=_instance_share(params, remaining) if not params.deterministic
+                          else params.time_limit_s)
         if res.problem is not None:  # arranged, without Benders cuts (they would leave the joint model)
-            res = arrange_stage(res.problem, res, params, stop_event, benders=False)
+            res = arrange_stage(res.problem, res, params, stop_event, benders=False, deadline=t0 + params.time_limit_s)
         return dataclasses.replace(res, time_s=time.perf_counter() - t0)
     list_time = params.time_limit_s if params.mode == "lists" else max(0.1, min(10.0, params.time_limit_s / 4))
     try:

@@ -30,8 +30,9 @@ Core = tuple[tuple[str, tuple[str, ...], int], ...]
 @dataclass(frozen=True)
 class RoomArrangement:
     room_id: str
-    #: "solved", "infeasible" (proven), "unknown" (no layout within the time limit) or
-    #: "unreachable" (the reachability cuts ran out).
+    #: "solved", "infeasible" (proven), "unknown" (no layout within the time limit),
+    #: "unreachable" (the reachability cuts ran out) or "sampled" (CP-SAT gave none of these
+    #: reasons, ``reason``; the poses are the random-sampling fallback's verified layout).
     status: str
     poses: tuple[Pose, ...] = ()
     reason: str = ""
@@ -49,7 +50,8 @@ class RoomArrangement:
 
     @property
     def arrangement(self) -> str:
-        """The ``RoomScene.arrangement`` value: "solved" or the reason there is no layout."""
+        """The ``RoomScene.arrangement`` value: "solved", "sampled: <CP-SAT's reason>" or the reason
+        there is no layout."""
         return ARRANGEMENT_SOLVED if self.status == "solved" else f"{self.status}: {self.reason}"
 
     def to_json_dict(self) -> dict[str, object]:
@@ -66,43 +68,70 @@ def _floor_placements(room: RoomProblem, rs: RoomScene) -> list[Placement]:
     return [p for p in rs.placements if p.category in tokens and p.theta > 0]
 
 
-def _proof(room: RoomProblem, rs: RoomScene, params: LayoutParams, mode: str, workers: int, seed: int) -> str:
-    """CP-SAT's status on the ``mode`` relaxation (``cpscene.layout.spec.build_spec``)."""
+def _proof(room: RoomProblem, rs: RoomScene, params: LayoutParams, mode: str, workers: int, seed: int,
+           deadline: float | None = None) -> str:
+    """CP-SAT's status on the ``mode`` relaxation (``cpscene.layout.spec.build_spec``), within
+    ``params.time_limit_s`` and the ``deadline`` (a ``time.perf_counter`` value)."""
     from cpscene.layout.spec import build_spec
     from cpscene.models.layout import build_layout_model, solve_layout
 
+    limit = params.time_limit_s if deadline is None else max(0.2, min(params.time_limit_s,
+                                                                      deadline - time.perf_counter()))
     # on a grid twice as fine as the layout's: the relaxation's rounding slack (a cell at each end) halves
-    return solve_layout(build_layout_model(build_spec(room, rs, grid_for(room, params) / 2, mode=mode)), params.time_limit_s,
+    return solve_layout(build_layout_model(build_spec(room, rs, grid_for(room, params) / 2, mode=mode)), limit,
                         workers, seed).status
 
 
-def _dominating(room: RoomProblem, token: str, instance_id: str) -> tuple[str, ...]:
-    """The slot's candidates at least as large as ``instance_id`` in both plan dimensions (either
-    way round, rounded down to the grid as the footprint relaxation sees them) and as tall."""
+def _dominating(room: RoomProblem, token: str, instance_id: str, mode: str) -> tuple[str, ...]:
+    """The slot's candidates that a proof on ``mode`` for ``instance_id`` also rules out: on the
+    relaxations every rule only gets harder for a larger footprint (an instance A that fits
+    inside B's footprint can stand where B stands: A's clearance zones lie in B's footprint and
+    zones, its back on B's wall, and a lower A is kept from fewer windows), so a relaxation that is
+    infeasible for A is infeasible for B. ``footprint`` (no clearances, walls or windows): B at
+    least as large in both plan dimensions either way round and as tall; ``relaxed``: B at least
+    as wide and as deep (its sides carry the clearances) and as tall, of the same coarse category
+    (a wider bed may need clearance on both sides, never on fewer)."""
+    from cpscene.catalog import load_catalog
+
     slot = next((s for s in room.categories if s.category == token), None)
     if slot is None:
         return (instance_id,)
     base = next((i for i in slot.instances if i.id == instance_id), None)
     if base is None:
         return (instance_id,)
+    catalog = load_catalog()
+
+    def coarse(i: str) -> str:
+        try:
+            return catalog.get(i).category
+        except KeyError:
+            return token
+
     a, b = sorted((base.width, base.depth))
-    return tuple(sorted({instance_id} | {i.id for i in slot.instances if i.floor == base.floor
-                                          and sorted((i.width, i.depth))[0] >= a and sorted((i.width, i.depth))[1] >= b}))
+    if mode == "footprint":
+        big = {i.id for i in slot.instances if i.floor == base.floor and i.height >= base.height
+               and sorted((i.width, i.depth))[0] >= a and sorted((i.width, i.depth))[1] >= b}
+    else:
+        big = {i.id for i in slot.instances if i.floor == base.floor and i.height >= base.height
+               and i.width >= base.width and i.depth >= base.depth and coarse(i.id) == coarse(instance_id)}
+    return tuple(sorted({instance_id} | big))
 
 
-def find_core(room: RoomProblem, rs: RoomScene, params: LayoutParams, workers: int = 1, seed: int = 0
-              ) -> tuple[Core, int, str]:
+def find_core(room: RoomProblem, rs: RoomScene, params: LayoutParams, workers: int = 1, seed: int = 0,
+              deadline: float | None = None) -> tuple[Core, int, str]:
     """A combination of the room's floor placements that no continuous layout holds, with its
-    proof: the relaxation (``footprint`` first, whose proofs extend to every larger instance, then
-    ``relaxed``) on which CP-SAT proves it infeasible. A deletion filter drops a category, or
-    lowers its count, only when the relaxation without it is proven infeasible again. Returns
-    the core (empty when no relaxation is proven infeasible), the number of solves and the mode."""
+    proof: the relaxation (``footprint`` first, then ``relaxed``) on which CP-SAT proves it
+    infeasible; each entry names the placed instance and every instance that dominates it on that
+    relaxation (:func:`_dominating`). A deletion filter drops a category, or lowers its count,
+    only when the relaxation without it is proven infeasible again; it stops at the ``deadline``
+    (a ``time.perf_counter`` value; the core is then larger, still proven). Returns the core
+    (empty when no relaxation is proven infeasible), the number of solves and the mode."""
     keep = {p.category: p for p in _floor_placements(room, rs)}
     solves = 0
     mode = ""
     for m in ("footprint", "relaxed"):
         solves += 1
-        if _proof(room, rs, params, m, workers, seed) == "INFEASIBLE":
+        if _proof(room, rs, params, m, workers, seed, deadline) == "INFEASIBLE":
             mode = m
             break
     if not mode:
@@ -110,17 +139,19 @@ def find_core(room: RoomProblem, rs: RoomScene, params: LayoutParams, workers: i
     if params.minimise_cuts:
         for p in sorted(keep.values(), key=lambda p: (p.theta, p.category)):
             for t in range(0, p.theta):  # fewest copies first: drop the category, then one copy, ...
+                if deadline is not None and time.perf_counter() >= deadline:
+                    break
                 trial = {**keep, p.category: dataclasses.replace(p, theta=t)}
                 sub = dataclasses.replace(rs, placements=tuple(trial.values()))
                 solves += 1
-                if _proof(room, sub, params, mode, workers, seed) == "INFEASIBLE":
+                if _proof(room, sub, params, mode, workers, seed, deadline) == "INFEASIBLE":
                     if t == 0:
                         del keep[p.category]
                     else:
                         keep[p.category] = dataclasses.replace(p, theta=t)
                     break
-    core = tuple(sorted((p.category, _dominating(room, p.category, str(p.instance_id)) if mode == "footprint"
-                         else (str(p.instance_id),), p.theta) for p in keep.values() if p.theta > 0))
+    core = tuple(sorted((p.category, _dominating(room, p.category, str(p.instance_id), mode), p.theta)
+                        for p in keep.values() if p.theta > 0))
     return core, solves, mode
 
 
@@ -140,22 +171,65 @@ def grid_for(room: RoomProblem, params: LayoutParams) -> float:
 
 
 def arrange_room(room: RoomProblem, rs: RoomScene, params: LayoutParams | None = None, *, workers: int = 1,
-                 seed: int = 0, core: bool = True, deterministic: bool = False) -> RoomArrangement:
-    """The layout of one room's answer ``rs`` (see the module docstring). The strict model with
-    access squares is tried first; when it is infeasible, the strict model without them (the
-    reachability cuts then do their work alone); when that is infeasible too, the relaxations
-    decide: proven infeasible (with a core) or undecided by the grid."""
+                 seed: int = 0, core: bool = True, deterministic: bool = False,
+                 budget_s: float | None = None) -> RoomArrangement:
+    """The layout of one room's answer ``rs`` (see the module docstring), within ``budget_s``
+    seconds of wall clock (default ``params.room_budget_s``). The strict model with the walkway
+    is tried first; when it finds no layout, the strict model without it (the reachability cuts
+    then do their work alone); when that is infeasible, the relaxations decide: proven infeasible
+    (with a core) or undecided by the grid. A room CP-SAT neither arranges nor proves infeasible
+    gets the fallback (``params.fallback_s``): random sampling's layout, verified by the same
+    checks, reported as ``sampled`` with CP-SAT's reason."""
+    params = params or LayoutParams()
+    t0 = time.perf_counter()
+    budget = params.room_budget_s if budget_s is None else budget_s
+    a = _cpsat_room(room, rs, params, workers, seed, core, deterministic, t0, budget)
+    if a.status in ("solved", "infeasible") or params.fallback_s <= 0:
+        return a
+    # the grid rounds against a room that is infeasible on it while its relaxation is not: sample
+    # on a grid twice as fine
+    grid = grid_for(room, params) / (2 if a.cpsat_status == "INFEASIBLE" else 1)
+    left = max(params.fallback_s, budget - (time.perf_counter() - t0))
+    sampled = _sampled(room, rs, grid, left, min(left, params.fallback_s), seed, deterministic)
+    if sampled is None:
+        return dataclasses.replace(a, reason=a.reason + f"; random sampling found no valid layout in {left:.1f} s",
+                                   time_s=time.perf_counter() - t0)
+    return dataclasses.replace(a, status="sampled", poses=sampled, reason=f"CP-SAT: {a.status}: {a.reason}",
+                               time_s=time.perf_counter() - t0)
+
+
+def _sampled(room: RoomProblem, rs: RoomScene, grid: float, time_limit_s: float, settle_s: float, seed: int,
+             deterministic: bool) -> tuple[Pose, ...] | None:
+    """The best valid layout (the least relation cost) of random sampling
+    (``cpscene.baselines.layout_random``; every check of the verifier, reachability and the mounted
+    objects included) found within ``settle_s``, or the first one after it, within
+    ``time_limit_s``; None when there is none. Deterministic: a fixed number of attempts instead."""
+    from cpscene.baselines.layout_random import random_layout
+
+    b = random_layout(room, dataclasses.replace(rs, poses=()), 3600.0 if deterministic else time_limit_s, seed=seed,
+                      grid=grid, max_attempts=FALLBACK_ATTEMPTS if deterministic else None,
+                      settle_s=None if deterministic else settle_s)
+    return tuple(sorted(b.poses, key=lambda q: (q.category, q.copy))) if b.poses else None
+
+
+#: attempts of the random-sampling fallback in deterministic mode.
+FALLBACK_ATTEMPTS = 2000
+
+
+def _cpsat_room(room: RoomProblem, rs: RoomScene, params: LayoutParams, workers: int, seed: int, core: bool,
+                deterministic: bool, t0: float, budget: float) -> RoomArrangement:
     from cpscene.layout.check import blocking_set, footprints, reachability
     from cpscene.layout.mounted import place_mounted
     from cpscene.layout.spec import build_spec
     from cpscene.models.layout import build_layout_model, solve_layout
 
-    params = params or LayoutParams()
-    t0 = time.perf_counter()
     rid = room.room_id
 
     def elapsed() -> float:
         return time.perf_counter() - t0
+
+    def limit() -> float:  # one solve's time limit
+        return params.time_limit_s if deterministic else max(0.2, min(params.time_limit_s, budget - elapsed()))
 
     grid = grid_for(room, params)
     spec = build_spec(room, rs, grid, reach=params.corridors > 0, corridors=params.corridors)
@@ -165,24 +239,21 @@ def arrange_room(room: RoomProblem, rs: RoomScene, params: LayoutParams | None =
     squares = params.corridors > 0
     fresh = True  # lm has no cuts yet
     for _ in range(params.reach_cuts + 2):
-        budget = params.time_limit_s if deterministic else max(0.2, min(params.time_limit_s,
-                                                                          params.room_budget_s - elapsed()))
         if fresh and spec.relations:
             # the relations' objective makes the search slow to find a first layout: a feasible
-            # layout first (no objective), then the relations from that layout as a hint
-            first = solve_layout(build_layout_model(dataclasses.replace(spec, relations=())), budget, workers,
+            # layout first (no objective), then the relations from that layout as a hint, within
+            # polish_s
+            first = solve_layout(build_layout_model(dataclasses.replace(spec, relations=())), limit(), workers,
                                  seed, deterministic)
             if first.poses:
                 lm.hint(first.placement)
-                left = params.time_limit_s if deterministic else max(0.2, min(params.time_limit_s,
-                                                                               params.room_budget_s - elapsed()))
-                out = solve_layout(lm, left, workers, seed, deterministic)
+                out = solve_layout(lm, min(limit(), params.polish_s), workers, seed, deterministic)
                 if not out.poses:
                     out = dataclasses.replace(first, cost=None, bound=None)
             else:
                 out = first
         else:
-            out = solve_layout(lm, budget, workers, seed, deterministic)
+            out = solve_layout(lm, limit(), workers, seed, deterministic)
         fresh = False
         if squares and not out.poses and spec.items:
             # the walkway is sufficient, not necessary (and makes the model harder): without a
@@ -196,17 +267,18 @@ def arrange_room(room: RoomProblem, rs: RoomScene, params: LayoutParams | None =
             found: Core = ()
             solves, mode = 0, ""
             if core:
-                found, solves, mode = find_core(room, rs, params, workers, seed)
+                found, solves, mode = find_core(room, rs, params, workers, seed,
+                                                deadline=None if deterministic else t0 + budget)
             if not found:
                 return RoomArrangement(rid, "unknown", (), "the grid model is infeasible but its relaxation is not "
-                                       "(the layout may need a finer grid)", cpsat_status=out.status, time_s=elapsed(),
-                                       reach_cuts=lm.cuts, core_solves=solves)
+                                       "proven so (the layout may need a finer grid)", cpsat_status=out.status,
+                                       time_s=elapsed(), reach_cuts=lm.cuts, core_solves=solves)
             names = ", ".join(f"{t} x {c} ({'/'.join(i[:3])}{'...' if len(i) > 3 else ''})" for c, i, t in found)
             return RoomArrangement(rid, "infeasible", (), f"{names} cannot be placed together (CP-SAT proof on the "
                                    f"{mode} relaxation)", cpsat_status=out.status, time_s=elapsed(),
                                    reach_cuts=lm.cuts, core=found, core_solves=solves)
         if not out.poses and spec.items:
-            return RoomArrangement(rid, "unknown", (), f"no layout within {params.time_limit_s:g} s ({out.status})",
+            return RoomArrangement(rid, "unknown", (), f"no layout within {elapsed():.1f} s ({out.status})",
                                    cpsat_status=out.status, time_s=elapsed(), reach_cuts=lm.cuts)
         trial = dataclasses.replace(rs, poses=out.poses)
         floor = [f for f in footprints(room, trial) if f.floor]
@@ -219,7 +291,7 @@ def arrange_room(room: RoomProblem, rs: RoomScene, params: LayoutParams | None =
             logger.debug("room %s: %s unreachable; no-good cut on %s", rid, unreachable, keys)
             lm.no_good([(index[k], out.placement[index[k]]) for k in keys if k in index])
         lm.hint(out.placement)  # the next solve repairs this layout rather than starting afresh
-        if not deterministic and elapsed() >= params.room_budget_s:
+        if not deterministic and elapsed() >= budget:
             break
     assert out is not None
     if unreachable:
@@ -268,15 +340,22 @@ def _moved(a: RoomArrangement, room_id: str, dx: float, dy: float) -> RoomArrang
     return dataclasses.replace(a, room_id=room_id, poses=poses, time_s=0.0)
 
 
+#: every room gets at least this long (s) of layout, even past the stage's deadline.
+MIN_ROOM_S = 0.5
+
+
 def arrange_stage(problem: Problem, res: Result, params: SolveParams,
-                  stop_event: threading.Event | None = None, *, benders: bool = True) -> Result:
+                  stop_event: threading.Event | None = None, *, benders: bool = True,
+                  deadline: float | None = None) -> Result:
     """The layout stage after the instance stage: every room of ``res``'s answer arranged. A room
     whose chosen instances the layout model proves unplaceable gets a Benders cut (its core) and
     its instance stage is solved again with every cut so far, until its answer can be placed, the
     cut model is infeasible (no placeable answer) or ``benders_rounds`` is spent. Under the per-room
     decomposition only that room is solved again and the house's bound is the sum of the rooms'
     bounds (the re-solved room's bound holds for placeable answers); otherwise the whole house is
-    solved again with the cuts."""
+    solved again with the cuts. ``deadline`` (a ``time.perf_counter`` value; not in deterministic
+    mode): the rooms still to lay out share the time left (each at most ``room_budget_s``, at
+    least MIN_ROOM_S), and a Benders re-solve gets at most half of it."""
     from cpscene.certificate import gaps, status_of
     from cpscene.solve.rooms import room_subproblem, separable
     from cpscene.solve.whole import _solve_whole
@@ -302,20 +381,34 @@ def arrange_stage(problem: Problem, res: Result, params: SolveParams,
     sub_statuses: list[str] = []
     pending = list(range(len(problem.rooms)))
     rounds = 0
+    if params.deterministic:
+        deadline = None
+
+    def instance_time() -> float:  # a Benders re-solve of the instance stage
+        if deadline is None:
+            return params.time_limit_s
+        return min(params.time_limit_s, max(MIN_ROOM_S, (deadline - time.perf_counter()) / 2))
+
     while pending:
         again: list[int] = []
-        for i in pending:
+        keys = {i: _twin_key(problem.rooms[i], rs) for i in pending
+                if (rs := scene.room(problem.rooms[i].room_id)) is not None}
+        for pos, i in enumerate(pending):
             room = problem.rooms[i]
             rs = scene.room(room.room_id)
             if rs is None:
                 continue
-            key, at = _twin_key(room, rs)
+            key, at = keys[i]
             if key in done:
                 a, at0 = done[key]
                 arrangements[room.room_id] = _moved(a, room.room_id, at[0] - at0[0], at[1] - at0[1])
                 continue
+            budget = lp.room_budget_s
+            if deadline is not None:  # the rooms still to lay out (twins once) share the time left
+                todo = len({keys[k][0] for k in pending[pos:] if k in keys} - set(done))
+                budget = min(budget, max(MIN_ROOM_S, (deadline - time.perf_counter()) / max(1, todo)))
             a = arrange_room(room, rs, lp, workers=workers, seed=params.seed, core=benders and lp.benders_rounds > 0,
-                             deterministic=params.deterministic)
+                             deterministic=params.deterministic, budget_s=budget)
             arrangements[room.room_id] = a
             done[key] = (a, at)
             if benders and a.status == "infeasible" and a.core and rounds < lp.benders_rounds:
@@ -331,7 +424,7 @@ def arrange_stage(problem: Problem, res: Result, params: SolveParams,
         if per_room:
             for i in again:
                 rid = problem.rooms[i].room_id
-                sub = _solve_whole(room_subproblem(problem, i), params, params.time_limit_s, None, stop_event,
+                sub = _solve_whole(room_subproblem(problem, i), params, instance_time(), None, stop_event,
                                    cuts={rid: cuts[rid]})
                 if sub.scene is None:
                     arrangements[rid] = dataclasses.replace(
@@ -345,7 +438,7 @@ def arrange_stage(problem: Problem, res: Result, params: SolveParams,
                     bounds[rid] = max(0.0, sub.certified_lower_bound)
                 done = {k: v for k, v in done.items() if v[0].room_id != rid}
         else:
-            whole = _solve_whole(problem, params, params.time_limit_s, None, stop_event, cuts=cuts)
+            whole = _solve_whole(problem, params, instance_time(), None, stop_event, cuts=cuts)
             if whole.scene is None:
                 break
             resolved, scene = whole, whole.scene
