@@ -247,3 +247,13 @@ def test_room_label_stays_inside_a_narrow_room() -> None:
     half = max(len(line) for line in text.split("\n")) * CHAR_EM * size / 72 / scale / 2
     assert 0.0 <= x - half and x + half <= 2.3 and "INDICATIVE" in text
 
+
+
+def test_the_time_limit_covers_the_layout_stage() -> None:
+    # the instance stage gets 1 - time_share of the wall clock when a layout stage follows it, all
+    # of it without one, and in deterministic mode (whose limits are per search)
+    from cpscene.solve.api import _instance_share
+
+    assert _instance_share(SolveParams(layout=LayoutParams(time_share=0.25)), 20.0) == pytest.approx(15.0)
+    assert _instance_share(SolveParams(layout=LayoutParams(enabled=False)), 20.0) == 20.0
+    assert _instance_share(SolveParams(deterministic=True, layout=LayoutParams()), 20.0) == 20.0

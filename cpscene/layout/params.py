@@ -24,12 +24,15 @@ class LayoutParams:
     #: wall-clock limit (s) of the solve with the relations' objective, hinted by the first layout
     #: (the first layout comes without the objective, within ``time_limit_s``).
     polish_s: float = 1.0
+    #: random sampling's search (s) for a valid layout before CP-SAT, the CP-SAT model's hint
+    #: (0: none).
+    warm_s: float = 0.3
     #: at least this long (s) for the fallback of a room CP-SAT neither arranges nor proves
     #: infeasible: random sampling's first valid layout (``arrangement`` "sampled: ..."); 0: none.
     fallback_s: float = 1.0
     #: share of the solve's wall-clock limit kept for the layout stage (the instance stage gets
     #: the rest; the layout stage also gets what the instance stage leaves over).
-    time_share: float = 0.4
+    time_share: float = 0.5
     #: grid resolution (m): positions are multiples of it from the room's lower-left corner.
     grid_m: float = 0.05
     #: walkway rectangles of the layout model (0: reachability by no-good cuts alone).
@@ -44,7 +47,7 @@ class LayoutParams:
     minimise_cuts: bool = True
 
     def __post_init__(self) -> None:
-        if not self.polish_s > 0 or self.fallback_s < 0 or not 0 < self.time_share < 1:
+        if not self.polish_s > 0 or self.fallback_s < 0 or self.warm_s < 0 or not 0 < self.time_share < 1:
             raise InputError("polish_s must be positive, fallback_s non-negative and time_share in (0, 1), got "
                              f"{self.polish_s}, {self.fallback_s}, {self.time_share}", "layout")
         if not self.time_limit_s > 0 or not self.room_budget_s > 0:

@@ -14,7 +14,9 @@ from __future__ import annotations
 import dataclasses
 import threading
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 from cpscene.layout.params import LayoutParams
 from cpscene.log import logger
@@ -174,8 +176,9 @@ def arrange_room(room: RoomProblem, rs: RoomScene, params: LayoutParams | None =
                  seed: int = 0, core: bool = True, deterministic: bool = False,
                  budget_s: float | None = None) -> RoomArrangement:
     """The layout of one room's answer ``rs`` (see the module docstring), within ``budget_s``
-    seconds of wall clock (default ``params.room_budget_s``). The strict model with the walkway
-    is tried first; when it finds no layout, the strict model without it (the reachability cuts
+    seconds of wall clock (default ``params.room_budget_s``). Random sampling first looks for a
+    valid layout for ``params.warm_s`` (a hint for CP-SAT). The strict model with the walkway is
+    tried first; when it finds no layout, the strict model without it (the reachability cuts
     then do their work alone); when that is infeasible, the relaxations decide: proven infeasible
     (with a core) or undecided by the grid. A room CP-SAT neither arranges nor proves infeasible
     gets the fallback (``params.fallback_s``): random sampling's layout, verified by the same
@@ -183,45 +186,54 @@ def arrange_room(room: RoomProblem, rs: RoomScene, params: LayoutParams | None =
     params = params or LayoutParams()
     t0 = time.perf_counter()
     budget = params.room_budget_s if budget_s is None else budget_s
-    a = _cpsat_room(room, rs, params, workers, seed, core, deterministic, t0, budget)
+    grid = grid_for(room, params)
+    warm = _sample(room, rs, grid, params.warm_s, 0.0, seed, deterministic, WARM_ATTEMPTS) if params.warm_s > 0 \
+        else None
+    a = _cpsat_room(room, rs, params, workers, seed, core, deterministic, t0, budget,
+                    warm.placement if warm is not None and warm.placement else None)
     if a.status in ("solved", "infeasible") or params.fallback_s <= 0:
         return a
     # the grid rounds against a room that is infeasible on it while its relaxation is not: sample
     # on a grid twice as fine
-    grid = grid_for(room, params) / (2 if a.cpsat_status == "INFEASIBLE" else 1)
+    fine = grid / (2 if a.cpsat_status == "INFEASIBLE" else 1)
     left = max(params.fallback_s, budget - (time.perf_counter() - t0))
-    sampled = _sampled(room, rs, grid, left, min(left, params.fallback_s), seed, deterministic)
-    if sampled is None:
+    got = _sample(room, rs, fine, left, min(left, params.fallback_s), seed + 1, deterministic, FALLBACK_ATTEMPTS)
+    best = min((b for b in (warm, got) if b is not None and b.poses), key=lambda b: b.cost or 0.0, default=None)
+    if best is None:
         return dataclasses.replace(a, reason=a.reason + f"; random sampling found no valid layout in {left:.1f} s",
                                    time_s=time.perf_counter() - t0)
-    return dataclasses.replace(a, status="sampled", poses=sampled, reason=f"CP-SAT: {a.status}: {a.reason}",
+    return dataclasses.replace(a, status="sampled", poses=tuple(sorted(best.poses, key=lambda q: (q.category, q.copy))),
+                               reason=f"CP-SAT: {a.status}: {a.reason}", cost=best.cost,
                                time_s=time.perf_counter() - t0)
 
 
-def _sampled(room: RoomProblem, rs: RoomScene, grid: float, time_limit_s: float, settle_s: float, seed: int,
-             deterministic: bool) -> tuple[Pose, ...] | None:
-    """The best valid layout (the least relation cost) of random sampling
-    (``cpscene.baselines.layout_random``; every check of the verifier, reachability and the mounted
-    objects included) found within ``settle_s``, or the first one after it, within
-    ``time_limit_s``; None when there is none. Deterministic: a fixed number of attempts instead."""
+def _sample(room: RoomProblem, rs: RoomScene, grid: float, time_limit_s: float, settle_s: float, seed: int,
+            deterministic: bool, attempts: int) -> Any:
+    """Random sampling (``cpscene.baselines.layout_random``: every check of the verifier,
+    reachability and the mounted objects included): the best valid layout (the least relation
+    cost) found within ``settle_s``, or the first one after it, within ``time_limit_s``.
+    Deterministic: ``attempts`` attempts instead of the time limits."""
     from cpscene.baselines.layout_random import random_layout
 
-    b = random_layout(room, dataclasses.replace(rs, poses=()), 3600.0 if deterministic else time_limit_s, seed=seed,
-                      grid=grid, max_attempts=FALLBACK_ATTEMPTS if deterministic else None,
-                      settle_s=None if deterministic else settle_s)
-    return tuple(sorted(b.poses, key=lambda q: (q.category, q.copy))) if b.poses else None
+    return random_layout(room, dataclasses.replace(rs, poses=()), 3600.0 if deterministic else time_limit_s, seed=seed,
+                         grid=grid, max_attempts=attempts if deterministic else None,
+                         settle_s=None if deterministic else settle_s)
 
 
-#: attempts of the random-sampling fallback in deterministic mode.
-FALLBACK_ATTEMPTS = 2000
+#: attempts of the random sampling in deterministic mode: the warm start's and the fallback's.
+WARM_ATTEMPTS = 50
+FALLBACK_ATTEMPTS = 500
 
 
 def _cpsat_room(room: RoomProblem, rs: RoomScene, params: LayoutParams, workers: int, seed: int, core: bool,
-                deterministic: bool, t0: float, budget: float) -> RoomArrangement:
+                deterministic: bool, t0: float, budget: float,
+                hint: Sequence[tuple[int, int, int]] | None = None) -> RoomArrangement:
+    """CP-SAT's layout of the room (:func:`arrange_room`), every fresh model hinted by ``hint``
+    (a placement of every copy on the room's grid)."""
     from cpscene.layout.check import blocking_set, footprints, reachability
     from cpscene.layout.mounted import place_mounted
-    from cpscene.layout.spec import build_spec
-    from cpscene.models.layout import build_layout_model, solve_layout
+    from cpscene.layout.spec import RoomSpec, build_spec
+    from cpscene.models.layout import LayoutModel, build_layout_model, solve_layout
 
     rid = room.room_id
 
@@ -231,9 +243,15 @@ def _cpsat_room(room: RoomProblem, rs: RoomScene, params: LayoutParams, workers:
     def limit() -> float:  # one solve's time limit
         return params.time_limit_s if deterministic else max(0.2, min(params.time_limit_s, budget - elapsed()))
 
+    def model(spec: RoomSpec) -> LayoutModel:
+        lm = build_layout_model(spec)
+        if hint is not None:
+            lm.hint(hint)
+        return lm
+
     grid = grid_for(room, params)
     spec = build_spec(room, rs, grid, reach=params.corridors > 0, corridors=params.corridors)
-    lm = build_layout_model(spec)
+    lm = model(spec)
     out = None
     unreachable: list[str] = []
     squares = params.corridors > 0
@@ -243,8 +261,7 @@ def _cpsat_room(room: RoomProblem, rs: RoomScene, params: LayoutParams, workers:
             # the relations' objective makes the search slow to find a first layout: a feasible
             # layout first (no objective), then the relations from that layout as a hint, within
             # polish_s
-            first = solve_layout(build_layout_model(dataclasses.replace(spec, relations=())), limit(), workers,
-                                 seed, deterministic)
+            first = solve_layout(model(dataclasses.replace(spec, relations=())), limit(), workers, seed, deterministic)
             if first.poses:
                 lm.hint(first.placement)
                 out = solve_layout(lm, min(limit(), params.polish_s), workers, seed, deterministic)
@@ -260,7 +277,7 @@ def _cpsat_room(room: RoomProblem, rs: RoomScene, params: LayoutParams, workers:
             # layout in time, or proven infeasible, drop it; the reachability cuts do its job
             squares = False
             spec = build_spec(room, rs, grid, reach=False)
-            lm = build_layout_model(spec)
+            lm = model(spec)
             fresh = True
             continue
         if out.status == "INFEASIBLE":
