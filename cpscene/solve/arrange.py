@@ -352,6 +352,11 @@ def _twin_key(room: RoomProblem, rs: RoomScene) -> tuple[str, tuple[float, float
     return json.dumps(key, sort_keys=True), (x0, y0)
 
 
+def _copies(scene: Scene, room_id: str) -> int:
+    rs = scene.room(room_id)
+    return 0 if rs is None else sum(p.theta for p in rs.placements)
+
+
 def _moved(a: RoomArrangement, room_id: str, dx: float, dy: float) -> RoomArrangement:
     poses = tuple(dataclasses.replace(q, x=round(q.x + dx, 6), y=round(q.y + dy, 6)) for q in a.poses)
     return dataclasses.replace(a, room_id=room_id, poses=poses, time_s=0.0)
@@ -370,9 +375,10 @@ def arrange_stage(problem: Problem, res: Result, params: SolveParams,
     cut model is infeasible (no placeable answer) or ``benders_rounds`` is spent. Under the per-room
     decomposition only that room is solved again and the house's bound is the sum of the rooms'
     bounds (the re-solved room's bound holds for placeable answers); otherwise the whole house is
-    solved again with the cuts. ``deadline`` (a ``time.perf_counter`` value; not in deterministic
-    mode): the rooms still to lay out share the time left (each at most ``room_budget_s``, at
-    least MIN_ROOM_S), and a Benders re-solve gets at most half of it."""
+    solved again with the cuts. The rooms are laid out fewest copies first. ``deadline`` (a
+    ``time.perf_counter`` value; not in deterministic mode): the rooms still to lay out share the
+    time left (each at most ``room_budget_s``, at least MIN_ROOM_S), and a Benders re-solve gets at
+    most half of it."""
     from cpscene.certificate import gaps, status_of
     from cpscene.solve.rooms import room_subproblem, separable
     from cpscene.solve.whole import _solve_whole
@@ -396,7 +402,9 @@ def arrange_stage(problem: Problem, res: Result, params: SolveParams,
     done: dict[str, tuple[RoomArrangement, tuple[float, float]]] = {}
     resolved: Result | None = None
     sub_statuses: list[str] = []
-    pending = list(range(len(problem.rooms)))
+    # the rooms with the fewest copies first: they take less than their share of the time left
+    # and leave the rest to the crowded rooms after them
+    pending = sorted(range(len(problem.rooms)), key=lambda i: (_copies(scene, problem.rooms[i].room_id), i))
     rounds = 0
     if params.deterministic:
         deadline = None
