@@ -43,7 +43,7 @@ def solve_problem(
     if not tl > 0:
         raise InputError(f"time limit must be positive, got {tl}", "time_limit_s")
     deadline = t0 + tl
-    tl = _instance_share(params, tl)
+    tl, full = _instance_share(params, tl), tl
     if not params.strict and len(problem.rooms) > 1:
         unfurnishable = {room.room_id: reasons for room in problem.rooms if (reasons := explain_room(room))}
         if unfurnishable and len(unfurnishable) < len(problem.rooms):
@@ -60,9 +60,10 @@ def solve_problem(
         res = solve_coupled(problem, params, tl, on_incumbent, stop_event)
     else:
         res = _solve_whole(problem, params, tl, on_incumbent, stop_event)
-    # the arrangement stage (params.layout), a step of its own after the instance stage, until
-    # the deadline
-    return arrange_stage(problem, res, params, stop_event, deadline=deadline)
+    # the arrangement stage (params.layout), a step of its own after the instance stage, until the
+    # deadline, and at least for its share of the limit (an overrun of the stages before it does
+    # not starve it)
+    return arrange_stage(problem, res, params, stop_event, deadline=max(deadline, time.perf_counter() + full - tl))
 
 
 def _instance_share(params: SolveParams, tl: float) -> float:
@@ -140,7 +141,9 @@ def solve(
                           time_limit=_instance_share(params, remaining) if not params.deterministic
                           else params.time_limit_s)
         if res.problem is not None:  # arranged, without Benders cuts (they would leave the joint model)
-            res = arrange_stage(res.problem, res, params, stop_event, benders=False, deadline=t0 + params.time_limit_s)
+            res = arrange_stage(res.problem, res, params, stop_event, benders=False,
+                                deadline=max(t0 + params.time_limit_s,
+                                             time.perf_counter() + remaining - _instance_share(params, remaining)))
         return dataclasses.replace(res, time_s=time.perf_counter() - t0)
     list_time = params.time_limit_s if params.mode == "lists" else max(0.1, min(10.0, params.time_limit_s / 4))
     try:
