@@ -28,6 +28,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("houses", nargs="*", type=Path)
     ap.add_argument("--time-limit", type=float, default=20.0, help="wall clock of each house's solve (s)")
     ap.add_argument("--layout-time", type=float, default=2.0, help="layout time limit per solve (s)")
+    ap.add_argument("--polish", type=float, default=None, help="LayoutParams.polish_s (default: its default)")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--baseline", action="store_true")
     ap.add_argument("--out", type=Path)
@@ -46,7 +47,8 @@ def main(argv: list[str] | None = None) -> int:
     from cpscene.solve import SolveParams, solve
 
     params = SolveParams(time_limit_s=args.time_limit, workers=args.workers,
-                         layout=LayoutParams(time_limit_s=args.layout_time))
+                         layout=LayoutParams(time_limit_s=args.layout_time, **({} if args.polish is None else
+                                                                                {"polish_s": args.polish})))
     houses, rooms = [], []
     for path in args.houses:
         t0 = time.perf_counter()

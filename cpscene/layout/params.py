@@ -23,7 +23,7 @@ class LayoutParams:
     room_budget_s: float = 10.0
     #: wall-clock limit (s) of the solve with the relations' objective, hinted by the first layout
     #: (the first layout comes without the objective, within ``time_limit_s``).
-    polish_s: float = 1.0
+    polish_s: float = 2.0
     #: random sampling's search (s) for a valid layout before CP-SAT, the CP-SAT model's hint
     #: (0: none).
     warm_s: float = 0.3
