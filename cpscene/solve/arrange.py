@@ -16,13 +16,16 @@ import threading
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING
 
 from cpscene.layout.params import LayoutParams
 from cpscene.log import logger
 from cpscene.problem import Problem, RoomProblem
 from cpscene.scene import ARRANGEMENT_SOLVED, Placement, Pose, RoomScene, Scene
 from cpscene.solve.result import Result, SolveParams
+
+if TYPE_CHECKING:
+    from cpscene.baselines.layout_random import RandomLayoutResult
 
 #: a core entry: (slot category, instance ids, count): "one of these instances with at least this
 #: many copies"; a core: entries that cannot all hold in one placeable answer.
@@ -208,7 +211,7 @@ def arrange_room(room: RoomProblem, rs: RoomScene, params: LayoutParams | None =
 
 
 def _sample(room: RoomProblem, rs: RoomScene, grid: float, time_limit_s: float, settle_s: float, seed: int,
-            deterministic: bool, attempts: int) -> Any:
+            deterministic: bool, attempts: int) -> RandomLayoutResult:
     """Random sampling (``cpscene.baselines.layout_random``: every check of the verifier,
     reachability and the mounted objects included): the best valid layout (the least relation
     cost) found within ``settle_s``, or the first one after it, within ``time_limit_s``.
