@@ -12,6 +12,7 @@ import statistics
 from collections import Counter, defaultdict
 from typing import Any
 
+from cpscene.data.derive_fixtures import derive_fixtures
 from cpscene.data.derive_thor import derive_thor
 from cpscene.data.finish_table import FINISH_LIBRARY, finish_for, munsell_to_colour
 from cpscene.errors import DataError
@@ -329,6 +330,7 @@ def derive(sources: dict[str, Any]) -> dict[str, Any]:
     finishes_json = {"finishes": finishes, "material_map": material_map, "coverage": coverage}
     annotations = _annotations(placement)
     thor = derive_thor(sources, material_map, tuple(g for g, _, _ in ITHOR_GROUPS), TYPE_TO_CATEGORY)
+    thor["fixtures"] = derive_fixtures(sources, corpus, _scene_names(meta, assets))
     return {
         "corpus.json": corpus,
         "catalog.json": catalog,

@@ -44,6 +44,7 @@ from cpscene.catalog import Catalog, Instance, load_catalog
 from cpscene.errors import InputError
 from cpscene.finishes import Finishes, load_finishes
 from cpscene.house import House, Room
+from cpscene.layout.fixtures import ZONE_PREFIX, with_fixture_assets
 from cpscene.problem import Colour, Problem
 from cpscene.scene import Pose, RoomScene
 
@@ -220,6 +221,10 @@ def _room_objects(rs: RoomScene, catalog: Catalog, fin: Finishes) -> list[dict[s
     # parents first: a pose on the floor or a wall, then those standing on others (one level, as ProcTHOR)
     order = sorted(rs.poses, key=lambda q: q.support in by_key)
     for q in order:
+        if q.instance_id.startswith(ZONE_PREFIX):  # a reserved fixture zone: no asset, a shower gets its head
+            if q.category == "shower":
+                top.append(_shower_head(q, f"{tag}|{len(top)}", rs.arrangement, rs.room_id, fin, catalog))
+            continue
         try:
             inst = catalog.get(q.instance_id)
         except KeyError:
@@ -239,6 +244,24 @@ def _room_objects(rs: RoomScene, catalog: Catalog, fin: Finishes) -> list[dict[s
             top.append(obj)
         made[f"{q.category}#{q.copy}"] = obj
     return top
+
+
+def _shower_head(zone: Pose, obj_id: str, arrangement: str, room_id: str, fin: Finishes, catalog: Catalog
+                 ) -> dict[str, Any]:
+    """The ``ShowerHead`` asset on the back wall of a shower zone, its top at the zone's height."""
+    from cpscene.layout.fixtures import fixture_instance, shower_head
+    from cpscene.layout.rules import direction
+
+    head = catalog.get(shower_head()["assetId"])
+    area = fixture_instance(zone.instance_id)
+    depth = area.depth if area is not None else head.depth
+    top = area.height if area is not None else head.height
+    bx, by = direction(zone.rotation, "back")
+    pose = Pose("shower", zone.copy, head.id, zone.x + bx * (depth - head.depth) / 2,
+                zone.y + by * (depth - head.depth) / 2, zone.rotation, "wall", max(0.0, top - head.height))
+    obj = _object(pose, head, {}, obj_id, pose.elevation, arrangement, room_id, fin)
+    obj["cpscene"]["zone"] = {"instance_id": zone.instance_id, "x": zone.x, "z": zone.y, "rotation": zone.rotation}
+    return obj
 
 
 # ------------------------------------------------------------------ structure of cpscene-schema houses
@@ -542,7 +565,7 @@ def to_ai2thor(house: House, result: Any, problem: Problem | None = None) -> dic
         palettes = {k: v.colours for k, v in target_palettes(house, house.style).items()}
     else:
         palettes = {}
-    catalog, fin = load_catalog(), load_finishes()
+    catalog, fin = with_fixture_assets(load_catalog()), load_finishes()
     if house.thor is not None:
         out = copy.deepcopy(dict(house.thor))
         replaced = out.get("objects") or []
@@ -608,7 +631,7 @@ def validate_ai2thor(data: Mapping[str, Any], catalog: Catalog | None = None) ->
     """
     from shapely.geometry import Point, Polygon
 
-    catalog = catalog or load_catalog()
+    catalog = with_fixture_assets(catalog or load_catalog())
     problems: list[str] = []
     rooms = []
     for r in data.get("rooms") or []:

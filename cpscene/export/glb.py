@@ -44,6 +44,8 @@ FLOOR_THICKNESS = 0.02
 FLOOR_RGB = (225 / 255, 220 / 255, 210 / 255)
 #: colour of a part class whose finish cannot be resolved.
 UNKNOWN_RGB = (0.6, 0.6, 0.6)
+#: colour of a reserved fixture zone without an asset (a shower stall, a kitchen sink): pale blue.
+ZONE_RGB = (0.86, 0.91, 0.96)
 
 
 def srgb_to_linear(rgb: tuple[float, ...]) -> tuple[float, float, float]:
@@ -77,6 +79,22 @@ def _parts(inst: InstanceOption, infos: tuple[FinishInfo, ...]) -> list[_Part]:
         else:
             out.append(_Part(cls, f.name, _as_written(f.colour.rgb) if f.colour is not None else UNKNOWN_RGB))
     return out
+
+
+def _fixture_parts(pose: Pose) -> tuple[Any, list[_Part]]:
+    """A fixture's instance (``cpscene.layout.fixtures``) and its one part: the counter's stone
+    finish, a zone drawn in ZONE_RGB; (None, []) when the pose is no fixture."""
+    from cpscene.layout.fixtures import fixture_finish, fixture_instance
+    from cpscene.vocab import FIXTURES
+
+    inst = fixture_instance(pose.instance_id) if pose.category in FIXTURES else None
+    if inst is None:
+        return None, []
+    f = fixture_finish(pose.category)
+    if f is not None:
+        return inst, [_Part(f.cls, f.name, _as_written(f.colour.rgb))]
+    zone = inst.id.startswith("zone:")
+    return inst, [_Part("fixture", f"{pose.category} {'zone' if zone else 'asset'}", ZONE_RGB if zone else UNKNOWN_RGB)]
 
 
 def _material(name: str) -> Any:
@@ -177,11 +195,16 @@ def _add_object(
     import numpy as np
     from trimesh.visual import TextureVisuals
 
-    inst = instance_option(room, pose.category, pose.instance_id)
-    if inst is None:
-        return
-    infos = finish_infos(room, inst, dict(placement.finishes)) if placement is not None else ()
-    parts = _parts(inst, infos)
+    inst: Any = instance_option(room, pose.category, pose.instance_id)
+    fixture = ""
+    if inst is not None:
+        infos = finish_infos(room, inst, dict(placement.finishes)) if placement is not None else ()
+        parts = _parts(inst, infos)
+    else:
+        inst, parts = _fixture_parts(pose)
+        if inst is None:
+            return
+        fixture = "zone" if inst.id.startswith("zone:") else "asset"
     turned = pose.rotation in (90, 270)
     ex, ey = (inst.depth, inst.width) if turned else (inst.width, inst.depth)
     node = f"obj:{room.room_id}:{pose.category}:{pose.copy}"
@@ -196,6 +219,7 @@ def _add_object(
         "support": pose.support,
         "elevation": pose.elevation,
         "arrangement": arrangement,
+        **({"fixture": fixture} if fixture else {}),
     }
     h = inst.height / len(parts)
     for k, part in enumerate(parts):

@@ -77,6 +77,9 @@ class Item:
     #: height of the copy's underside (m).
     rotation: int = 0
     elevation: float = 0.0
+    #: a fixture (``cpscene.layout.fixtures``): "asset" (a wheel asset) or "zone" (a reserved zone
+    #: without an asset); "" for a placed object.
+    fixture: str = ""
 
     @property
     def extent(self) -> tuple[float, float]:
@@ -245,8 +248,27 @@ def _posed_room(room: RoomProblem, scene: Scene) -> RoomLayout | None:
             return None
         items.append(Item(room.room_id, cat, k, inst.id, inst.width, inst.depth, inst.height, inst.floor, infos,
                           round(q.x, 4), round(q.y, 4), q.rotation % 180 == 90, True, q.rotation, q.elevation))
+    items.extend(fixture_items(room, rs.poses))
     items.sort(key=lambda it: (it.category, it.copy))
     return RoomLayout(room.room_id, tuple(items), True, rs.arrangement)
+
+
+def fixture_items(room: RoomProblem, poses: tuple[Pose, ...]) -> list[Item]:
+    """The fixtures among ``poses`` (counters, sinks, shower zones) as items."""
+    from cpscene.layout.fixtures import fixture_finish, fixture_instance
+    from cpscene.vocab import FIXTURES
+
+    out = []
+    for q in poses:
+        inst = fixture_instance(q.instance_id) if q.category in FIXTURES else None
+        if inst is None:
+            continue
+        f = fixture_finish(q.category)
+        infos = (FinishInfo(f.cls, f.name, f.tone, f.colour),) if f is not None else ()
+        out.append(Item(room.room_id, q.category, q.copy, inst.id, inst.width, inst.depth, inst.height,
+                        q.support == "floor", infos, round(q.x, 4), round(q.y, 4), q.rotation % 180 == 90, True,
+                        q.rotation, q.elevation, "zone" if inst.id.startswith("zone:") else "asset"))
+    return out
 
 
 def arrange(problem: Problem, scene: Scene) -> dict[str, RoomLayout]:
@@ -385,6 +407,7 @@ __all__ = [
     "finish_infos",
     "hang_on_wall",
     "hex_of",
+    "fixture_items",
     "indicative_poses",
     "instance_option",
 ]

@@ -156,6 +156,8 @@ def _draw_item(ax: Any, it: Item, rectangle: Any) -> None:
         kw.update(linestyle="--", zorder=4)
     if not it.fits:
         kw.update(hatch="///", edgecolor="#cc0000", linewidth=1.2, zorder=4)
+    if it.fixture == "zone":  # a reserved fixture zone (no asset): outlined and dotted
+        kw.update(facecolor="#dbe9f4", hatch="..", edgecolor="#2b6a9e", linestyle="-", linewidth=0.9)
     ax.add_patch(rectangle((it.x - ex / 2, it.y - ey / 2), ex, ey, **kw))
     if it.floor and it.fits and it.rotation in (0, 90, 180, 270) and it.elevation == 0.0:
         from cpscene.layout.rules import direction
@@ -165,7 +167,7 @@ def _draw_item(ax: Any, it: Item, rectangle: Any) -> None:
         hx, hy = (ex / 2 * 0.9, 0.0) if fy else (0.0, ey / 2 * 0.9)
         ax.plot([cx - hx, cx + hx], [cy - hy, cy + hy], color="#111111", linewidth=1.8, zorder=4,
                 solid_capstyle="butt")
-    label = short_name(it.category)
+    label = short_name(it.category) + (" zone" if it.fixture == "zone" else "")
     vertical = ey > ex * 1.3 and ex < 0.6
     size = max(4.0, min(7.0, 9.0 * min(max(ex, ey) / max(len(label) * 0.12, 0.1), 1.0)))
     if min(ex, ey) < 0.12:  # too thin to write in: write beside

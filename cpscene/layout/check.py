@@ -71,6 +71,7 @@ class Footprint:
 def footprints(room: RoomProblem, rs: RoomScene) -> list[Footprint]:
     """The footprint of every pose, with the catalog's coarse category and dimensions."""
     from cpscene.catalog import load_catalog
+    from cpscene.layout.fixtures import fixture_instance
     from cpscene.vocab import NON_FLOOR_CATEGORIES
 
     catalog = load_catalog()
@@ -80,7 +81,8 @@ def footprints(room: RoomProblem, rs: RoomScene) -> list[Footprint]:
             inst = catalog.get(q.instance_id)
             cat, w, d, h, floor = inst.category, inst.width, inst.depth, inst.height, inst.floor
         except KeyError:
-            opt = next((i for s in room.categories for i in s.instances if i.id == q.instance_id), None)
+            opt = next((i for s in room.categories for i in s.instances if i.id == q.instance_id), None) \
+                or fixture_instance(q.instance_id)
             if opt is None:
                 continue
             cat, w, d, h, floor = q.category, opt.width, opt.depth, opt.height, opt.floor
@@ -113,6 +115,8 @@ def check_room(room: RoomProblem, rs: RoomScene) -> list[LayoutViolation]:
     """Every geometry violation of the arranged room ``rs`` (empty when it is sound)."""
     from shapely.geometry import Polygon
 
+    from cpscene.layout.fixtures import expected as expected_fixtures
+
     rid = room.room_id
     out: list[LayoutViolation] = []
 
@@ -120,6 +124,7 @@ def check_room(room: RoomProblem, rs: RoomScene) -> list[LayoutViolation]:
         out.append(LayoutViolation(rid, code, objs, float(amount), f"room {rid}: {msg}"))
 
     want = {(p.category, k): p.instance_id for p in rs.placements if p.theta > 0 and p.instance_id for k in range(p.theta)}
+    want.update(expected_fixtures(room))  # the room's counters, sinks and showers (cpscene.layout.fixtures)
     have = {(q.category, q.copy): q for q in rs.poses}
     for key, inst in sorted(want.items()):
         if key not in have:

@@ -4,6 +4,8 @@
   ``shelving_unit``, ``side_table`` or ``desk`` (in that order: the AI2-THOR rooms put
   televisions on TV stands and dressers) without a television yet; it takes the support's centre,
   rotation and height. Without a support it is wall-mounted like wall art.
+- A sink (a fixture, ``cpscene.layout.fixtures``) stands in its counter run: the counter's centre,
+  rotation and height.
 - Wall art hangs on free wall: the longest stretches of the boundary not taken by a door or
   window and not behind furniture taller than the art's underside, centre at ART_CENTRE_HEIGHT.
 """
@@ -18,6 +20,8 @@ from cpscene.layout.spec import RoomSpec, inward_normal
 from cpscene.scene import Pose
 
 SUPPORTS: tuple[str, ...] = ("tv_stand", "dresser", "shelving_unit", "side_table", "desk")
+#: a mounted fixture -> the floor fixture it stands on (``cpscene.layout.fixtures``).
+FIXTURE_SUPPORTS: dict[str, str] = {"sink": "counter"}
 #: wall art keeps this far from a corner, a door or a window and from other art (m).
 ART_MARGIN = 0.2
 
@@ -37,6 +41,7 @@ def place_mounted(spec: RoomSpec, floor: Sequence[Pose]) -> tuple[tuple[Pose, ..
     from shapely.ops import unary_union
 
     from cpscene.catalog import load_catalog
+    from cpscene.layout.fixtures import fixture_instance
 
     catalog = load_catalog()
     out: list[Pose] = []
@@ -46,6 +51,15 @@ def place_mounted(spec: RoomSpec, floor: Sequence[Pose]) -> tuple[tuple[Pose, ..
     wall_items: list[tuple[str, int, str, float, float, float]] = []
     for cat, k, inst, w, d, h in spec.others:
         coarse = catalog.get(inst).category if inst in {i.id for i in catalog} else cat
+        if cat in FIXTURE_SUPPORTS:  # a sink stands in its counter run, centred, on the counter top
+            base = next((p for p in floor if p.category == FIXTURE_SUPPORTS[cat]), None)
+            counter = fixture_instance(base.instance_id) if base is not None else None
+            if base is None or counter is None:
+                missing.append(f"{cat}#{k}")
+            else:
+                out.append(Pose(cat, k, inst, base.x, base.y, base.rotation, f"{base.category}#{base.copy}",
+                                round(counter.height, 4)))
+            continue
         if coarse == "television":
             sup = next((p for c in SUPPORTS for p in floor if _category(p) == c and f"{p.category}#{p.copy}" not in used),
                        None)
@@ -66,7 +80,10 @@ def place_mounted(spec: RoomSpec, floor: Sequence[Pose]) -> tuple[tuple[Pose, ..
         try:
             fi = catalog.get(p.instance_id)
         except KeyError:
-            continue
+            found = fixture_instance(p.instance_id)  # the shower zone is as tall as its shower head
+            if found is None:
+                continue
+            fi = found
         ex, ey = rules.extent(fi.width, fi.depth, p.rotation)
         if fi.height > rules.ART_CENTRE_HEIGHT - 0.3:
             from shapely.geometry import box
@@ -110,4 +127,4 @@ def place_mounted(spec: RoomSpec, floor: Sequence[Pose]) -> tuple[tuple[Pose, ..
     return tuple(out), missing
 
 
-__all__ = ["ART_MARGIN", "SUPPORTS", "place_mounted"]
+__all__ = ["ART_MARGIN", "FIXTURE_SUPPORTS", "SUPPORTS", "place_mounted"]

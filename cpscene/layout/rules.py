@@ -71,6 +71,11 @@ CLEARANCES: Mapping[str, tuple[Clearance, ...]] = {
     "toilet": (Clearance(("front",), 0.53),),
     "tv_stand": (Clearance(("front",), 0.30),),
     "laundry_hamper": (Clearance(("front",), 0.30),),
+    # fixtures (cpscene.layout.fixtures): NKBA Kitchen Planning Guideline 6 (30 in = 0.76 m clear
+    # floor in front of a sink or appliance) for a counter run, kitchen or vanity; NKBA Bathroom
+    # Planning Guidelines (30 in = 0.76 m clear floor in front of a shower)
+    "counter": (Clearance(("front",), 0.76),),
+    "shower": (Clearance(("front",), 0.76),),
 }
 
 #: a double bed (at least this wide, m) needs free floor on both long sides.
@@ -200,8 +205,17 @@ def wall_stats() -> dict[str, WallStat]:
     return out
 
 
+#: fixtures that stand with their back against a wall: the corpus's counters (89 % of the kitchen
+#: and 90 % of the bathroom counters within WALL_TOLERANCE of the room's extent, ``thor.json``
+#: ``fixtures.corpus``) and the shower stall, built against walls (60 % of the shower heads within it).
+FIXTURES_AGAINST_WALL = frozenset({"counter", "shower"})
+
+
 def against_wall(category: str) -> bool:
-    """Whether ``category`` stands with its back against a wall (measured: :func:`wall_stats`)."""
+    """Whether ``category`` stands with its back against a wall (measured: :func:`wall_stats`;
+    fixtures: :data:`FIXTURES_AGAINST_WALL`)."""
+    if category in FIXTURES_AGAINST_WALL:
+        return True
     st = wall_stats().get(category)
     return st is not None and st.n >= 5 and st.share >= AGAINST_WALL_SHARE
 
@@ -281,6 +295,7 @@ __all__ = [
     "AGAINST_WALL_SHARE",
     "ART_CENTRE_HEIGHT",
     "CLEARANCES",
+    "FIXTURES_AGAINST_WALL",
     "PASSAGE_WIDTH",
     "RELATION_KINDS",
     "SIDES",

@@ -382,6 +382,7 @@ def build_spec(room: RoomProblem, scene: RoomScene, grid: float = GRID_M, reach:
     relax = mode != "strict"
     reach = reach and not relax
     from cpscene.catalog import load_catalog
+    from cpscene.layout.fixtures import fixtures_for
     from cpscene.vocab import NON_FLOOR_CATEGORIES
 
     catalog = load_catalog()
@@ -401,21 +402,26 @@ def build_spec(room: RoomProblem, scene: RoomScene, grid: float = GRID_M, reach:
             obstacles.append(Obstacle(op.id, op.kind, rect, zone, op.sill))
     items: list[ItemSpec] = []
     others: list[tuple[str, int, str, float, float, float]] = []
+    # the placements, then the room's fixtures (cpscene.layout.fixtures: counters, sinks, showers)
+    objects: list[tuple[str, str, int, str, bool, tuple[float, float, float]]] = []
     for p in scene.placements:
         if p.theta <= 0 or p.instance_id is None:
             continue
         try:
             inst = catalog.get(p.instance_id)
-            category, floor = inst.category, inst.floor
-            wdh = (inst.width, inst.depth, inst.height)
+            objects.append((p.category, inst.category, p.theta, p.instance_id, inst.floor,
+                            (inst.width, inst.depth, inst.height)))
         except KeyError:
             opt = next((i for s in room.categories if s.category == p.category for i in s.instances
                         if i.id == p.instance_id), None)
-            if opt is None:
-                continue
-            category, floor, wdh = p.category, opt.floor, (opt.width, opt.depth, opt.height)
+            if opt is not None:
+                objects.append((p.category, p.category, p.theta, p.instance_id, opt.floor,
+                                (opt.width, opt.depth, opt.height)))
+    objects.extend((f.name, f.name, 1, f.instance_id, f.support == "floor", (f.width, f.depth, f.height))
+                   for f in fixtures_for(room))
+    for token, category, theta, instance_id, floor, wdh in objects:
         if not floor or category in NON_FLOOR_CATEGORIES:
-            others.extend((p.category, k, p.instance_id, *wdh) for k in range(p.theta))
+            others.extend((token, k, instance_id, *wdh) for k in range(theta))
             continue
         reqs = rules.clearances(category, wdh[0]) if mode != "footprint" else ()
         against = rules.against_wall(category) and (mode != "footprint")
@@ -430,9 +436,8 @@ def build_spec(room: RoomProblem, scene: RoomScene, grid: float = GRID_M, reach:
             against = False  # no axis-parallel wall long enough: the category stands free here
             shapes = tuple(_shape(wdh[0], wdh[1], r, reqs, grid, pts, origin, False, access, relax) for r in rots)
         exempt = tuple(r.exempt for r in reqs)
-        for k in range(p.theta):
-            items.append(ItemSpec(f"{p.category}#{k}", p.category, category, k, p.instance_id, *wdh, shapes,
-                                  exempt, against))
+        for k in range(theta):
+            items.append(ItemSpec(f"{token}#{k}", token, category, k, instance_id, *wdh, shapes, exempt, against))
     rels = []
     if relax:
         return RoomSpec(room.room_id, pts, origin, grid, nx, ny, tuple(obstacles), tuple(items), (),

@@ -146,6 +146,7 @@ def arrange_room(room: RoomProblem, rs: RoomScene, params: LayoutParams | None =
     reachability cuts then do their work alone); when that is infeasible too, the relaxations
     decide: proven infeasible (with a core) or undecided by the grid."""
     from cpscene.layout.check import blocking_set, footprints, reachability
+    from cpscene.layout.fixtures import fixture_names
     from cpscene.layout.mounted import place_mounted
     from cpscene.layout.spec import build_spec
     from cpscene.models.layout import build_layout_model, solve_layout
@@ -197,6 +198,10 @@ def arrange_room(room: RoomProblem, rs: RoomScene, params: LayoutParams | None =
             solves, mode = 0, ""
             if core:
                 found, solves, mode = find_core(room, rs, params, workers, seed)
+            if not found and mode:  # proven with no placement left: the room's fixtures alone
+                return RoomArrangement(rid, "infeasible", (), f"the room's fixtures ({fixture_names(room)}) cannot be "
+                                       f"placed (CP-SAT proof on the {mode} relaxation)", cpsat_status=out.status,
+                                       time_s=elapsed(), reach_cuts=lm.cuts, core_solves=solves)
             if not found:
                 return RoomArrangement(rid, "unknown", (), "the grid model is infeasible but its relaxation is not "
                                        "(the layout may need a finer grid)", cpsat_status=out.status, time_s=elapsed(),

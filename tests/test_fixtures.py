@@ -1,0 +1,158 @@
+"""Fixtures (counters, sinks, showers) in the arrangement: a kitchen's counter run with its sink, a
+bathroom's vanity and shower, the verifier, the exports, and a room too small for its fixtures."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+
+from cpscene.catalog import load_catalog
+from cpscene.house import Opening, parse_house
+from cpscene.layout import rules
+from cpscene.layout.check import check_room, footprints
+from cpscene.layout.fixtures import fixture_data, fixture_instance, fixtures_for
+from cpscene.layout.params import LayoutParams
+from cpscene.problem import CategorySlot, InstanceOption, Problem, RoomProblem
+from cpscene.scene import Placement, RoomScene, Scene
+from cpscene.solve.arrange import arrange_room
+from cpscene.synthetic import hsv_colour
+
+LP = LayoutParams(time_limit_s=5.0)
+
+
+def _room(rid: str, label: str, w: float, h: float, ids: list[str], door_x: float = 0.2) -> tuple[RoomProblem, RoomScene]:
+    """A ``w x h`` room of type ``label`` with a door in its south wall and one copy of each catalog
+    instance of ``ids``."""
+    from cpscene.geometry import polygon_area
+
+    cat = load_catalog()
+    poly = ((0.0, 0.0), (w, 0.0), (w, h), (0.0, h))
+    door = Opening(f"{rid}-d", "door", (rid,), ((door_x, 0.0), (door_x + 0.8, 0.0)), swing=rid)
+    slots = tuple(CategorySlot(cat.get(i).category, 1, 1, (InstanceOption(i, cat.get(i).width, cat.get(i).depth,
+                                                                           cat.get(i).height, True, ()),)) for i in ids)
+    room = RoomProblem(rid, (label,), poly, polygon_area(poly), 0.1, 0.05, 2.5, slots, {}, (hsv_colour(0.1, 0.5, 0.5),),
+                       openings=(door,))
+    return room, RoomScene(rid, "", tuple(Placement(cat.get(i).category, 1, i) for i in ids))
+
+
+def _arranged(room: RoomProblem, rs: RoomScene) -> RoomScene:
+    a = arrange_room(room, rs, LP)
+    assert a.status == "solved", a.reason
+    return dataclasses.replace(rs, poses=a.poses, arrangement=a.arrangement)
+
+
+def _back_gap(room: RoomProblem, rs: RoomScene, key: str) -> float:
+    from shapely.geometry import Polygon
+
+    f = next(f for f in footprints(room, rs) if f.key == key)
+    back = f.side("back")
+    return max(Polygon(room.polygon).exterior.distance(back.interpolate(t, normalized=True)) for t in (0.0, 0.5, 1.0))
+
+
+def test_fixture_choice_follows_the_corpus_and_the_assets() -> None:
+    data = fixture_data()
+    assets = {a["assetId"] for lst in data["assets"].values() for a in lst}
+    kitchen, _ = _room("k", "kitchen", 3.0, 3.0, [])
+    bath, _ = _room("b", "bathroom", 2.5, 2.0, [])
+    bed, _ = _room("r", "bedroom", 3.0, 3.0, [])
+    k = {f.name: f for f in fixtures_for(kitchen)}
+    b = {f.name: f for f in fixtures_for(bath)}
+    assert fixtures_for(bed) == ()
+    assert set(k) == {"counter", "sink"} and set(b) == {"counter", "sink", "shower"}
+    # the kitchen counter is a straight wheel asset no longer than the corpus median run or the wall
+    assert k["counter"].instance_id in assets and k["counter"].instance_id.startswith("Countertop_I_")
+    assert k["counter"].width <= min(data["corpus"]["kitchen"]["fixtures"]["counter"]["length"], 3.0)
+    # no kitchen sink asset (every corpus kitchen sink is part of the counter mesh): a zone in the run
+    assert data["corpus"]["kitchen"]["fixtures"]["sink"]["empty_asset_id"] == 1.0
+    assert k["sink"].zone and k["sink"].support == "counter#0" and k["sink"].width < k["counter"].width
+    # the bathroom sink is a basin asset that fits in its vanity; the shower is a zone
+    assert b["sink"].instance_id in assets and b["sink"].height < 0.5 and b["sink"].width < b["counter"].width
+    assert b["shower"].zone and fixture_instance(b["shower"].instance_id) is not None
+    # the corpus's occupation target leaves the fixtures out (G1 counts furniture, fridge, toilet)
+    from cpscene.corpus import occupation_stats
+
+    occ = data["occupation"]
+    for rt in ("kitchen", "bathroom"):
+        assert occ[rt]["corpus_f"] == pytest.approx(occupation_stats()[rt]["mean"], abs=1e-3)
+        assert occ[rt]["fixtures"] > occ[rt]["corpus_f"]
+
+
+def test_a_kitchen_gets_a_counter_on_a_wall_with_its_sink() -> None:
+    room, rs = _room("k", "kitchen", 3.0, 3.0, ["Fridge_30"])
+    done = _arranged(room, rs)
+    by = {q.category: q for q in done.poses}
+    assert {"counter", "sink", "fridge"} <= set(by)
+    assert _back_gap(room, done, "counter#0") <= rules.WALL_TOLERANCE
+    sink, counter = by["sink"], by["counter"]
+    assert sink.support == "counter#0" and (sink.x, sink.y) == (counter.x, counter.y)
+    assert sink.elevation == pytest.approx(fixture_instance(counter.instance_id).height)  # type: ignore[union-attr]
+    assert check_room(room, done) == []
+    # the verifier expects the fixtures: a layout without the counter is named
+    missing = dataclasses.replace(done, poses=tuple(q for q in done.poses if q.category != "counter"))
+    codes = {v.code for v in check_room(room, missing)}
+    assert "pose_missing" in codes and "support" in codes
+    # and checks them like furniture: the counter moved off its wall is named
+    off = dataclasses.replace(done, poses=tuple(dataclasses.replace(q, x=1.5, y=1.5) if q.category == "counter" else q
+                                                for q in done.poses))
+    assert "not_against_wall" in {v.code for v in check_room(room, off)}
+
+
+def test_a_bathroom_gets_a_vanity_with_its_sink_and_a_shower() -> None:
+    room, rs = _room("b", "bathroom", 2.5, 2.0, ["Toilet_2"])
+    done = _arranged(room, rs)
+    cats = sorted(q.category for q in done.poses)
+    assert cats == ["counter", "shower", "sink", "toilet"]
+    for key in ("counter#0", "shower#0", "toilet#0"):
+        assert _back_gap(room, done, key) <= rules.WALL_TOLERANCE
+    floor = [f for f in footprints(room, done) if f.floor]
+    assert {f.key for f in floor} == {"counter#0", "shower#0", "toilet#0"}
+    for i, f in enumerate(floor):
+        for g in floor[i + 1:]:
+            assert f.polygon.intersection(g.polygon).area < 1e-9
+    assert check_room(room, done) == []
+
+
+def test_a_room_too_small_for_its_fixtures_is_reported_infeasible() -> None:
+    # a 1.2 x 1.2 m bathroom: the 0.61 m vanity, the 0.91 m shower and the door's swing zone do not
+    # fit together even on the relaxation; the toilet is dropped by the deletion filter, so no cut of
+    # the instance stage is made (the fixtures are not the instance stage's choice)
+    room, rs = _room("b", "bathroom", 1.2, 1.2, ["Toilet_2"], door_x=0.2)
+    a = arrange_room(room, rs, LP)
+    assert a.status == "infeasible" and a.core == ()
+    assert "fixtures" in a.reason and "shower" in a.reason and "CP-SAT proof" in a.reason
+
+
+def test_fixtures_are_drawn_and_exported() -> None:
+    from cpscene.export.ai2thor import to_ai2thor, validate_ai2thor
+    from cpscene.export.glb import glb_json, scene_glb
+    from cpscene.export.layout import arrange
+    from cpscene.export.plan import plan_svg
+
+    kitchen, krs = _room("k", "kitchen", 3.0, 3.0, ["Fridge_30"])
+    bath, brs = _room("b", "bathroom", 2.5, 2.0, ["Toilet_2"])
+    bath = dataclasses.replace(bath, polygon=tuple((x + 3.0, y) for x, y in bath.polygon),
+                               openings=tuple(dataclasses.replace(o, segment=tuple((x + 3.0, y) for x, y in o.segment))
+                                              for o in bath.openings))
+    scene = Scene((_arranged(kitchen, krs), _arranged(bath, brs)))
+    problem = Problem("fx", (kitchen, bath))
+    lay = arrange(problem, scene)
+    assert {(it.category, it.fixture) for it in lay["k"].items} >= {("counter", "asset"), ("sink", "zone")}
+    assert {(it.category, it.fixture) for it in lay["b"].items} >= {("counter", "asset"), ("sink", "asset"),
+                                                                     ("shower", "zone")}
+    svg = plan_svg(problem, scene)
+    assert b"shower zone" in svg and b"sink zone" in svg
+    nodes = {n["name"]: n.get("extras", {}) for n in glb_json(scene_glb(problem, scene))["nodes"]}
+    assert nodes["obj:k:counter:0"]["fixture"] == "asset" and nodes["obj:b:shower:0"]["fixture"] == "zone"
+    house = parse_house({"name": "fx", "rooms": [
+        {"id": "k", "labels": ["kitchen"], "polygon": [list(p) for p in kitchen.polygon]},
+        {"id": "b", "labels": ["bathroom"], "polygon": [list(p) for p in bath.polygon]}]})
+    out = to_ai2thor(house, scene, problem)
+    assert validate_ai2thor(out) == []
+    ids = {o["assetId"]: o for o in out["objects"]}
+    counters = [o for o in out["objects"] if o["assetId"].startswith("Countertop_I_")]
+    assert len(counters) == 2  # a kitchen run and a vanity; the kitchen's sink zone has no asset
+    vanity = next(o for o in counters if o["cpscene"]["room_id"] == "b")
+    assert [c["assetId"] for c in vanity["children"]] == [next(q.instance_id for q in scene.rooms[1].poses
+                                                               if q.category == "sink")]
+    assert "Shower_Head_1" in ids and ids["Shower_Head_1"]["cpscene"]["zone"]["instance_id"] == "zone:shower"
