@@ -24,6 +24,8 @@ def main() -> None:
     for rt, m in data["corpus"].items():
         extra = {k: v for k, v in m.items() if k not in ("fixtures", "rooms")}
         print(f"{rt}: {extra}")
+        print(f"{rt}: smallest objects: " + ", ".join(f"{n} {f['smallest'][0]:.2f} x {f['smallest'][1]:.2f}"
+                                                       for n, f in m["fixtures"].items()))
     print()
     print("| room type | corpus occupation (G1's measure) | delta / sigma used by G1 | fixtures' share | with fixtures |")
     print("|---|---|---|---|---|")

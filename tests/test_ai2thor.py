@@ -29,6 +29,7 @@ from cpscene.export.layout import indicative_poses
 from cpscene.house import House, load_house, parse_house
 from cpscene.scene import Placement, Pose, RoomScene, Scene
 from cpscene.solve import SolveParams, solve
+from cpscene.vocab import FIXTURES
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = sorted((ROOT / "instances" / "examples").glob("*.json"))
@@ -317,4 +318,7 @@ def test_cli_solve_export_ai2thor(tmp_path: Path) -> None:
     assert validate_ai2thor(data) == []
     scene = json.loads((out / "scene.json").read_text(encoding="utf-8"))
     copies = sum(p["theta"] for r in scene["rooms"] for p in r["placements"] if p["instance_id"])
-    assert sum(1 + len(o.get("children", [])) for o in data["objects"]) == copies
+    # plus the fixtures with an asset (counters, bathroom sinks) and a ShowerHead per shower zone
+    fixtures = sum(1 for r in scene["rooms"] for q in r.get("poses", []) if q["category"] in FIXTURES
+                   and (not q["instance_id"].startswith("zone:") or q["category"] == "shower"))
+    assert sum(1 + len(o.get("children", [])) for o in data["objects"]) == copies + fixtures

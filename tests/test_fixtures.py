@@ -113,6 +113,18 @@ def test_a_bathroom_gets_a_vanity_with_its_sink_and_a_shower() -> None:
     assert check_room(room, done) == []
 
 
+def test_a_bathroom_as_large_as_the_corpus_tub_rooms_gets_a_bathtub() -> None:
+    from cpscene.layout.fixtures import bathtub_min_area
+
+    room, rs = _room("b", "bathroom", 3.6, 2.8, ["Toilet_2"])
+    assert room.area >= bathtub_min_area() > 2.5 * 2.0
+    assert {f.name for f in fixtures_for(room)} == {"counter", "sink", "bathtub"}
+    done = _arranged(room, rs)
+    assert sorted(q.category for q in done.poses) == ["bathtub", "counter", "sink", "toilet"]
+    assert _back_gap(room, done, "bathtub#0") <= rules.WALL_TOLERANCE
+    assert check_room(room, done) == []
+
+
 def test_a_room_too_small_for_its_fixtures_is_reported_infeasible() -> None:
     # a 1.2 x 1.2 m bathroom: the 0.61 m vanity, the 0.91 m shower and the door's swing zone do not
     # fit together even on the relaxation; the toilet is dropped by the deletion filter, so no cut of

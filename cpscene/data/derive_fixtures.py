@@ -10,11 +10,12 @@ bathtub) as the layout stage places them (``cpscene.layout.fixtures``, docs/arra
   rooms that hold it, its objects, the medians of their footprint (long and short side of the
   axis-aligned box, m), of their top above the floor and of the distance of their nearest side to
   the room's extent (the box of every object but the floor, clamped to the floor's box), and the
-  share within ``WALL_GAP`` of it; for sinks the share whose centre lies on a counter
+  share within ``WALL_GAP`` of it, and the smallest object's footprint; for sinks the share whose centre lies on a counter
   (``in_counter``) and the share standing on the floor (``pedestal``); for stoves the share on a
   counter; the rooms with a shower over the bathtub (a shower head or curtain within ``NEAR`` of
   the bathtub's box) and with a separate stall (a shower door or glass and no bathtub); the
-  empty-assetId share of every fixture type (the corpus fixtures are parts of the room's mesh).
+  empty-assetId share of every fixture type (the corpus fixtures are parts of the room's mesh); the
+  area of the smallest room with a bathtub and the share of the rooms at least that large with one.
 - ``occupation``: per room type the mean share of the room area under the fixtures' footprints
   (counters, bathtubs and the sinks not on a counter), and the corpus's occupation measure
   (furniture, fridge and toilet, the ``F`` variant of ``corpus.json``), to show what the corpus's
@@ -86,15 +87,9 @@ def _inside(pt: tuple[float, float], b: tuple[float, ...]) -> bool:
     return b[0] <= pt[0] <= b[1] and b[4] <= pt[1] <= b[5]
 
 
-def _gap(a: tuple[float, ...], b: tuple[float, ...]) -> float:
-    dx = max(0.0, max(a[0], b[0]) - min(a[1], b[1]))
-    dz = max(0.0, max(a[4], b[4]) - min(a[5], b[5]))
-    return float((dx * dx + dz * dz) ** 0.5)
-
-
 def _corpus(meta: dict[str, Any], corpus_docs: dict[str, dict[str, Any]], names: dict[tuple[str, int], str]
             ) -> tuple[dict[str, Any], dict[str, Any]]:
-    from cpscene.data.derive import _box
+    from cpscene.data.derive import _box, _gap
 
     corpus: dict[str, Any] = {}
     occupation: dict[str, Any] = {}
@@ -106,6 +101,7 @@ def _corpus(meta: dict[str, Any], corpus_docs: dict[str, dict[str, Any]], names:
         extra: Counter[str] = Counter()
         fixture_share: list[float] = []
         furniture_share: list[float] = []
+        tub_rooms: list[tuple[float, bool]] = []
         for i, sc in enumerate(meta[group]):
             floor = next(o for o in sc if o["objectType"] == "Floor")
             fb = _box(floor)
@@ -152,6 +148,7 @@ def _corpus(meta: dict[str, Any], corpus_docs: dict[str, dict[str, Any]], names:
                 extra["rooms_bathtub_and_stall"] += 1
             doc = corpus_docs.get(names[(group, i)])
             if doc and doc["area"] > 0:
+                tub_rooms.append((doc["area"], bool(tubs)))
                 fp = sum((b[1] - b[0]) * (b[5] - b[4]) for b in counters + tubs + loose)
                 fixture_share.append(fp / doc["area"])
                 furniture_share.append(sum(o["footprint"][0] * o["footprint"][1] for o in doc["objects"]
@@ -162,10 +159,17 @@ def _corpus(meta: dict[str, Any], corpus_docs: dict[str, dict[str, Any]], names:
                                 "depth": _med([x[1] for x in v]), "top": _med([x[2] for x in v]),
                                 "wall_gap": _med([x[3] for x in v]),
                                 "against_wall": _r(sum(x[3] <= WALL_GAP for x in v) / len(v)),
-                                "empty_asset_id": _r(empty[name] / total[name])}
+                                "empty_asset_id": _r(empty[name] / total[name]),
+                                "smallest": [_r(x) for x in min(v, key=lambda x: (x[0] * x[1], x))[:2]]}
                          for name, v in sorted(rows.items())},
             **{k: v for k, v in sorted(extra.items())},
         }
+        with_tub = [a for a, t in tub_rooms if t]
+        if with_tub:
+            least = min(with_tub)
+            above = [t for a, t in tub_rooms if a >= least]
+            corpus[label]["bathtub_min_area"] = _r(least)
+            corpus[label]["bathtub_share_from_min_area"] = _r(sum(above) / len(above))
         occupation[label] = {"rooms": len(fixture_share), "fixtures": _r(statistics.mean(fixture_share)),
                              "corpus_f": _r(statistics.mean(furniture_share)),
                              "with_fixtures": _r(statistics.mean(a + b for a, b in zip(fixture_share, furniture_share,

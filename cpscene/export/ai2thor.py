@@ -222,7 +222,7 @@ def _room_objects(rs: RoomScene, catalog: Catalog, fin: Finishes) -> list[dict[s
     order = sorted(rs.poses, key=lambda q: q.support in by_key)
     for q in order:
         if q.instance_id.startswith(ZONE_PREFIX):  # a reserved fixture zone: no asset, a shower gets its head
-            if q.category == "shower":
+            if q.category in ("shower", "bathtub"):  # a shower stall, or a bathtub with the shower over it
                 top.append(_shower_head(q, f"{tag}|{len(top)}", rs.arrangement, rs.room_id, fin, catalog))
             continue
         try:
@@ -248,16 +248,17 @@ def _room_objects(rs: RoomScene, catalog: Catalog, fin: Finishes) -> list[dict[s
 
 def _shower_head(zone: Pose, obj_id: str, arrangement: str, room_id: str, fin: Finishes, catalog: Catalog
                  ) -> dict[str, Any]:
-    """The ``ShowerHead`` asset on the back wall of a shower zone, its top at the zone's height."""
-    from cpscene.layout.fixtures import fixture_instance, shower_head
+    """The ``ShowerHead`` asset on the back wall of a shower or bathtub zone, its top at the shower's
+    height (the corpus's median shower head top)."""
+    from cpscene.layout.fixtures import fixture_data, fixture_instance, shower_head
     from cpscene.layout.rules import direction
 
     head = catalog.get(shower_head()["assetId"])
     area = fixture_instance(zone.instance_id)
     depth = area.depth if area is not None else head.depth
-    top = area.height if area is not None else head.height
+    top = float(fixture_data()["corpus"]["bathroom"]["fixtures"]["shower_head"]["top"])
     bx, by = direction(zone.rotation, "back")
-    pose = Pose("shower", zone.copy, head.id, zone.x + bx * (depth - head.depth) / 2,
+    pose = Pose(zone.category, zone.copy, head.id, zone.x + bx * (depth - head.depth) / 2,
                 zone.y + by * (depth - head.depth) / 2, zone.rotation, "wall", max(0.0, top - head.height))
     obj = _object(pose, head, {}, obj_id, pose.elevation, arrangement, room_id, fin)
     obj["cpscene"]["zone"] = {"instance_id": zone.instance_id, "x": zone.x, "z": zone.y, "rotation": zone.rotation}

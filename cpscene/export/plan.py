@@ -39,6 +39,10 @@ SHORT_NAMES: dict[str, str] = {
 }
 
 
+#: a counter shorter than this (m) is not labelled: the sink at its centre names it.
+COUNTER_LABEL_MIN = 1.5
+
+
 def short_name(category: str) -> str:
     """A short plan label: ``coffee_table`` -> ``coffee tbl``, ``shelving_unit_low`` -> ``shelves low``."""
     if category in SHORT_NAMES:
@@ -169,6 +173,13 @@ def _draw_item(ax: Any, it: Item, rectangle: Any) -> None:
                 solid_capstyle="butt")
     label = short_name(it.category) + (" zone" if it.fixture == "zone" else "")
     vertical = ey > ex * 1.3 and ex < 0.6
+    if it.fixture and it.category == "counter":  # its sink is labelled at the centre: the counter at an end
+        if max(ex, ey) < COUNTER_LABEL_MIN:
+            return
+        dx, dy = (ex * 0.32, 0.0) if ex >= ey else (0.0, ey * 0.32)
+        ax.text(it.x + dx, it.y + dy, label, ha="center", va="center", fontsize=5.5, color=_ink(rgb),
+                rotation=90 if vertical else 0, zorder=6, clip_on=True)
+        return
     size = max(4.0, min(7.0, 9.0 * min(max(ex, ey) / max(len(label) * 0.12, 0.1), 1.0)))
     if min(ex, ey) < 0.12:  # too thin to write in: write beside
         ax.text(it.x, it.y + ey / 2 + 0.03, label, ha="center", va="bottom", fontsize=4.5,

@@ -1,7 +1,8 @@
 """Exact geometry checks of an arranged room (no ortools; shapely on the continuous plan).
 
 :func:`check_room` returns every :class:`LayoutViolation` of a room's poses: ``pose_missing`` /
-``pose_extra`` / ``pose_instance`` (the poses do not match the placements), ``outside`` (a
+``pose_extra`` / ``pose_instance`` (the poses do not match the placements and the room's fixtures,
+``cpscene.layout.fixtures``), ``outside`` (a
 footprint leaves the room polygon), ``overlap`` (two footprints intersect), ``clearance`` (no
 alternative of a clearance requirement is free and inside the room), ``door_blocked`` (a footprint
 in a door's swing or passage zone, or the door's entry not reachable), ``window_blocked`` (a copy

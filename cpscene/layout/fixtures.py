@@ -17,8 +17,10 @@ geometry, before the arrangement, from the packaged measurements and assets (``t
   wall and than the corpus bathrooms' median counter) with a basin ``Sink`` asset in it (35 of the
   44 corpus bathroom sinks stand in a counter run, 6 on the floor), and a shower: a reserved
   ``zone:shower`` stall as wide and deep as the corpus's median shower door, against a wall, its
-  ``ShowerHead`` asset on the back wall in the AI2-THOR export. No bathtub asset exists and the
-  corpus bathtubs are 2.1 x 1.1 m boxes; the shower (28 of 30 corpus bathrooms) is the fixture placed.
+  ``ShowerHead`` asset on the back wall in the AI2-THOR export; a bathroom at least as large as the
+  smallest corpus bathroom with a bathtub (:func:`bathtub_min_area`) gets a ``zone:bathtub`` of the
+  corpus's smallest bathtub instead, with the shower over it (its ``ShowerHead`` on the tub's back
+  wall): no bathtub asset exists.
 
 The counters and the shower zone are floor items of the layout model (against a wall, a clearance in
 front, kept off doors and windows, reachable); the sink stands on its counter (``support``
@@ -114,13 +116,21 @@ def room_type(room: RoomProblem) -> str | None:
     return next((lab for lab in room.labels if lab in ("kitchen", "bathroom")), None)
 
 
+def bathtub_min_area() -> float:
+    """The area (m2) of the smallest corpus bathroom with a bathtub: a bathroom at least this large
+    gets a bathtub (70 % of the corpus bathrooms at least that large have one), a smaller one a
+    shower stall."""
+    return float(fixture_data()["corpus"]["bathroom"]["bathtub_min_area"])
+
+
 def fixtures_for(room: RoomProblem) -> tuple[Fixture, ...]:
     """The fixtures of ``room`` (see the module docstring); () for other room types."""
-    return _fixtures(room_type(room), longest_wall(room.polygon))
+    kind = room_type(room)
+    return _fixtures(kind, longest_wall(room.polygon), kind == "bathroom" and room.area >= bathtub_min_area())
 
 
 @lru_cache(maxsize=256)
-def _fixtures(kind: str | None, wall: float) -> tuple[Fixture, ...]:
+def _fixtures(kind: str | None, wall: float, tub: bool = False) -> tuple[Fixture, ...]:
     if kind is None:
         return ()
     if kind == "kitchen":
@@ -134,8 +144,12 @@ def _fixtures(kind: str | None, wall: float) -> tuple[Fixture, ...]:
     b = _basin(c, _measure(kind, "sink", "length"))
     if b is not None:
         out.append(Fixture("sink", 0, b["assetId"], b["width"], b["depth"], b["height"], "counter#0"))
-    side = _measure(kind, "shower_door", "length")
-    out.append(Fixture("shower", 0, f"{ZONE_PREFIX}shower", side, side, _measure(kind, "shower_head", "top")))
+    if tub:  # the corpus's smallest bathtub, as tall as its median one; the shower is over it
+        length, depth = fixture_data()["corpus"][kind]["fixtures"]["bathtub"]["smallest"]
+        out.append(Fixture("bathtub", 0, f"{ZONE_PREFIX}bathtub", length, depth, _measure(kind, "bathtub", "top")))
+    else:
+        side = _measure(kind, "shower_door", "length")
+        out.append(Fixture("shower", 0, f"{ZONE_PREFIX}shower", side, side, _measure(kind, "shower_head", "top")))
     return tuple(out)
 
 
@@ -166,9 +180,9 @@ def fixture_instance(instance_id: str) -> Instance | None:
                 return Instance(instance_id, cat, cat, a["width"], a["depth"], a["height"], kind == "counter", (),
                                 THOR_TYPES.get(kind, ""))
     if instance_id.startswith(ZONE_PREFIX):
-        for kind in ("kitchen", "bathroom"):
+        for kind, tub in (("kitchen", False), ("bathroom", False), ("bathroom", True)):
             for wall in (10.0,):
-                for f in _fixtures(kind, wall):
+                for f in _fixtures(kind, wall, tub):
                     if f.instance_id == instance_id:
                         return Instance(instance_id, f.name, f.name, f.width, f.depth, f.height, f.support == "floor", ())
     return None
@@ -208,5 +222,5 @@ def shower_head() -> dict[str, Any]:
     return dict(heads[0])
 
 
-__all__ = ["FIXTURE_MATERIALS", "SINK_ZONE_HEIGHT", "fixture_finish", "ZONE_PREFIX", "Fixture", "expected", "fixture_data", "fixture_instance",
+__all__ = ["FIXTURE_MATERIALS", "SINK_ZONE_HEIGHT", "bathtub_min_area", "fixture_finish", "ZONE_PREFIX", "Fixture", "expected", "fixture_data", "fixture_instance",
            "fixture_names", "fixtures_for", "floor_fixtures", "longest_wall", "room_type", "shower_head", "with_fixture_assets"]

@@ -73,9 +73,10 @@ CLEARANCES: Mapping[str, tuple[Clearance, ...]] = {
     "laundry_hamper": (Clearance(("front",), 0.30),),
     # fixtures (cpscene.layout.fixtures): NKBA Kitchen Planning Guideline 6 (30 in = 0.76 m clear
     # floor in front of a sink or appliance) for a counter run, kitchen or vanity; NKBA Bathroom
-    # Planning Guidelines (30 in = 0.76 m clear floor in front of a shower)
+    # Planning Guidelines (30 in = 0.76 m clear floor in front of a shower or along a bathtub)
     "counter": (Clearance(("front",), 0.76),),
     "shower": (Clearance(("front",), 0.76),),
+    "bathtub": (Clearance(("front",), 0.76),),
 }
 
 #: a double bed (at least this wide, m) needs free floor on both long sides.
@@ -207,8 +208,9 @@ def wall_stats() -> dict[str, WallStat]:
 
 #: fixtures that stand with their back against a wall: the corpus's counters (89 % of the kitchen
 #: and 90 % of the bathroom counters within WALL_TOLERANCE of the room's extent, ``thor.json``
-#: ``fixtures.corpus``) and the shower stall, built against walls (60 % of the shower heads within it).
-FIXTURES_AGAINST_WALL = frozenset({"counter", "shower"})
+#: ``fixtures.corpus``), the bathtubs (86 %) and the shower stall, built against walls (60 % of the
+#: shower heads within it).
+FIXTURES_AGAINST_WALL = frozenset({"counter", "shower", "bathtub"})
 
 
 def against_wall(category: str) -> bool:

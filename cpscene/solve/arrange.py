@@ -256,6 +256,8 @@ def _twin_key(room: RoomProblem, rs: RoomScene) -> tuple[str, tuple[float, float
     """Rooms with equal keys have the same layout problem up to a translation (returned)."""
     import json
 
+    from cpscene.layout.fixtures import fixtures_for
+
     x0 = min(p[0] for p in room.polygon)
     y0 = min(p[1] for p in room.polygon)
 
@@ -264,7 +266,8 @@ def _twin_key(room: RoomProblem, rs: RoomScene) -> tuple[str, tuple[float, float
 
     key = {"polygon": rel(room.polygon),
            "openings": [[o.kind, rel(o.segment), o.swing == room.room_id, o.sill] for o in room.openings],
-           "placements": [[p.category, p.theta, p.instance_id] for p in rs.placements]}
+           "placements": [[p.category, p.theta, p.instance_id] for p in rs.placements],
+           "fixtures": [f.instance_id for f in fixtures_for(room)]}
     return json.dumps(key, sort_keys=True), (x0, y0)
 
 
