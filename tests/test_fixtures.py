@@ -152,6 +152,15 @@ def test_fixtures_are_drawn_and_exported() -> None:
     assert {(it.category, it.fixture) for it in lay["k"].items} >= {("counter", "asset"), ("sink", "zone")}
     assert {(it.category, it.fixture) for it in lay["b"].items} >= {("counter", "asset"), ("sink", "asset"),
                                                                      ("shower", "zone")}
+    from cpscene.export.scene_json import load_schema, scene_document
+    from cpscene.export.schema_check import validation_errors
+    from cpscene.verify import evaluate
+
+    doc = scene_document(problem, scene)
+    assert validation_errors(doc, load_schema()) == []
+    back = Scene.from_json_dict(doc)  # cpscene verify reads the fixtures back and re-checks them
+    assert back.rooms[1].poses == scene.rooms[1].poses
+    assert [v for v in evaluate(problem, back).violations if v.code.startswith("layout")] == []
     svg = plan_svg(problem, scene)
     assert b"shower zone" in svg and b"sink zone" in svg
     nodes = {n["name"]: n.get("extras", {}) for n in glb_json(scene_glb(problem, scene))["nodes"]}
