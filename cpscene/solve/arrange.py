@@ -234,6 +234,7 @@ def _cpsat_room(room: RoomProblem, rs: RoomScene, params: LayoutParams, workers:
     """CP-SAT's layout of the room (:func:`arrange_room`), every fresh model hinted by ``hint``
     (a placement of every copy on the room's grid)."""
     from cpscene.layout.check import blocking_set, footprints, reachability
+    from cpscene.layout.fixtures import fixture_names
     from cpscene.layout.mounted import place_mounted
     from cpscene.layout.spec import RoomSpec, build_spec
     from cpscene.models.layout import LayoutModel, build_layout_model, solve_layout
@@ -289,6 +290,10 @@ def _cpsat_room(room: RoomProblem, rs: RoomScene, params: LayoutParams, workers:
             if core:
                 found, solves, mode = find_core(room, rs, params, workers, seed,
                                                 deadline=None if deterministic else t0 + budget)
+            if not found and mode:  # proven with no placement left: the room's fixtures alone
+                return RoomArrangement(rid, "infeasible", (), f"the room's fixtures ({fixture_names(room)}) cannot be "
+                                       f"placed (CP-SAT proof on the {mode} relaxation)", cpsat_status=out.status,
+                                       time_s=elapsed(), reach_cuts=lm.cuts, core_solves=solves)
             if not found:
                 return RoomArrangement(rid, "unknown", (), "the grid model is infeasible but its relaxation is not "
                                        "proven so (the layout may need a finer grid)", cpsat_status=out.status,
@@ -343,6 +348,8 @@ def _twin_key(room: RoomProblem, rs: RoomScene) -> tuple[str, tuple[float, float
     """Rooms with equal keys have the same layout problem up to a translation (returned)."""
     import json
 
+    from cpscene.layout.fixtures import fixtures_for
+
     x0 = min(p[0] for p in room.polygon)
     y0 = min(p[1] for p in room.polygon)
 
@@ -351,7 +358,8 @@ def _twin_key(room: RoomProblem, rs: RoomScene) -> tuple[str, tuple[float, float
 
     key = {"polygon": rel(room.polygon),
            "openings": [[o.kind, rel(o.segment), o.swing == room.room_id, o.sill] for o in room.openings],
-           "placements": [[p.category, p.theta, p.instance_id] for p in rs.placements]}
+           "placements": [[p.category, p.theta, p.instance_id] for p in rs.placements],
+           "fixtures": [f.instance_id for f in fixtures_for(room)]}
     return json.dumps(key, sort_keys=True), (x0, y0)
 
 
