@@ -86,7 +86,10 @@ class G3Params:
     #: corrected: minimise 1 - exp(-D / sigma) per room; paper: minimise exp(-sum D) (pushes away).
     variant: Literal["corrected", "paper"] = "corrected"
     hue: Literal["circular", "linear"] = "circular"
-    distance: Literal["hsv", "ciede2000"] = "hsv"
+    #: colour distance M of the coverage and the fidelity: ciede2000, (Delta E00 / 100)^2 on
+    #: CIELAB (default: the perceptual distance the scene evaluation measures); hsv: the
+    #: paper's w_h dh^2 + w_s ds^2 + w_v dv^2 (``hue`` and ``w`` apply to hsv only).
+    distance: Literal["hsv", "ciede2000"] = "ciede2000"
     w: tuple[float, float, float] = (1.0, 1.0, 3.0)
     sigma: float = 1.0
     #: nearest: every target colour is matched to its nearest used finish colour and the room's

@@ -17,6 +17,7 @@ Conventions of :class:`Evaluation`:
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field
@@ -151,8 +152,17 @@ def colour_distance(a: Colour, b: Colour, form: Formulation) -> float:
 
     g3 = form.g3
     if g3.distance == "ciede2000":
-        return (style.ciede2000(a.lab, b.lab) / 100.0) ** 2
+        return (_ciede2000(tuple(a.lab), tuple(b.lab)) / 100.0) ** 2
     return style.colour_distance(a.hsv, b.hsv, g3.w, g3.hue)
+
+
+@functools.lru_cache(maxsize=1 << 16)
+def _ciede2000(lab_a: tuple[float, ...], lab_b: tuple[float, ...]) -> float:
+    """``cpscene.style.ciede2000`` memoised: a room's few colours meet again in every answer the
+    verifier and the exhaustive baseline score (colour-science takes about 0.1 ms a pair)."""
+    from cpscene import style
+
+    return style.ciede2000(lab_a, lab_b)
 
 
 #: an upper bound on CIEDE2000 between sRGB colours (the largest found is about 119).

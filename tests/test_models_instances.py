@@ -38,9 +38,9 @@ def solve_model(problem: Problem, presolve: bool = True) -> tuple[float, float, 
             im.lower_bound_slack)
 
 
-@pytest.mark.parametrize("seed", range(20))
-def test_certificate_brackets_exhaustive_optimum(seed: int) -> None:
-    p = tiny(seed)
+@pytest.mark.parametrize(("seed", "distance"), [(s, "ciede2000") for s in range(20)] + [(s, "hsv") for s in range(5)])
+def test_certificate_brackets_exhaustive_optimum(seed: int, distance: str) -> None:
+    p = tiny(seed, Formulation().replace(**{"g3.distance": distance}))
     _, best = solve_exhaustive(p)
     res = solve_problem(p, EXACT)
     assert res.g_exact is not None and res.certified_lower_bound is not None
@@ -63,11 +63,13 @@ def test_paper_g3_variant_brackets_optimum(seed: int) -> None:
     assert res.g_exact <= best.g + err["total"] + err["lower_bound_slack"] + 1e-12
 
 
-@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(seed=st.integers(0, 10_000), variant=st.sampled_from(["squared", "sigma"]),
-       matching=st.sampled_from(["nearest", "weighted"]))
-def test_model_objective_matches_verifier(seed: int, variant: str, matching: str) -> None:
-    form = Formulation().replace(**{"g1.variant": variant, "g3.matching": matching})
+       matching=st.sampled_from(["nearest", "weighted"]), distance=st.sampled_from(["ciede2000", "hsv"]))
+def test_model_objective_matches_verifier(seed: int, variant: str, matching: str, distance: str) -> None:
+    """The CP-SAT objective of its optimum is the verifier's G of the decoded answer within the
+    stated discretisation error, under either colour distance of G3 (coverage and fidelity)."""
+    form = Formulation().replace(**{"g1.variant": variant, "g3.matching": matching, "g3.distance": distance})
     p = tiny(seed, form)
     obj, g, bound, err, slack = solve_model(p)
     assert abs(obj - g) <= err + 1e-12
@@ -214,9 +216,10 @@ def test_exclusive_pairs_hold_in_the_model_exhaustive_and_verifier(seed: int) ->
     CP-SAT answer and the exhaustive optimum never place both, they agree on G, and the
     verifier flags the unconstrained optimum, which places both (these seeds are the first
     four where it does)."""
-    # the seeds were found under the coverage-only G3 (with the fidelity the unconstrained optimum moves)
+    # the seeds were found under the coverage-only G3 in the HSV distance (with the fidelity or
+    # another distance the unconstrained optimum moves)
     base = random_problem(seed, n_rooms=1, n_categories=2, n_instances=2, n_finishes=2,
-                          formulation=Formulation().replace(**{"g3.fidelity": 0.0}))
+                          formulation=Formulation().replace(**{"g3.fidelity": 0.0, "g3.distance": "hsv"}))
     room = base.rooms[0]
     slots = tuple(dataclasses.replace(s, theta_min=0) for s in room.categories)
     a, b = slots[0].category, slots[1].category

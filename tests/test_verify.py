@@ -33,6 +33,8 @@ from cpscene.verify import evaluate, max_colour_distance
 GREY = (0.0, 0.0, 0.5)
 DARK = (0.1, 0.5, 0.3)
 LIGHT = (0.95, 0.2, 0.8)
+#: the worked example's formulation: the default with the HSV distance (hand-checkable).
+HSV = Formulation().replace(**{"g3.distance": "hsv"})
 
 
 def fixture_problem(form: Formulation | None = None) -> Problem:
@@ -96,7 +98,7 @@ def fixture_problem(form: Formulation | None = None) -> Problem:
         target_palette=(hsv_colour(0.05, 0.2, 0.8, 0.8), hsv_colour(0.5, 0.0, 0.1, 0.2)),
         list_id="Lb",
     )
-    return Problem("fixture", (room_a, room_b), form or Formulation())
+    return Problem("fixture", (room_a, room_b), form or HSV)
 
 
 def fixture_scene() -> Scene:
@@ -173,19 +175,19 @@ def test_hand_computed_g() -> None:
 
 def test_variants_by_hand() -> None:
     # sigma G1: ((0.05 / 0.1)^2 + (-0.1 / 0.05)^2) / 4 = (0.25 + 4) / 4 = 1.0625
-    ev = evaluate(fixture_problem(Formulation().replace(**{"g1.variant": "sigma"})), fixture_scene())
+    ev = evaluate(fixture_problem(HSV.replace(**{"g1.variant": "sigma"})), fixture_scene())
     assert ev.terms["G1"] == pytest.approx(1.0625, abs=1e-12)
     # paper G3: exp(-(0.06 + 8.5)) + the rooms' mean fidelity 0.04396551724137931 / 2
-    ev = evaluate(fixture_problem(Formulation().replace(**{"g3.variant": "paper"})), fixture_scene())
+    ev = evaluate(fixture_problem(HSV.replace(**{"g3.variant": "paper"})), fixture_scene())
     assert ev.terms["G3"] == pytest.approx(math.exp(-8.56) + 0.04396551724137931 / 2, abs=1e-15)
     assert ev.rooms["a"].g3 is None
     # fidelity off: the G3 before the room palette
-    ev = evaluate(fixture_problem(Formulation().replace(**{"g3.fidelity": 0.0})), fixture_scene())
+    ev = evaluate(fixture_problem(HSV.replace(**{"g3.fidelity": 0.0})), fixture_scene())
     assert ev.rooms["a"].palette_fidelity == 0.0
     assert ev.g == pytest.approx(0.3440469996744569, abs=1e-9)
     # weighted matching, weights 0.5 / 0.5 over 2 colours: 2 * 0.5 * 0.03 * 2 = 0.06 (unchanged);
     # room b, weights 0.8 / 0.2: 2 * (0.8 + 0.2) * 4.25 = 8.5 (unchanged); change a's weights:
-    form = Formulation().replace(**{"g3.matching": "weighted", "g3.fidelity": 0.0})
+    form = HSV.replace(**{"g3.matching": "weighted", "g3.fidelity": 0.0})
     ev = evaluate(fixture_problem(form), fixture_scene())
     assert ev.rooms["a"].palette_distance == pytest.approx(0.06, abs=1e-12)
     p = fixture_problem(form)
@@ -203,7 +205,7 @@ def test_variants_by_hand() -> None:
 @pytest.mark.parametrize("k", ["1", "2", "3"])
 def test_ablation_changes_only_its_term(k: str) -> None:
     base = evaluate(fixture_problem(), fixture_scene())
-    abl = evaluate(fixture_problem(Formulation().replace(**{f"weights.mu{k}": 0.0})), fixture_scene())
+    abl = evaluate(fixture_problem(HSV.replace(**{f"weights.mu{k}": 0.0})), fixture_scene())
     for j in ("1", "2", "3"):
         assert abl.terms[f"G{j}"] == pytest.approx(base.terms[f"G{j}"], abs=1e-15)
         if j == k:
@@ -217,7 +219,7 @@ def test_ablation_changes_only_its_term(k: str) -> None:
 # ----------------------------------------------------------------- G3 sign and hue
 def _two_palette_problem(variant: str) -> tuple[Problem, Scene, Scene]:
     """Room a with target colours grey-ish; a near answer (grey) and a far one (light)."""
-    form = Formulation().replace(**{"g3.variant": variant})
+    form = HSV.replace(**{"g3.variant": variant})
     p = fixture_problem(form)
     near = with_placement(fixture_scene(), "a", Placement("coffee_table", 0, None))  # uses grey only
     far = with_placement(
@@ -244,8 +246,8 @@ def test_exhaustive_g3_direction() -> None:
     from cpscene.baselines.exhaustive import solve_exhaustive
 
     only_g3 = {"weights.mu1": 0.0, "weights.mu2": 0.0, "weights.mu3": 1.0}
-    _, ev_c = solve_exhaustive(fixture_problem(Formulation().replace(**only_g3)))
-    _, ev_p = solve_exhaustive(fixture_problem(Formulation().replace(**{**only_g3, "g3.variant": "paper"})))
+    _, ev_c = solve_exhaustive(fixture_problem(HSV.replace(**only_g3)))
+    _, ev_p = solve_exhaustive(fixture_problem(HSV.replace(**{**only_g3, "g3.variant": "paper"})))
     for rid in ("a", "b"):
         assert ev_c.rooms[rid].palette_distance < ev_p.rooms[rid].palette_distance
 
@@ -254,10 +256,10 @@ def test_circular_versus_linear_hue() -> None:
     # room b: chair in wood_light (0.95, 0.2, 0.8); target t1 = (0.05, 0.2, 0.8)
     scene = with_placement(fixture_scene(), "b", Placement("chair", 1, "chair1", {"wood": "wood_light"}))
     circ = evaluate(fixture_problem(), scene).rooms["b"].target_distances[0]
-    lin = evaluate(fixture_problem(Formulation().replace(**{"g3.hue": "linear"})), scene).rooms["b"].target_distances[0]
+    lin = evaluate(fixture_problem(HSV.replace(**{"g3.hue": "linear"})), scene).rooms["b"].target_distances[0]
     assert circ == pytest.approx(0.1**2, abs=1e-12)  # dh = min(0.9, 0.1) = 0.1
     assert lin == pytest.approx(0.9**2, abs=1e-12)  # dh = 0.9
-    assert max_colour_distance(Formulation().replace(**{"g3.hue": "linear"})) == pytest.approx(5.0)
+    assert max_colour_distance(HSV.replace(**{"g3.hue": "linear"})) == pytest.approx(5.0)
 
 
 def test_empty_room_uses_m_max() -> None:
@@ -397,9 +399,10 @@ def test_committed_fixture_files_match() -> None:
     data = Path(__file__).parent / "data"
     problem = Problem.from_json_dict(json.loads((data / "verify-fixture-problem.json").read_text()))
     scene = Scene.from_json_dict(json.loads((data / "verify-fixture-scene.json").read_text()))
-    # the file carries no formulation (cpscene verify then uses the default or --formulation)
+    # the file carries only g3.distance = "hsv" (the hand-checkable distance; cpscene verify uses
+    # the file's formulation, or --formulation)
     assert problem.rooms == fixture_problem().rooms
-    assert problem.formulation == Formulation()
+    assert problem.formulation == HSV
     assert scene.to_json_dict() == fixture_scene().to_json_dict()
     assert evaluate(problem, scene).g == pytest.approx(0.35137458588135334, abs=1e-9)
 
