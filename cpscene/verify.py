@@ -17,7 +17,6 @@ Conventions of :class:`Evaluation`:
 
 from __future__ import annotations
 
-import functools
 import math
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field
@@ -156,13 +155,47 @@ def colour_distance(a: Colour, b: Colour, form: Formulation) -> float:
     return style.colour_distance(a.hsv, b.hsv, g3.w, g3.hue)
 
 
-@functools.lru_cache(maxsize=1 << 16)
+#: memo of CIEDE2000 per pair of CIELAB tuples (a room's few colours meet again in every answer
+#: the verifier, the baselines and the models score; colour-science takes about 0.1 ms a pair).
+_DE00: dict[tuple[tuple[float, ...], tuple[float, ...]], float] = {}
+_DE00_MAX = 1 << 20
+
+
 def _ciede2000(lab_a: tuple[float, ...], lab_b: tuple[float, ...]) -> float:
-    """``cpscene.style.ciede2000`` memoised: a room's few colours meet again in every answer the
-    verifier and the exhaustive baseline score (colour-science takes about 0.1 ms a pair)."""
+    key = (lab_a, lab_b)
+    v = _DE00.get(key)
+    if v is None:
+        from cpscene import style
+
+        if len(_DE00) >= _DE00_MAX:
+            _DE00.clear()
+        v = _DE00[key] = style.ciede2000(lab_a, lab_b)
+    return v
+
+
+def prime_colour_distances(problem: Problem) -> None:
+    """Compute, in one vectorised call, the CIEDE2000 of every (target colour, finish colour) pair
+    of the problem's rooms that is not memoised yet (``g3.distance = "ciede2000"`` only). The
+    values are those :func:`colour_distance` computes pair by pair; this only saves time."""
+    if problem.formulation.g3.distance != "ciede2000":
+        return
+    pairs: dict[tuple[tuple[float, ...], tuple[float, ...]], None] = {}
+    for room in problem.rooms:
+        labs = {tuple(f.colour.lab) for fs in room.finishes.values() for f in fs}
+        for t in room.target_palette:
+            for u in labs:
+                key = (tuple(t.lab), u)
+                if key not in _DE00:
+                    pairs[key] = None
+    if not pairs:
+        return
     from cpscene import style
 
-    return style.ciede2000(lab_a, lab_b)
+    keys = list(pairs)
+    if len(_DE00) + len(keys) >= _DE00_MAX:
+        _DE00.clear()
+    de = style.ciede2000_array([a for a, _ in keys], [b for _, b in keys])
+    _DE00.update((k, float(v)) for k, v in zip(keys, de, strict=True))
 
 
 #: an upper bound on CIEDE2000 between sRGB colours (the largest found is about 119).
@@ -639,4 +672,5 @@ __all__ = [
     "palette_fidelity",
     "room_distances",
     "room_palette",
+    "prime_colour_distances",
 ]

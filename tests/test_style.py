@@ -182,6 +182,25 @@ def test_ordered_matching_depends_on_order() -> None:
     assert palette_distance(a, b, metric="ciede2000") == pytest.approx(0.0, abs=1e-12)
 
 
+def test_ciede2000_agrees_with_colour_science() -> None:
+    """scikit-image's CIEDE2000 (used for speed of import) against colour-science's, pair by pair
+    and vectorised, on random CIELAB colours and the Sharma et al. (2005) test pair 1 (2.0425)."""
+    import colour
+    import numpy as np
+
+    from cpscene.style import ciede2000_array
+
+    rng = np.random.default_rng(0)
+    a = rng.uniform([0, -80, -80], [100, 80, 80], (500, 3))
+    b = rng.uniform([0, -80, -80], [100, 80, 80], (500, 3))
+    ref = colour.delta_E(a, b, method="CIE 2000")
+    assert np.max(np.abs(ciede2000_array(a, b) - ref)) < 1e-12
+    assert all(abs(ciede2000(x, y) - r) < 1e-12 for x, y, r in zip(a[:20], b[:20], ref[:20], strict=True))
+    assert ciede2000((50.0, 2.6772, -79.7751), (50.0, 0.0, -82.7485)) == pytest.approx(2.0425, abs=1e-4)
+    grid = ciede2000_array(a[:3, None, :], b[None, :4, :])
+    assert grid.shape == (3, 4) and grid[2, 1] == pytest.approx(ciede2000(a[2], b[1]), abs=1e-12)
+
+
 def test_hybrid_palette() -> None:
     p = palette_from_rgb255([[255, 0, 0], [0, 0, 0]])
     assert hybrid_palette(p, p).to_json_dict() == p.to_json_dict()

@@ -539,3 +539,24 @@ def test_verify_command_uses_the_formulation_a_scene_json_records(tmp_path) -> N
     assert evaluate(again, scene).g == pytest.approx(ev.g, abs=1e-12)
     default, _ = load_problem_and_scene(str(house_path), str(path), "cpscene")
     assert evaluate(default, scene).g != pytest.approx(ev.g, abs=1e-6)
+
+
+def test_primed_ciede2000_equals_pairwise() -> None:
+    """verify.prime_colour_distances fills the memo in one vectorised call; the distances it leaves
+    are those computed pair by pair."""
+    from cpscene import verify
+    from cpscene.style import ciede2000
+
+    p = random_problem(3, n_rooms=2, n_categories=2, n_instances=2, n_finishes=3,
+                       formulation=Formulation().replace(**{"g3.distance": "ciede2000"}))
+    verify._DE00.clear()
+    verify.prime_colour_distances(p)
+    pairs = {(tuple(t.lab), tuple(f.colour.lab)) for r in p.rooms for t in r.target_palette
+             for fs in r.finishes.values() for f in fs}
+    assert pairs and pairs <= set(verify._DE00)
+    for a, b in pairs:
+        assert verify._DE00[a, b] == pytest.approx(ciede2000(a, b), abs=1e-12)
+    verify._DE00.clear()
+    verify.prime_colour_distances(dataclasses.replace(p, formulation=HSV))
+    assert not verify._DE00  # nothing to prime under the HSV distance
+

@@ -36,7 +36,12 @@ from cpscene.problem import (
     usable_instances,
 )
 from cpscene.scene import Placement, RoomScene, Scene
-from cpscene.verify import colour_distance, max_colour_distance, nearest_target_distance
+from cpscene.verify import (
+    colour_distance,
+    max_colour_distance,
+    nearest_target_distance,
+    prime_colour_distances,
+)
 
 #: fine sub-grid of the occupation sum (units per G1 resolution unit).
 OCC_FINE = 100
@@ -1109,6 +1114,7 @@ def build_instance_model(problem: Problem, *, strict_ceiling: bool = False, scal
     """
     form = problem.formulation
     check_encodable(form)
+    prime_colour_distances(problem)
     n = max(1, len(problem.rooms))
     S = scale if scale is not None else choose_scale(problem.rooms, form, n)
     model = CpModel()

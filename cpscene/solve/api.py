@@ -21,6 +21,7 @@ from cpscene.solve.joint import solve_joint
 from cpscene.solve.result import Incumbent, Result, SolveParams
 from cpscene.solve.rooms import _solve_by_rooms, separable
 from cpscene.solve.whole import _solve_whole
+from cpscene.verify import prime_colour_distances
 
 
 def solve_problem(
@@ -44,6 +45,7 @@ def solve_problem(
         raise InputError(f"time limit must be positive, got {tl}", "time_limit_s")
     deadline = t0 + tl
     tl, full = _instance_share(params, tl), tl
+    prime_colour_distances(problem)  # every CIEDE2000 the greedy start, the models and the verifier need
     if not params.strict and len(problem.rooms) > 1:
         unfurnishable = {room.room_id: reasons for room in problem.rooms if (reasons := explain_room(room))}
         if unfurnishable and len(unfurnishable) < len(problem.rooms):

@@ -39,6 +39,7 @@ from cpscene.style.distance import Matching as Matching
 from cpscene.style.distance import Metric as Metric
 from cpscene.style.distance import (
     ciede2000,
+    ciede2000_array,
     colour_distance,
     hybrid_palette,
     match_palettes,
@@ -79,6 +80,7 @@ __all__ = [
     "TemplateLibrary",
     "TemplateMatch",
     "ciede2000",
+    "ciede2000_array",
     "colour_distance",
     "extract_palette",
     "hybrid_palette",

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import TYPE_CHECKING, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 from cpscene.errors import InputError
 from cpscene.problem import Colour
@@ -42,11 +42,23 @@ def colour_distance(
 
 
 def ciede2000(lab_a: Sequence[float], lab_b: Sequence[float]) -> float:
-    """CIEDE2000 colour difference (colour-science)."""
-    import colour
-    import numpy as np
+    """CIEDE2000 colour difference (scikit-image ``deltaE_ciede2000``; see :func:`ciede2000_array`)."""
+    return float(ciede2000_array(lab_a, lab_b))
 
-    return float(colour.delta_E(np.asarray(lab_a, float), np.asarray(lab_b, float), method="CIE 2000"))
+
+def ciede2000_array(labs_a: Any, labs_b: Any) -> NDArray[np.float64]:
+    """CIEDE2000 element-wise over two arrays of CIELAB triples (last axis 3, numpy broadcasting:
+    ``a[:, None]`` against ``b[None, :]`` gives every pair) in one vectorised call.
+
+    scikit-image's ``deltaE_ciede2000`` rather than colour-science's ``delta_E``: the two agree to
+    1e-13 (``tests/test_style.py``), and importing colour-science (which imports matplotlib) costs
+    seconds that a solve would otherwise spend inside its time limit."""
+    import numpy as np
+    from skimage.color import deltaE_ciede2000
+
+    a, b = np.asarray(labs_a, dtype=float), np.asarray(labs_b, dtype=float)
+    shape = np.broadcast_shapes(a.shape, b.shape)
+    return np.asarray(deltaE_ciede2000(np.broadcast_to(a, shape), np.broadcast_to(b, shape)), dtype=float)
 
 
 def _cost_matrix(
@@ -57,13 +69,8 @@ def _cost_matrix(
     if metric == "hsv":
         return np.array([[colour_distance(a.hsv, b.hsv, w, hue) for b in q.colours] for a in p.colours])
     if metric == "ciede2000":
-        import colour
-
-        la = np.array(p.lab, dtype=float)[:, None, :]
-        lb = np.array(q.lab, dtype=float)[None, :, :]
-        de = colour.delta_E(np.broadcast_to(la, (len(p), len(q), 3)),
-                            np.broadcast_to(lb, (len(p), len(q), 3)), method="CIE 2000")
-        return np.asarray((np.asarray(de) / 100.0) ** 2, dtype=float)
+        return (ciede2000_array(np.array(p.lab, dtype=float)[:, None, :],
+                                np.array(q.lab, dtype=float)[None, :, :]) / 100.0) ** 2
     raise InputError(f"metric must be 'hsv' or 'ciede2000', got {metric!r}", "metric")
 
 
