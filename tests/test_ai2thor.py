@@ -255,7 +255,12 @@ def test_generated_ai2thor_houses_keep_their_input_and_round_trip(seed: int) -> 
     for key in data:
         if key not in ("objects", "metadata"):
             assert out[key] == data[key], key
-    assert {k: v for k, v in out["metadata"].items() if k != "cpscene"} == data["metadata"]
+    meta = {k: v for k, v in out["metadata"].items() if k != "cpscene"}
+    moved = out["metadata"]["cpscene"].get("agent_moved_from")
+    if moved is not None:  # the input's start stood in furniture: moved to free floor, the old one recorded
+        assert moved == data["metadata"]["agent"]["position"] != meta["agent"]["position"]
+        meta["agent"] = {**meta["agent"], "position": moved}
+    assert meta == data["metadata"]
     assert out["objects"]
 
 

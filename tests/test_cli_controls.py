@@ -90,7 +90,7 @@ def test_log_streams_the_cpsat_search_log_to_stderr(house: Path, tmp_path: Path,
     assert rc == 0, err[-2000:]
     assert "Starting CP-SAT solver" in err
     assert err.count("Starting CP-SAT solver") >= 2  # the list stage and the instance stage
-    assert "CP-SAT" not in out
+    assert "Starting CP-SAT solver" not in out  # (an explanation in the JSON may name CP-SAT)
     assert json.loads(out)["status"] in ("proven_optimal", "optimal_within_gap", "feasible")
 
 

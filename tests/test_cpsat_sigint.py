@@ -31,7 +31,11 @@ SCRIPT = textwrap.dedent(
         return real(*args, **kwargs)
 
     cpsat.solve_interruptibly = first_search_gets_ctrl_c
-    p = random_problem(7, n_rooms=3, n_categories=10, n_instances=8, n_finishes=10)
+    from cpscene.formulation import Formulation
+
+    # a problem still searching at 0.3 s (under the CIEDE2000 default this one is solved sooner)
+    p = random_problem(7, n_rooms=3, n_categories=10, n_instances=8, n_finishes=10,
+                       formulation=Formulation().replace(**{"g3.distance": "hsv"}))
     res = solve.solve_problem(p, solve.SolveParams(mode="instances", workers=1, time_limit_s=60,
                                                    rel_gap=0.0, abs_gap=0.0))
     stopped = any("interrupted" in e or "stopped before" in e for e in res.explanation)
