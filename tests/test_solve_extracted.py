@@ -28,7 +28,7 @@ from cpscene.verify import (
 )
 
 #: the paper's palette term on a random problem, weighted up so that it matters in G.
-EXTRACTED = Formulation().replace(**{"g3.variant": "paper", "g3.matching": "extracted", "g3.hue": "linear",
+EXTRACTED = Formulation().replace(**{"g3.variant": "paper", "g3.matching": "extracted", "g3.hue": "linear", "g3.distance": "hsv",
                                      "g3.fidelity": 0.0, "weights.mu3": 5.0})
 
 
