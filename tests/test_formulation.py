@@ -20,7 +20,7 @@ CHANGES: dict[str, dict[str, Any]] = {
     "ablation-no-h2": {"weights.lambda": 0.0},
     "ablation-magic-decorator": {"g2.variant": "magic_decorator"},
     "paper-g3-sign": {"g3.variant": "paper"},
-    "linear-hue": {"g3.hue": "linear"},
+    "linear-hue": {"g3.hue": "linear", "g3.distance": "hsv"},
     "weighted-palette": {"g3.matching": "weighted"},
     "paper-h2": {"h.h2": "paper"},
     "jaccard-h2": {"h.h2": "jaccard"},
@@ -30,12 +30,12 @@ CHANGES: dict[str, dict[str, Any]] = {
     "g1-coarse": {"g1.encoding": "coarse"},
     "g2-pairs": {"g2.encoding": "pairs"},
     "g2-transport": {"g2.encoding": "transport"},
-    "paper": {"g3.variant": "paper", "g3.hue": "linear", "h.h2": "paper", "g2.shift": False, "g3.fidelity": 0.0,
-              "g3.hybrid": "literal", "g3.matching": "extracted", "g2.encoding": "transport"},
-    "paper-encodable": {"g3.variant": "paper", "g3.hue": "linear", "h.h2": "paper", "g2.shift": False,
-                        "g3.fidelity": 0.0, "g3.hybrid": "literal", "g2.encoding": "transport"},
+    "paper": {"g3.variant": "paper", "g3.hue": "linear", "g3.distance": "hsv", "h.h2": "paper", "g2.shift": False,
+              "g3.fidelity": 0.0, "g3.hybrid": "literal", "g3.matching": "extracted", "g2.encoding": "transport"},
+    "paper-encodable": {"g3.variant": "paper", "g3.hue": "linear", "g3.distance": "hsv", "h.h2": "paper",
+                        "g2.shift": False, "g3.fidelity": 0.0, "g3.hybrid": "literal", "g2.encoding": "transport"},
     "coherence": {"coherence.variant": "family"},
-    "paper-g3-sign-no-fidelity": {"g3.variant": "paper", "g3.fidelity": 0.0},
+    "paper-g3-sign-no-fidelity": {"g3.variant": "paper", "g3.fidelity": 0.0, "g3.distance": "hsv"},
 }
 
 
