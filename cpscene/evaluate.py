@@ -250,6 +250,7 @@ def evaluate_scene(
     for rid in ids:
         rooms[rid]["identical_to"] = sorted({b if a == rid else a for a, b in identical if rid in (a, b)})
 
+    fam_same, fam_pairs, fin_same, fin_pairs = _across_rooms(sc)
     zs = [abs(r["occupation_z"]) for r in rooms.values() if r["occupation_z"] is not None]
     cover = [d for r in rooms.values() for d in r["target_coverage_de00"]]
     ws = [r.pop("_weights") for r in rooms.values()]
@@ -268,8 +269,35 @@ def evaluate_scene(
         "target_coverage_de00_mean": sum(cover) / len(cover) if cover else None,
         "same_finish_share": _ratio(ws, "same", "pairs"),
         "group_same_finish_share": _ratio(ws, "group_same", "group_pairs"),
+        "cross_room_pairs": fam_pairs,
+        "cross_room_same_family_share": fam_same / fam_pairs if fam_pairs else None,
+        "cross_room_same_finish_share": fin_same / fin_pairs if fin_pairs else None,
     }
     return {"rooms": rooms, "total": total, "off_palette_de00": OFF_PALETTE_DE00, "rules_max_share": rules.max_share}
+
+
+def _across_rooms(scene: Scene) -> tuple[int, int, int, int]:
+    """Over pairs of objects of one category placed in two different rooms: (pairs with the same
+    instance family, pairs, part pairs of one material class with the same finish, such part
+    pairs). The family is :func:`cpscene.coherence.instance_family` of the instance id (the
+    statistic the strength of G4 is derived from)."""
+    from cpscene.coherence import instance_family
+
+    placed: dict[str, list[tuple[str, str, list[tuple[str, str]]]]] = {}
+    for rs in scene.rooms:
+        for p in rs.placements:
+            if p.theta >= 1 and p.instance_id:
+                placed.setdefault(p.category, []).append((rs.room_id, p.instance_id, sorted(p.finishes.items())))
+    fam_same = fam_pairs = fin_same = fin_pairs = 0
+    for objs in placed.values():
+        for (ra, ia, pa), (rb, ib, pb) in itertools.combinations(objs, 2):
+            if ra == rb:
+                continue
+            fam_pairs += 1
+            fam_same += int(instance_family(ia) == instance_family(ib))
+            s, t = _finish_share(pa, pb)
+            fin_same, fin_pairs = fin_same + s, fin_pairs + t
+    return fam_same, fam_pairs, fin_same, fin_pairs
 
 
 def _wsum(rooms: Mapping[str, Mapping[str, Any]], ws: Sequence[Mapping[str, float]], key: str, weight: str) -> float | None:

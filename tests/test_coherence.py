@@ -85,8 +85,8 @@ def test_coherent_model_brackets_the_exhaustive_optimum(seed: int) -> None:
 
 @pytest.mark.parametrize("seed", range(2))
 def test_coupled_decomposition_bound_is_valid(seed: int) -> None:
-    """The non-deterministic path: rooms without G4 first (their bounds add up to a bound on the
-    coupled optimum), then the coupled whole model warm-started from them."""
+    """The non-deterministic path (cpscene/solve/coupled.py): rooms without G4, price rounds,
+    harmonise, the coupled whole model; the largest of their bounds is the certificate's."""
     p = shared_families(random_problem(seed, n_rooms=1, n_categories=2, n_instances=2, n_finishes=2, formulation=COHERENT))
     _, best = solve_exhaustive(p)
     res = solve_problem(p, SolveParams(mode="instances", workers=1, time_limit_s=10, rel_gap=0.0, abs_gap=0.0))

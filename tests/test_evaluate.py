@@ -87,6 +87,10 @@ def test_hand_made_scene_metrics() -> None:
     # material consistency: b1 has three wood-wood pairs, all different; b2 one, the same
     assert b1["same_finish_share"] == 0.0 and b2["same_finish_share"] == 1.0
     assert t["same_finish_share"] == pytest.approx((0 + 1 + 1) / (3 + 1 + 1))
+    # across rooms: 3 bed and 3 compact-desk pairs (desk_large is placed once), each one family;
+    # their parts: beds b1-b2 and b1-b3 share the fabric only (1 of 2), b2-b3 both, desks all three
+    assert t["cross_room_pairs"] == 6 and t["cross_room_same_family_share"] == 1.0
+    assert t["cross_room_same_finish_share"] == pytest.approx((1 + 1 + 2 + 3) / (2 + 2 + 2 + 3))
 
 
 def test_scene_json_document_and_cli(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
