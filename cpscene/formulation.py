@@ -78,7 +78,7 @@ class G2Params:
     #: CP-SAT encoding of the pair costs (all exact, docs/solver.md): one literal per finish pair
     #: with a cost (pairs), per pair of finish classes with identical cost rows / columns
     #: (classes), or classes with transportation constraints (transport).
-    encoding: Literal["classes", "transport", "pairs"] = "classes"
+    encoding: Literal["classes", "transport", "pairs"] = "transport"
 
 
 @dataclass(frozen=True)

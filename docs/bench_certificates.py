@@ -4,6 +4,8 @@ Run from the repository root::
 
     python docs/bench_certificates.py [--families s m multilabel tight] [--det-time 10]
         [--problems DIR] [-o results.csv]
+        [--workers 2 --time-limit 10] [--fidelity F] [--fidelity-encoding product|finish|cut]
+        [--g2-encoding classes|transport] [--instances m01 ml05] [--no-complete-hints]
 
 Per instance of the families: the house's list stage (10 s, seed 0, or the Problem a
 ``cpscene bench`` folder stored under ``--problems DIR/problems/NAME.json``), then
@@ -11,11 +13,19 @@ Per instance of the families: the house's list stage (10 s, seed 0, or the Probl
 (one worker, at most T deterministic seconds: the same on a loaded or an idle machine). Prints
 per instance the status, the exact G, the certified bound, the honest relative gap (G - bound) / G,
 the deterministic time used and the wall time; and a Markdown table.
+
+``--workers 2 --time-limit 10``: the acceptance run instead, ``SolveParams(mode="instances",
+workers=2, time_limit_s=10)`` on the wall clock (depends on the machine's load).
+``--fidelity F`` overrides ``g3.fidelity`` (0: the coverage-only G3, for a side-by-side run),
+``--fidelity-encoding`` the palette fidelity's CP-SAT encoding
+(``cpscene.models.instances.FIDELITY_ENCODING``) and ``--g2-encoding`` ``g2.encoding``; none of
+them changes the exact objective except ``--fidelity``.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 import time
@@ -36,10 +46,37 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--det-time", type=float, default=10.0)
     ap.add_argument("--problems", type=Path, default=None)
     ap.add_argument("-o", "--output", default="bench_certificates.csv")
+    ap.add_argument("--workers", type=int, default=1, help="more than 1: a wall-clock run (--time-limit)")
+    ap.add_argument("--time-limit", type=float, default=10.0, help="wall-clock seconds with --workers > 1")
+    ap.add_argument("--fidelity", type=float, default=None, help="override g3.fidelity")
+    ap.add_argument("--fidelity-encoding", choices=["product", "finish", "cut"], default=None)
+    ap.add_argument("--g2-encoding", choices=["classes", "transport", "pairs"], default=None)
+    ap.add_argument("--instances", nargs="*", default=None, help="only these instance names")
+    ap.add_argument("--no-complete-hints", action="store_true",
+                    help="give CP-SAT the partial hints as they are (cpscene.models.cpsat.COMPLETE_HINTS)")
     args = ap.parse_args(argv)
+    if args.no_complete_hints:
+        from cpscene.models import cpsat
+
+        cpsat.COMPLETE_HINTS = False
+    if args.fidelity_encoding:
+        from cpscene.models import instances
+
+        instances.FIDELITY_ENCODING = args.fidelity_encoding
+    overrides: dict[str, object] = {}
+    if args.fidelity is not None:
+        overrides["g3.fidelity"] = args.fidelity
+    if args.g2_encoding:
+        overrides["g2.encoding"] = args.g2_encoding
+    if args.workers > 1:
+        params = SolveParams(mode="instances", workers=args.workers, time_limit_s=args.time_limit)
+    else:
+        params = SolveParams(mode="instances", deterministic=True, time_limit_s=args.det_time, workers=1)
     rows = []
     for fam in args.families:
         for path in find_instances([ROOT / "instances" / fam]):
+            if args.instances and path.stem not in args.instances:
+                continue
             stored = args.problems / "problems" / f"{path.stem}.json" if args.problems else None
             if stored is not None and stored.exists():
                 problem = Problem.from_json_dict(json.loads(stored.read_text(encoding="utf-8"))["problem"])
@@ -47,9 +84,10 @@ def main(argv: list[str] | None = None) -> int:
                 problem = prepare_instance(path).problem
             if problem is None:
                 continue
+            if overrides:
+                problem = dataclasses.replace(problem, formulation=problem.formulation.replace(**overrides))
             t0 = time.perf_counter()
-            res = solve_problem(problem, SolveParams(mode="instances", deterministic=True,
-                                                     time_limit_s=args.det_time, workers=1))
+            res = solve_problem(problem, params)
             g, lb = res.g_exact, res.certified_lower_bound
             rel = None if g is None or lb is None else (g - lb) / abs(g)
             row = {"instance": path.stem, "rooms": len(problem.rooms), "status": res.status, "g_exact": g,

@@ -29,7 +29,7 @@ CHANGES: dict[str, dict[str, Any]] = {
     "g1-product": {"g1.encoding": "product"},
     "g1-coarse": {"g1.encoding": "coarse"},
     "g2-pairs": {"g2.encoding": "pairs"},
-    "g2-transport": {"g2.encoding": "transport"},
+    "g2-classes": {"g2.encoding": "classes"},
     "paper": {"g3.variant": "paper", "g3.hue": "linear", "h.h2": "paper", "g2.shift": False, "g3.fidelity": 0.0,
               "g3.hybrid": "literal", "g3.matching": "extracted", "g2.encoding": "transport"},
     "paper-encodable": {"g3.variant": "paper", "g3.hue": "linear", "h.h2": "paper", "g2.shift": False,

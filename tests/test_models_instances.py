@@ -340,3 +340,67 @@ def test_paper_envelope_never_exceeds_the_max_of_the_tangents(scale: float) -> N
     Y = paper_envelope(lines, scale, R3, grid)
     assert (Y <= full).all()
     assert np.array_equal(Y, full)
+
+
+@pytest.mark.parametrize("encoding", ["cut", "finish", "product"])
+@pytest.mark.parametrize("seed", [0, 3, 4])
+def test_every_fidelity_encoding_brackets_the_exhaustive_optimum(encoding: str, seed: int,
+                                                                 monkeypatch: pytest.MonkeyPatch) -> None:
+    from cpscene.models import instances
+
+    monkeypatch.setattr(instances, "FIDELITY_ENCODING", encoding)
+    p = random_problem(seed, n_rooms=1, n_categories=2, n_instances=3, n_finishes=3)
+    assert p.formulation.g3.fidelity > 0
+    _, best = solve_exhaustive(p)
+    obj, g, bound, err, slack = solve_model(p)
+    assert abs(obj - g) <= err + 1e-12  # the surrogate agrees with the verifier at its answer
+    assert bound - slack <= best.g + 1e-12 <= g + 1e-12
+    assert g <= best.g + err + slack + 1e-12
+
+
+def _fixed_values_feasible(model: object, values: dict[int, int]) -> bool:
+    from cpscene.models.cpsat import _fixed_solution
+
+    return _fixed_solution(model, values, 5.0) is not None  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 3])
+def test_instance_hints_reach_cpsat_complete_and_feasible(seed: int) -> None:
+    """google/or-tools#5288 (CP-SAT 9.15 aborts in presolve on a hinted value outside a reduced
+    domain): every hint cpscene gives is completed to every variable and is feasible, and it is
+    still the hinted answer."""
+    from cpscene.models.cpsat import complete_hint, hint_coverage
+    from cpscene.solve.search import _greedy
+
+    p = tiny(seed)
+    im = build_instance_model(p)
+    hint = _greedy(p)
+    assert hint is not None
+    im.add_hint(hint)
+    hinted, total = hint_coverage(im.model)
+    assert hinted < total  # the decisions only: a partial hint
+    assert complete_hint(im.model)
+    assert hint_coverage(im.model) == (total, total)
+    proto = im.model.proto
+    values = dict(zip(proto.solution_hint.vars, proto.solution_hint.values, strict=True))
+    assert _fixed_values_feasible(im.model, values)
+    decoded = im.decode_values([values[v.index] for v in im.variables])
+    assert evaluate(p, decoded).g == pytest.approx(evaluate(p, hint).g, abs=1e-12)
+
+
+def test_an_infeasible_hint_is_removed() -> None:
+    from cpscene.models.cpsat import CpModel, complete_hint, hint_coverage
+
+    m = CpModel()
+    x, y = m.new_int_var(0, 3, "x"), m.new_int_var(0, 3, "y")
+    m.add(x + y <= 3)
+    m.add_hint(x, 2)
+    m.add_hint(y, 2)  # 2 + 2 > 3
+    assert not complete_hint(m)
+    assert hint_coverage(m) == (0, 2)
+    m.add_hint(x, 2)  # partial and feasible: completed (y = 0 or 1)
+    assert complete_hint(m)
+    assert hint_coverage(m) == (2, 2)
+    w = m.new_int_var(0, 1, "w")
+    m.add_hint(w, 5)  # out of its domain: removed
+    assert not complete_hint(m)

@@ -160,11 +160,77 @@ def _rearm_sigint() -> None:
         signal.signal(signal.SIGINT, handler)
 
 
+#: deterministic seconds the hint completion may spend (it fixes every hinted variable, so
+#: presolve and propagation usually finish it in well under 0.1).
+HINT_COMPLETION_DET_S = 1.0
+#: complete every hint before a solve (:func:`complete_hint`); the benchmark switches it off for comparison.
+COMPLETE_HINTS = True
+
+
+def hint_coverage(model: cp_model.CpModel) -> tuple[int, int]:
+    """(variables with a hint, variables of the model)."""
+    proto = model.proto
+    return len({int(v) for v in proto.solution_hint.vars}), len(proto.variables)
+
+
+def complete_hint(model: cp_model.CpModel, det_limit_s: float = HINT_COMPLETION_DET_S) -> bool:
+    """Replace the model's solution hint by a complete and feasible one, or remove it.
+
+    CP-SAT 9.15 can abort the whole process during presolve when a hinted value falls outside a
+    domain that presolve reduced (google/or-tools#5288, ``std::out_of_range:
+    absl::btree_map::at`` in ``SolutionCrush::SetOrUpdateVarToDomainWithOptionalEscapeValue``; the
+    crush only runs on variables that carry a hint value). cpscene's hints set the decisions only
+    (instances, counts, finishes), and one that a layout cut or a refinement window excludes is
+    infeasible. So the hint is completed by a separate, hint-free solve of a copy of the model
+    with every hinted variable fixed to its value (one worker, at most ``det_limit_s``
+    deterministic seconds): its optimum becomes the hint of every variable. If the copy is
+    infeasible or not solved in time, the hint is removed (a solve without a hint never runs
+    the crush). Returns True when the model ends with a complete hint. The model's fingerprint
+    (:func:`model_fingerprint`) is taken before hints and does not change."""
+    proto = model.proto
+    hint = dict(zip((int(v) for v in proto.solution_hint.vars), (int(x) for x in proto.solution_hint.values),
+                    strict=True))
+    if not hint:
+        return False
+    values = _fixed_solution(model, hint, det_limit_s)
+    model.clear_hints()
+    if values is None:
+        return False
+    for i, value in enumerate(values):
+        model.add_hint(model.get_int_var_from_proto_index(i), value)
+    return True
+
+
+def _fixed_solution(model: cp_model.CpModel, fixed: dict[int, int], det_limit_s: float) -> list[int] | None:
+    """Every variable's value in the optimum of ``model`` with the variables ``fixed`` (proto index
+    -> value) fixed, solved without a hint by one worker within ``det_limit_s`` deterministic
+    seconds; None if a value lies outside its domain, the copy is infeasible or not solved."""
+    copy = model.clone()
+    cproto = copy.proto
+    for i, value in fixed.items():
+        dom = list(cproto.variables[i].domain)
+        if not any(lo <= value <= hi for lo, hi in zip(dom[::2], dom[1::2], strict=True)):
+            return None
+        cproto.variables[i].domain.clear()
+        cproto.variables[i].domain.extend([value, value])
+    copy.clear_hints()
+    solver = cp_model.CpSolver()
+    solver.parameters.num_workers = 1
+    solver.parameters.max_deterministic_time = float(det_limit_s)
+    solver.parameters.presolve_inclusion_work_limit = 0  # as make_solver (google/or-tools#5293)
+    solver.parameters.catch_sigint_signal = False
+    if solver.solve(copy) not in (cp_model.OPTIMAL, cp_model.FEASIBLE):
+        return None
+    return [int(solver.value(copy.get_int_var_from_proto_index(i))) for i in range(len(cproto.variables))]
+
+
 def solve_interruptibly(solver: cp_model.CpSolver, model: cp_model.CpModel,
                         callback: cp_model.CpSolverSolutionCallback | None = None) -> tuple[Any, bool]:
     """``solver.solve(model, callback)`` in a helper thread while this thread waits; a
     KeyboardInterrupt (Ctrl-C) during the wait stops the search instead of propagating.
     Returns (status code, whether it was interrupted). An exception of ``solve`` is re-raised."""
+    if COMPLETE_HINTS:
+        complete_hint(model)
     _rearm_sigint()
     out: dict[str, Any] = {}
     finished = threading.Event()
@@ -209,6 +275,8 @@ __all__ = [
     "make_solver",
     "model_fingerprint",
     "ortools_version",
+    "complete_hint",
+    "hint_coverage",
     "solve_interruptibly",
     "status_name",
     "stop_when_set",

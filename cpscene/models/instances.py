@@ -51,6 +51,11 @@ DEFAULT_SCALE = 10_000_000
 #: offer one instance per group of interchangeable candidates (docs/solver.md, "Interchangeable
 #: instances"); the benchmark switches it off for comparison.
 MERGE_INTERCHANGEABLE = True
+#: the palette fidelity's CP-SAT encoding (docs/solver.md, "Palette fidelity"): "finish" (the
+#: enforced costs with the cheapest-finish cut and the finish-aware cut), "cut" (without the
+#: finish-aware cut, the encoding before) or "product" (per instance and finish the copies in that
+#: finish); the benchmark switches it for comparison.
+FIDELITY_ENCODING = "finish"
 
 
 def segment_line(fv: Any, b0: int, b1: int) -> tuple[int, int, int]:
@@ -742,60 +747,117 @@ class Builder:
             self._g3_corrected(block)
         self._fidelity(block)
 
-    def _fidelity(self, block: RoomBlock) -> None:
-        """The area-weighted fidelity F_i of G3 (``mu3 / n_r * g3.fidelity * n_t * sum_u a_u m_u /
-        A_ref``), linear in the objective: per slot and part class an integer ``fid`` with
-        ``fid >= sum_j c_jf n_j`` enforced by the chosen finish f (minimisation makes it exact),
-        ``c_jf`` the objective units of one copy of offered instance j in finish f rounded down over
-        j's interchangeable group, and the cut ``fid >= sum_j min_f c_jf n_j`` (valid whatever the
-        finish) for the LP relaxation. The error is recorded under ``G3F``."""
-        m, form, room = self.m, self.form, block.room
-        if form.g3.fidelity == 0 or form.weights.mu3 == 0:
-            block.errors["G3F"] = block.over["G3F"] = 0.0
-            return
+    def fidelity_rows(self, block: RoomBlock, sv: SlotVars, k: str) -> tuple[list[tuple[Any, dict[str, int]]], float]:
+        """The integer coefficients of the palette fidelity of part class ``k`` in slot ``sv``: per
+        offered instance j with that class its count variable and ``c_jf`` (objective units of one
+        copy of j in finish f, the exact ``mu3 / n_r * g3.fidelity * n_t * a_jk * m_f / A_ref``
+        rounded down over j's interchangeable group), and the worst-case rounding error of one copy.
+        Only the coefficients; :meth:`_fidelity` encodes them."""
+        form, room = self.form, block.room
         targets = room.target_palette
         fmul = (self.S * form.weights.mu3 / self.n_rooms * form.g3.fidelity * max(len(targets), 1)
                 / surface_reference(room))
-        near = {f.name: nearest_target_distance(targets, f.colour, form) for fs in room.finishes.values() for f in fs}
+        near = {f.name: nearest_target_distance(targets, f.colour, form) for f in room.finishes.get(k, ())}
+        counts = sv.n if sv.n else [sv.theta]
+        rows: list[tuple[Any, dict[str, int]]] = []
+        worst = 0.0
+        for j, cnt in enumerate(counts):
+            if k not in sv.cands[j].classes:
+                continue
+            group = sv.groups[j] if sv.groups else [sv.cands[j]]
+            surf = [g.class_surfaces()[k] for g in group]
+            coef: dict[str, int] = {}
+            for fname in sv.y[k]:
+                exact = [fmul * a * near[fname] for a in surf]
+                c = math.floor(min(exact) + 1e-9)
+                worst = max(worst, max(abs(c - e) for e in exact))
+                coef[fname] = int(c)
+            rows.append((cnt, coef))
+        return rows, worst
+
+    def _fidelity(self, block: RoomBlock) -> None:
+        """The area-weighted fidelity F_i of G3 (``mu3 / n_r * g3.fidelity * n_t * sum_u a_u m_u /
+        A_ref``), linear in the objective: per slot and part class k the integer costs ``c_jf`` of
+        :meth:`fidelity_rows`, encoded by :data:`FIDELITY_ENCODING` (docs/solver.md, "Palette
+        fidelity"; every encoding is exact at an integer answer, they differ in their LP relaxation
+        and size). The error is recorded under ``G3F``."""
+        form = self.form
+        if form.g3.fidelity == 0 or form.weights.mu3 == 0:
+            block.errors["G3F"] = block.over["G3F"] = 0.0
+            return
         err = 0.0
         tables = 0
         for sv in block.slots:
-            if not sv.cands:
+            if not sv.cands or sv.slot.theta_max <= 0:
                 continue
-            counts = sv.n if sv.n else [sv.theta]
-            tmax = sv.slot.theta_max
-            for k, yk in sv.y.items():
-                rows: list[tuple[Any, dict[str, int]]] = []
-                worst = 0.0
-                for j, cnt in enumerate(counts):
-                    if k not in sv.cands[j].classes:
-                        continue
-                    group = sv.groups[j] if sv.groups else [sv.cands[j]]
-                    surf = [g.class_surfaces()[k] for g in group]
-                    coef: dict[str, int] = {}
-                    for fname in yk:
-                        exact = [fmul * a * near[fname] for a in surf]
-                        c = math.floor(min(exact) + 1e-9)
-                        worst = max(worst, max(abs(c - e) for e in exact))
-                        coef[fname] = int(c)
-                    rows.append((cnt, coef))
-                top = tmax * max((c for _, cf in rows for c in cf.values()), default=0)
-                if top <= 0:
+            for k in sv.y:
+                rows, worst = self.fidelity_rows(block, sv, k)
+                if not any(c for _, cf in rows for c in cf.values()):
                     continue
-                fv = m.new_int_var(0, top, f"fid[{room.room_id},{sv.slot.category},{k}]")
-                for fname, yv in yk.items():
-                    expr = sum(cf[fname] * cnt for cnt, cf in rows if cf[fname])
-                    if not isinstance(expr, int):
-                        m.add(fv >= expr).only_enforce_if(yv)
-                cut = sum(min(cf.values()) * cnt for cnt, cf in rows if min(cf.values()))
-                if not isinstance(cut, int):
-                    m.add(fv >= cut)
-                block.objective.append((1, fv))
-                err += tmax * worst
+                if FIDELITY_ENCODING == "product":
+                    self._fidelity_product(block, sv, k, rows)
+                else:
+                    self._fidelity_cut(block, sv, k, rows, finish=FIDELITY_ENCODING == "finish")
+                err += sv.slot.theta_max * worst
                 tables += 1
         block.errors["G3F"] = err / self.S * (1 + 1e-9) + 1e-12
         # a coefficient is floor(exact + 1e-9): at most 1e-9 units above the exact value per copy
         block.over["G3F"] = 1e-9 * tables / self.S
+
+    def _fidelity_cut(self, block: RoomBlock, sv: SlotVars, k: str, rows: list[tuple[Any, dict[str, int]]],
+                      finish: bool) -> None:
+        """``cut`` / ``finish``: an integer ``fid`` with ``fid >= sum_j c_jf n_j`` enforced by the
+        chosen finish f (minimisation makes it exact) and the cut ``fid >= sum_j min_f c_jf n_j``,
+        valid whatever the finish; alone (``cut``) the LP relaxation sees only the cheapest finish
+        of every part. ``finish`` adds ``fid >= sum_f m_f y_kf + sum_j cmin_j (n_j - x_j)`` with
+        ``m_f = min_j c_jf`` and ``cmin_j = min_f c_jf``: the first copy of the chosen instance
+        costs at least m_f in the chosen finish f, every further copy at least its cheapest finish;
+        valid at every integer answer, it shows the LP which finish the fractions y_kf choose."""
+        m = self.m
+        yk = sv.y[k]
+        top = sv.slot.theta_max * max((c for _, cf in rows for c in cf.values()), default=0)
+        fv = m.new_int_var(0, top, f"fid[{block.room.room_id},{sv.slot.category},{k}]")
+        for fname, yv in yk.items():
+            expr = sum(cf[fname] * cnt for cnt, cf in rows if cf[fname])
+            if not isinstance(expr, int):
+                m.add(fv >= expr).only_enforce_if(yv)
+        cut = sum(min(cf.values()) * cnt for cnt, cf in rows if min(cf.values()))
+        if not isinstance(cut, int):
+            m.add(fv >= cut)
+        if finish:
+            xs = [xv for xv, i in zip(sv.x, sv.cands, strict=True) if k in i.classes]
+            terms = [min(cf[f] for _, cf in rows) * yv for f, yv in yk.items() if min(cf[f] for _, cf in rows)]
+            terms += [min(cf.values()) * (cnt - xv) for (cnt, cf), xv in zip(rows, xs, strict=True)
+                      if min(cf.values())]
+            if terms:
+                m.add(fv >= sum(terms))
+        block.objective.append((1, fv))
+
+    def _fidelity_product(self, block: RoomBlock, sv: SlotVars, k: str, rows: list[tuple[Any, dict[str, int]]]) -> None:
+        """``product``: per offered instance j with class k and finish f an integer ``w_jf`` (the
+        copies of j whose part k has finish f) with ``sum_f w_jf = n_j``, ``w_jf <= theta_max *
+        y_kf`` and ``sum_j w_jf >= y_kf``, and the cost ``sum c_jf w_jf``. At an integer answer
+        exactly one ``y_kf`` is on, so ``w_jf = n_j`` for it and 0 otherwise (the product of count
+        and finish, exactly); in the LP relaxation with theta_max = 1 the w are a transportation
+        plan between instances and finishes. Three times the variables of a room model."""
+        m = self.m
+        tmax = sv.slot.theta_max
+        yk = sv.y[k]
+        names = sorted(yk)
+        per_f: dict[str, list[Any]] = {f: [] for f in names}
+        for j, (cnt, coef) in enumerate(rows):
+            ws = []
+            for fname in names:
+                label = f"w[{block.room.room_id},{sv.slot.category},{k},{j},{fname}]"
+                w = m.new_bool_var(label) if tmax == 1 else m.new_int_var(0, tmax, label)
+                m.add(w <= tmax * yk[fname])
+                ws.append(w)
+                per_f[fname].append(w)
+                if coef[fname]:
+                    block.objective.append((coef[fname], w))
+            m.add(sum(ws) == cnt)
+        for fname in names:  # a chosen finish holds a copy of the chosen instance
+            m.add(sum(per_f[fname]) >= yk[fname])
 
     def _g3_corrected(self, block: RoomBlock) -> None:
         m, form = self.m, self.form

@@ -40,6 +40,7 @@ from cpscene.lists import (
     integer_objective,
     rounding_error,
 )
+from cpscene.models import cpsat
 from cpscene.problem import ListProblem
 
 
@@ -296,6 +297,8 @@ def solve_lists(lp: ListProblem, time_limit: float = 10.0, workers: int = 1, see
 
         stream_log_to_stderr(solver)
     t0 = time.perf_counter()
+    if cpsat.COMPLETE_HINTS:
+        cpsat.complete_hint(m)  # google/or-tools#5288: only a complete, feasible hint reaches presolve
     status = solver.solve(m)
     wall = time.perf_counter() - t0
     name = solver.status_name(status)
