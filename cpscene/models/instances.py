@@ -542,9 +542,17 @@ class Builder:
         grid = np.arange(lof, hif + 1, dtype=np.float64)
         ds = (F[1:] - F[:-1]).astype(np.int64)
         cs = (K * F[:-1] - ds * K * ks[:-1]).astype(np.int64)
+        if err_f > 0:
+            # the exact deviation lies within err_f fine units of devf: every secant moves that far
+            # towards the parabola's minimum (its intercept lowered by |slope| * err_f), so the
+            # surrogate stays under the exact G1 for every deviation the rounding allows. The
+            # lower-bound slack is then the secants' own excess (about alpha / 4), not
+            # |slope| * err_f at the window's edge; the cost moves to the two-sided error at the
+            # answer's own (small) slope
+            cs = np.floor(cs - np.abs(ds) * err_f).astype(np.int64)
         lines = list(zip(ds.tolist(), cs.tolist(), strict=True))
         Y = np.zeros_like(grid)
-        if alpha >= 0.5 and len(lines) > 1:
+        if alpha >= 0.5 and len(lines) > 1 and err_f <= 0:
             # F is discrete-convex (second differences >= 2 alpha - 1 >= 0), so at a fine point the
             # largest secant is the one of its own coarse interval or a neighbour's
             own = np.clip(np.floor(grid / K).astype(np.int64) - klo, 0, len(lines) - 1)
