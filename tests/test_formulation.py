@@ -31,9 +31,9 @@ CHANGES: dict[str, dict[str, Any]] = {
     "g2-pairs": {"g2.encoding": "pairs"},
     "g2-classes": {"g2.encoding": "classes"},
     "paper": {"g3.variant": "paper", "g3.hue": "linear", "h.h2": "paper", "g2.shift": False, "g3.fidelity": 0.0,
-              "g3.hybrid": "literal", "g3.matching": "extracted", "g2.encoding": "transport"},
+              "g3.hybrid": "literal", "g3.matching": "extracted"},
     "paper-encodable": {"g3.variant": "paper", "g3.hue": "linear", "h.h2": "paper", "g2.shift": False,
-                        "g3.fidelity": 0.0, "g3.hybrid": "literal", "g2.encoding": "transport"},
+                        "g3.fidelity": 0.0, "g3.hybrid": "literal"},
     "coherence": {"coherence.variant": "family"},
     "paper-g3-sign-no-fidelity": {"g3.variant": "paper", "g3.fidelity": 0.0},
 }
