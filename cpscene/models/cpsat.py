@@ -229,14 +229,14 @@ def solve_interruptibly(solver: cp_model.CpSolver, model: cp_model.CpModel,
     """``solver.solve(model, callback)`` in a helper thread while this thread waits; a
     KeyboardInterrupt (Ctrl-C) during the wait stops the search instead of propagating.
     Returns (status code, whether it was interrupted). An exception of ``solve`` is re-raised."""
-    if COMPLETE_HINTS:
-        complete_hint(model)
     _rearm_sigint()
     out: dict[str, Any] = {}
     finished = threading.Event()
 
     def work() -> None:
         try:
+            if COMPLETE_HINTS:  # in the helper thread too: a Ctrl-C meanwhile stops the search below
+                complete_hint(model)
             out["code"] = solver.solve(model, callback)
         except BaseException as exc:  # noqa: BLE001 - handed to the waiting thread
             out["exc"] = exc
