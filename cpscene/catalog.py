@@ -107,7 +107,26 @@ class Catalog:
         return len(self.instances)
 
     def by_category(self, category: str) -> tuple[Instance, ...]:
-        return tuple(i for i in self.instances if i.category == category)
+        return self._by_category.get(category, ())
+
+    def by_fine_category(self, fine: str) -> tuple[Instance, ...]:
+        """The instances whose fine category is ``fine`` (catalog order)."""
+        return self._by_fine.get(fine, ())
+
+    @cached_property
+    def _by_category(self) -> dict[str, tuple[Instance, ...]]:
+        out: dict[str, list[Instance]] = {}
+        for i in self.instances:
+            out.setdefault(i.category, []).append(i)
+        return {k: tuple(v) for k, v in out.items()}
+
+    @cached_property
+    def _by_fine(self) -> dict[str, tuple[Instance, ...]]:
+        out: dict[str, list[Instance]] = {}
+        for i in self.instances:
+            if i.fine_category:
+                out.setdefault(i.fine_category, []).append(i)
+        return {k: tuple(v) for k, v in out.items()}
 
     def categories(self) -> tuple[str, ...]:
         return tuple(sorted({i.category for i in self.instances}))

@@ -13,12 +13,22 @@ where ``e`` runs over the edges and ``hull(e + R)`` is the convex hull of the ei
 exact fits (a 3 x 4 table in a 3 x 4 room) the rectangle is shrunk by ``tol`` on each side
 before the test. Orientations tried: 0 and 90 degrees, and every edge direction of the
 polygon (with its 90-degree turn), which is where a maximal rectangle touches a wall.
+
+Rectilinear rooms (every edge axis-parallel: all rooms of the suite and of the buildings) have
+only the 0 and 90 degree orientations and a closed form without shapely (hand-written because
+it is about a hundred times faster than the erosion, which dominated preparation at building
+scale): an axis-aligned box fits a ``W x H`` rectangle when the centres' box
+``(W - w) x (H - d)`` of the shrunk footprint has area above ``tol**2`` (as the erosion's test);
+for other rectilinear polygons a fitting footprint can be slid left and down until its lower
+left corner has a vertex's x and a vertex's y (a rectilinear boundary only blocks it there), so
+the candidate corners are the vertex grid, and a candidate fits when every cell of that grid
+it overlaps lies inside the polygon (:func:`_grid_fits`).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from functools import lru_cache
 
 Point = tuple[float, float]
@@ -89,6 +99,11 @@ def feasible_centres(polygon: Sequence[Sequence[float]], width: float, depth: fl
     return poly.difference(unary_union(pieces))
 
 
+@lru_cache(maxsize=4096)
+def _area(pts: tuple[Point, ...]) -> float:
+    return polygon_area(pts)
+
+
 @lru_cache(maxsize=65536)
 def _fits_cached(pts: tuple[Point, ...], width: float, depth: float, tol: float) -> bool:
     if tol <= 0:
@@ -96,8 +111,11 @@ def _fits_cached(pts: tuple[Point, ...], width: float, depth: float, tol: float)
     w, d = width - 2 * tol, depth - 2 * tol
     if w <= 0 or d <= 0:
         w, d = max(w, tol), max(d, tol)
-    if w * d > polygon_area(pts) + 1e-12:
+    if w * d > _area(pts) + 1e-12:
         return False
+    grid = _vertex_grid(pts)
+    if grid is not None:
+        return _rectilinear_fits(grid, w, d, tol)
     for angle in edge_directions(pts):
         rotated = _rotate(pts, -angle)
         for ww, dd in ((w, d), (d, w)):
@@ -108,6 +126,74 @@ def _fits_cached(pts: tuple[Point, ...], width: float, depth: float, tol: float)
     return False
 
 
+#: coordinates equal within this (metres) in the rectilinear test.
+_EPS = 1e-12
+
+
+def _rectilinear(pts: tuple[Point, ...]) -> bool:
+    """Whether every edge is parallel to an axis."""
+    n = len(pts)
+    return n >= 4 and all(
+        abs(pts[i][0] - pts[(i + 1) % n][0]) <= _EPS or abs(pts[i][1] - pts[(i + 1) % n][1]) <= _EPS
+        for i in range(n)
+    )
+
+
+_Grid = tuple[list[float], list[float], list[list[bool]]]
+
+
+@lru_cache(maxsize=4096)
+def _vertex_grid(pts: tuple[Point, ...]) -> _Grid | None:
+    """A rectilinear polygon's vertex grid and which of its cells lie inside (None when some
+    edge is not axis-parallel)."""
+    if not _rectilinear(pts):
+        return None
+    xs = sorted({x for x, _ in pts})
+    ys = sorted({y for _, y in pts})
+    inside = [[_contains(pts, (xs[i] + xs[i + 1]) / 2, (ys[j] + ys[j + 1]) / 2) for j in range(len(ys) - 1)]
+              for i in range(len(xs) - 1)]
+    return xs, ys, inside
+
+
+def _rectilinear_fits(grid: _Grid, w: float, d: float, tol: float) -> bool:
+    """The rectilinear polygon's fit test for the shrunk footprint ``w x d`` (0 or 90 degrees)."""
+    xs, ys, inside = grid
+    if len(xs) == 2 and len(ys) == 2 and inside[0][0]:  # a box: the centres form a box too
+        bw, bh = xs[1] - xs[0], ys[1] - ys[0]
+        return any(bw - a > 0 and bh - b > 0 and (bw - a) * (bh - b) > tol * tol for a, b in ((w, d), (d, w)))
+    # the erosion's test asks for centres of positive area: the footprint plus tol must fit
+    return any(_grid_fits(xs, ys, inside, a + tol, b + tol) for a, b in ((w, d), (d, w)))
+
+
+def _grid_fits(xs: list[float], ys: list[float], inside: list[list[bool]], a: float, b: float) -> bool:
+    """Whether an ``a x b`` box with its lower left corner on the vertex grid lies in the cells
+    marked ``inside`` (``inside[i][j]``: the cell between xs[i], xs[i + 1] and ys[j], ys[j + 1])."""
+    for x0 in xs:
+        x1 = x0 + a
+        if x1 > xs[-1] + _EPS:
+            break
+        cols = [i for i in range(len(xs) - 1) if xs[i] < x1 - _EPS and xs[i + 1] > x0 + _EPS]
+        for y0 in ys:
+            y1 = y0 + b
+            if y1 > ys[-1] + _EPS:
+                break
+            rows = [j for j in range(len(ys) - 1) if ys[j] < y1 - _EPS and ys[j + 1] > y0 + _EPS]
+            if all(inside[i][j] for i in cols for j in rows):
+                return True
+    return False
+
+
+def _contains(pts: tuple[Point, ...], x: float, y: float) -> bool:
+    """Even-odd point in polygon (the point is never on the boundary here: a cell's centre)."""
+    n = len(pts)
+    inside = False
+    for k in range(n):
+        (x0, y0), (x1, y1) = pts[k], pts[(k + 1) % n]
+        if (y0 > y) != (y1 > y) and x < x0 + (y - y0) * (x1 - x0) / (y1 - y0):
+            inside = not inside
+    return inside
+
+
 def rectangle_fits(
     polygon: Sequence[Sequence[float]], width: float, depth: float, tol: float = FIT_TOLERANCE
 ) -> bool:
@@ -116,6 +202,23 @@ def rectangle_fits(
     if width < 0 or depth < 0:
         raise ValueError("width and depth must be non-negative")
     return _fits_cached(_at_origin(_normalise(polygon)), float(width), float(depth), float(tol))
+
+
+def fitter(polygon: Sequence[Sequence[float]], tol: float = FIT_TOLERANCE) -> Callable[[float, float], bool]:
+    """``rectangle_fits`` of one polygon as a function of ``(width, depth)``: the polygon is
+    normalised once (preparation asks it for every catalog instance of every list token)."""
+    pts = _at_origin(_normalise(polygon))
+    known: dict[tuple[float, float], bool] = {}
+
+    def fits(width: float, depth: float) -> bool:
+        hit = known.get((width, depth))
+        if hit is None:
+            if width < 0 or depth < 0:
+                raise ValueError("width and depth must be non-negative")
+            hit = known[(width, depth)] = _fits_cached(pts, float(width), float(depth), float(tol))
+        return hit
+
+    return fits
 
 
 def _at_origin(pts: tuple[Point, ...]) -> tuple[Point, ...]:
@@ -131,13 +234,15 @@ def _at_origin(pts: tuple[Point, ...]) -> tuple[Point, ...]:
 def fitting(polygon: Sequence[Sequence[float]], footprints: Iterable[tuple[str, float, float]]) -> list[str]:
     """The ids of ``(id, width, depth)`` footprints that fit inside ``polygon`` (for filtering
     catalog candidates in preparation)."""
-    return [i for i, w, d in footprints if rectangle_fits(polygon, w, d)]
+    fits = fitter(polygon)
+    return [i for i, w, d in footprints if fits(w, d)]
 
 
 __all__ = [
     "FIT_TOLERANCE",
     "edge_directions",
     "feasible_centres",
+    "fitter",
     "fitting",
     "polygon_area",
     "rectangle_fits",

@@ -619,9 +619,29 @@ def _normalise(g2: Mapping[tuple[str, str], float], xi: float, shift: bool = Tru
     return {k: max(0.0, c - low) for k, c in cost.items()}
 
 
+#: the packaged statistics' cost tables by their arguments (a building's rooms ask for the same
+#: few thousand tables: computing them again took 40 ms per room)
+_PACKAGED_TABLES: dict[tuple[object, ...], dict[tuple[str, str], float]] = {}
+
+
 def g2_cost_table(cat_a: str, cat_b: str, cls_a: str, cls_b: str, finishes_a: Sequence[FinishLike],
                   finishes_b: Sequence[FinishLike], params: G2Params, *, stats: MaterialStats | None = None
                   ) -> dict[tuple[str, str], float]:
+    """Cost of every finish pair of a group pair's class pair: ``-log(g2 + xi) - min``
+    (memoised for the packaged statistics, ``stats`` None; a fresh dict every call)."""
+    if stats is not None:
+        return _g2_cost_table(cat_a, cat_b, cls_a, cls_b, finishes_a, finishes_b, params, stats=stats)
+    key = (cat_a, cat_b, cls_a, cls_b, tuple((f.name, f.tone) for f in finishes_a),
+           tuple((f.name, f.tone) for f in finishes_b), params)
+    hit = _PACKAGED_TABLES.get(key)
+    if hit is None:
+        hit = _PACKAGED_TABLES[key] = _g2_cost_table(cat_a, cat_b, cls_a, cls_b, finishes_a, finishes_b, params)
+    return dict(hit)
+
+
+def _g2_cost_table(cat_a: str, cat_b: str, cls_a: str, cls_b: str, finishes_a: Sequence[FinishLike],
+                   finishes_b: Sequence[FinishLike], params: G2Params, *, stats: MaterialStats | None = None
+                   ) -> dict[tuple[str, str], float]:
     """Cost of every finish pair of a group pair's class pair: ``-log(g2 + xi) - min``.
 
     Every cost is >= 0 and the best pair costs 0, so an absent pair (cost 0) is never better

@@ -516,9 +516,13 @@ def build_list_problem(
     f = formulation or Formulation()
     m = model or category_model(f)
     rooms = []
+    # the options depend on the labels, required and forbidden categories only: a building's
+    # many bedrooms share one computation
+    seen: dict[tuple[tuple[str, ...], tuple[str, ...], tuple[str, ...]], tuple[ListOption, ...]] = {}
     for r in house.rooms:
+        key = (tuple(r.labels), tuple(r.required), tuple(r.forbidden))
         try:
-            opts = room_options(m, r.labels, r.required, r.forbidden)
+            opts = seen[key] if key in seen else seen.setdefault(key, room_options(m, *key))
         except InputError as exc:
             raise InputError(str(exc), f"room {r.id}") from exc
         rooms.append(ListRoom(room_id=r.id, labels=tuple(r.labels), options=opts))

@@ -25,7 +25,7 @@ from cpscene.data.bundle import DataBundle, packaged_data
 from cpscene.errors import InputError
 from cpscene.finishes import Finishes
 from cpscene.formulation import Formulation, load_formulation
-from cpscene.geometry import rectangle_fits
+from cpscene.geometry import fitter
 from cpscene.house import House, Opening, Room
 from cpscene.lists import CategoryModel, category_model
 from cpscene.lists import build_list_problem as _build_list_problem
@@ -122,13 +122,27 @@ def occupation_target(
 # ------------------------------------------------------------------ candidates
 def instances_for(token: str, catalog: Catalog, model: CategoryModel) -> tuple[Instance, ...]:
     """Catalog instances of a list token: by fine category, else by (coarse) category."""
-    fine = tuple(i for i in catalog if i.fine_category == token)
+    fine = catalog.by_fine_category(token)
     if fine:
         return fine
     return catalog.by_category(model.coarse.get(token, token))
 
 
+#: the InstanceOption of every catalog instance asked for, by id(instance) (with the instance,
+#: which keeps the id valid): the same few hundred instances fit most rooms of a building.
+_OPTIONS: dict[int, tuple[Instance, InstanceOption]] = {}
+
+
 def _instance_option(inst: Instance) -> InstanceOption:
+    hit = _OPTIONS.get(id(inst))
+    if hit is None or hit[0] is not inst:
+        if len(_OPTIONS) > 200_000:  # many catalogs loaded in one process (a service)
+            _OPTIONS.clear()
+        hit = _OPTIONS[id(inst)] = (inst, _make_instance_option(inst))
+    return hit[1]
+
+
+def _make_instance_option(inst: Instance) -> InstanceOption:
     surfaces = part_surfaces(inst.width, inst.depth, inst.height, inst.floor, tuple(p.key for p in inst.parts))
     return InstanceOption(inst.id, inst.width, inst.depth, inst.height, inst.floor, inst.classes, surfaces,
                           instance_family(inst.id))
@@ -232,9 +246,10 @@ def build_room_problem(
     )
     slots = []
     classes_of: dict[str, list[str]] = {}
+    fits = fitter(room.polygon)
     for token in option.categories:
         cands = instances_for(token, d.catalog, m)
-        fitting = tuple(_instance_option(i) for i in cands if rectangle_fits(room.polygon, i.width, i.depth))
+        fitting = tuple(_instance_option(i) for i in cands if fits(i.width, i.depth))
         tmin = tmins[token]
         tmax = max(m.theta_max(token, room.labels, option.categories, room.area), tmin)
         slots.append(CategorySlot(token, tmin, tmax, fitting, catalog_count=len(cands)))
@@ -285,8 +300,10 @@ def build_list_problem(
                     f"room {r.id}",
                 )
     lp = _build_list_problem(house, f, model)
+    memo: dict[tuple[object, ...], frozenset[str]] = {}  # rooms of equal labels share the mandatory sets
     rooms = tuple(
-        dataclasses.replace(lr, options=fitting_options(house.room(lr.room_id), lr.options, f, model, data))
+        dataclasses.replace(lr, options=fitting_options(house.room(lr.room_id), lr.options, f, model, data,
+                                                        mandatory_memo=memo))
         for lr in lp.rooms
     )
     return dataclasses.replace(lp, rooms=rooms)
@@ -294,32 +311,44 @@ def build_list_problem(
 
 def fitting_options(
     room: Room, options: Sequence[ListOption], formulation: Formulation, model: CategoryModel,
-    data: DataBundle | None = None,
+    data: DataBundle | None = None, *, mandatory_memo: dict[tuple[object, ...], frozenset[str]] | None = None,
 ) -> tuple[ListOption, ...]:
     """The options whose mandatory categories (theta_min >= 1, and one token of each required
     category) each have a catalog instance that fits the room polygon, with the smallest
     floor-standing ones together under the occupation ceiling: a necessary condition of a
     feasible instance stage (the list stage does not see the rooms' sizes otherwise). When no
-    option passes, all are kept, and the instance stage explains the infeasibility."""
+    option passes, all are kept, and the instance stage explains the infeasibility.
+    ``mandatory_memo`` keeps the mandatory categories of an option across rooms of equal labels
+    and required categories (they do not depend on the polygon)."""
     d = data or packaged_data()
     ceiling = occupation_target(room.labels, formulation, d)[2] * room.area
     smallest: dict[str, float | None] = {}
+    fits_room = fitter(room.polygon)
 
     def need(token: str) -> float | None:
         """The smallest floor area of a fitting instance (0 when one hangs on the wall), None
         when none fits."""
         if token not in smallest:
-            fits = [i for i in instances_for(token, d.catalog, model) if rectangle_fits(room.polygon, i.width, i.depth)]
+            fits = [i for i in instances_for(token, d.catalog, model) if fits_room(i.width, i.depth)]
             smallest[token] = None if not fits else (0.0 if not all(i.floor for i in fits) else min(i.area for i in fits))
         return smallest[token]
 
+    memo = {} if mandatory_memo is None else mandatory_memo
+
+    def mandatory_of(option: ListOption) -> frozenset[str]:
+        key = (option.categories, tuple(room.labels), tuple(room.required))
+        if key not in memo:
+            cats = option.categories
+            mandatory = {t for t in cats if model.theta_min(t, room.labels, cats) >= 1}
+            for req in room.required:
+                toks = [t for t in cats if t == req or model.coarse.get(t, t) == req]
+                if toks and not mandatory & set(toks):
+                    mandatory.add(toks[0])
+            memo[key] = frozenset(mandatory)
+        return memo[key]
+
     def fits(option: ListOption) -> bool:
-        cats = option.categories
-        mandatory = {t for t in cats if model.theta_min(t, room.labels, cats) >= 1}
-        for req in room.required:
-            toks = [t for t in cats if t == req or model.coarse.get(t, t) == req]
-            if toks and not mandatory & set(toks):
-                mandatory.add(toks[0])
+        mandatory = mandatory_of(option)
         total = 0.0
         for t in sorted(mandatory):
             a = need(t)

@@ -385,13 +385,10 @@ def usable_instances(room: RoomProblem, slot: CategorySlot) -> list[InstanceOpti
     """The slot's candidates that fit the room polygon (``cpscene.geometry.rectangle_fits``,
     memoised) and have a finish for every part class: the only ones an answer can use without
     a ``footprint`` or ``finish_missing`` violation."""
-    from cpscene.geometry import rectangle_fits
+    from cpscene.geometry import fitter
 
-    return [
-        i
-        for i in slot.instances
-        if all(room.finishes.get(k) for k in i.classes) and rectangle_fits(room.polygon, i.width, i.depth)
-    ]
+    fits = fitter(room.polygon)
+    return [i for i in slot.instances if all(room.finishes.get(k) for k in i.classes) and fits(i.width, i.depth)]
 
 
 __all__ = [

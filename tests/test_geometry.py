@@ -85,3 +85,27 @@ def test_axis_rectangle_property(wr: float, dr: float, w: float, d: float) -> No
     near = any(abs(a - b) < margin for a in (w, d) for b in (wr, dr))
     if not near:
         assert rectangle_fits(room, w, d) == expected
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.lists(st.integers(1, 6), min_size=4, max_size=4), st.floats(0.05, 6.0), st.floats(0.05, 6.0),
+)
+def test_rectilinear_fast_path_matches_erosion(cuts: list[int], w: float, d: float) -> None:
+    """The closed form for rectilinear rooms agrees with the shapely erosion (L shapes: a box
+    with one corner cut out), away from the tolerance band."""
+    import cpscene.geometry as geo
+
+    bw, bh, cw, ch = (0.5 * c for c in cuts)
+    bw, bh = bw + 1.0, bh + 1.0
+    cw, ch = min(cw, bw - 0.5), min(ch, bh - 0.5)
+    room = ((0.0, 0.0), (bw, 0.0), (bw, bh - ch), (bw - cw, bh - ch), (bw - cw, bh), (0.0, bh))
+    assert geo._rectilinear(geo._normalise(room))
+    slow = False
+    tol = geo.FIT_TOLERANCE
+    for ww, dd in ((w - 2 * tol, d - 2 * tol), (d - 2 * tol, w - 2 * tol)):
+        c = feasible_centres(room, ww, dd)
+        slow = slow or (not c.is_empty and c.area > tol * tol)
+    near = any(abs(a - b) < 1e-5 for a in (w, d) for b in (bw, bh, bw - cw, bh - ch, cw, ch))
+    if not near:
+        assert geo._fits_cached(geo._at_origin(geo._normalise(room)), w, d, tol) == slow
