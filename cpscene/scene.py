@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any
 
 from cpscene.errors import InputError
@@ -83,10 +84,16 @@ class Scene:
     rooms: tuple[RoomScene, ...]
 
     def room(self, room_id: str) -> RoomScene | None:
+        """The room's answer (the first of that id), looked up by id: O(1), not a scan (the
+        exporters ask once per room, which was quadratic in a building)."""
+        return self._by_id.get(room_id)
+
+    @cached_property
+    def _by_id(self) -> dict[str, RoomScene]:
+        out: dict[str, RoomScene] = {}
         for r in self.rooms:
-            if r.room_id == room_id:
-                return r
-        return None
+            out.setdefault(r.room_id, r)
+        return out
 
     def to_json_dict(self) -> dict[str, Any]:
         return {

@@ -21,7 +21,7 @@ from typing import Any
 from cpscene.errors import InputError
 from cpscene.export.ai2thor import ai2thor_json, to_ai2thor, validate_ai2thor
 from cpscene.export.glb import scene_glb
-from cpscene.export.plan import plan_png, plan_svg
+from cpscene.export.plan import plan_files, plan_png, plan_svg
 
 # binds the function over the submodule attribute of the same name
 from cpscene.export.scene_json import scene_document, scene_json
@@ -67,11 +67,11 @@ def render_outputs(
     recorded in ``scene.json`` (:meth:`cpscene.data.bundle.DataBundle.provenance`)."""
     makers: dict[str, Callable[[], bytes]] = {
         "scene.json": lambda: scene_json(problem, result, params=params, style=style, data=data),
-        "plan.svg": lambda: plan_svg(problem, result),
-        "plan.png": lambda: plan_png(problem, result),
         "scene.glb": lambda: scene_glb(problem, result),
     }
-    return {name: makers[name]() for name in OUTPUT_FILES}
+    blobs = {name: maker() for name, maker in makers.items()}
+    blobs.update(plan_files(problem, result))  # one drawing, printed as SVG and as PNG
+    return {name: blobs[name] for name in OUTPUT_FILES}
 
 
 def write_outputs(
@@ -133,6 +133,7 @@ __all__ = [
     "OUTPUT_FILES",
     "ai2thor_json",
     "check_output_dir",
+    "plan_files",
     "plan_png",
     "plan_svg",
     "render_outputs",

@@ -27,6 +27,7 @@ import io
 import json
 import struct
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Any
 
 from cpscene.export.layout import (
@@ -104,13 +105,25 @@ def _material(name: str) -> Any:
     return PBRMaterial(name=name, baseColorFactor=[255, 255, 255, 255], metallicFactor=0.0, roughnessFactor=0.8)
 
 
-def _slab(width_x: float, depth_y: float, z0: float, height: float, x: float, y: float) -> Any:
+def _slab(width_x: float, depth_y: float, z0: float, height: float, x: float, y: float, to_y_up: Any = None) -> Any:
+    """A box mesh (plan z-up; ``to_y_up``: a 4 x 4 transform applied to its vertices): the unit
+    box's vertices scaled and moved (trimesh's box constructor per slab dominated exporting
+    buildings)."""
     import numpy as np
     import trimesh
 
-    mesh = trimesh.creation.box(extents=(width_x, depth_y, height))
-    mesh.apply_translation(np.array([x, y, z0 + height / 2.0]))
-    return mesh
+    unit = _unit_box()
+    verts = unit.vertices * np.array([width_x, depth_y, height]) + np.array([x, y, z0 + height / 2.0])
+    if to_y_up is not None:
+        verts = verts @ to_y_up[:3, :3].T + to_y_up[:3, 3]
+    return trimesh.Trimesh(verts, unit.faces.copy(), process=False)
+
+
+@lru_cache(maxsize=1)
+def _unit_box() -> Any:
+    import trimesh
+
+    return trimesh.creation.box(extents=(1.0, 1.0, 1.0))
 
 
 def floor_mesh(polygon: tuple[tuple[float, float], ...], thickness: float = FLOOR_THICKNESS) -> Any:
@@ -171,8 +184,12 @@ def _build(problem: Problem, result: Any) -> _Built:
             materials[unique] = (srgb_to_linear(srgb), {**extras, "hex": hex_of(srgb)})
         return mats[key]
 
+    # plan z-up -> glTF y-up: (x, y, z) -> (x, z, -y), applied to every mesh as it is made (the
+    # scene-wide apply_transform re-hashed the whole graph per node: minutes at 200 rooms)
+    to_y_up = np.array([[1, 0, 0, 0], [0, 0, 1, 0], [0, -1, 0, 0], [0, 0, 0, 1]], dtype=float)
     for room in problem.rooms:
         floor = floor_mesh(room.polygon)
+        floor.apply_transform(to_y_up)
         fname = f"floor:{room.room_id}"
         floor.visual = trimesh.visual.TextureVisuals(material=material(fname, FLOOR_RGB, {"room_id": room.room_id}))
         scene.add_geometry(floor, node_name=fname, geom_name=fname)
@@ -180,17 +197,15 @@ def _build(problem: Problem, result: Any) -> _Built:
         if rs is None:
             continue
         for pose in rs.poses:
-            _add_object(scene, room, rs.placement(pose.category), pose, rs.arrangement, material, node_extras)
-    # plan z-up -> glTF y-up: (x, y, z) -> (x, z, -y)
-    to_y_up = np.array([[1, 0, 0, 0], [0, 0, 1, 0], [0, -1, 0, 0], [0, 0, 0, 1]], dtype=float)
-    scene.apply_transform(to_y_up)
+            _add_object(scene, room, rs.placement(pose.category), pose, rs.arrangement, material, node_extras,
+                        to_y_up)
     scene.metadata.update({"generator": "cpscene", "house": problem.name})
     return _Built(scene, node_extras, materials)
 
 
 def _add_object(
     scene: Any, room: RoomProblem, placement: Any, pose: Pose, arrangement: str, material: Any,
-    node_extras: dict[str, dict[str, Any]],
+    node_extras: dict[str, dict[str, Any]], to_y_up: Any,
 ) -> None:
     import numpy as np
     from trimesh.visual import TextureVisuals
@@ -223,7 +238,7 @@ def _add_object(
     }
     h = inst.height / len(parts)
     for k, part in enumerate(parts):
-        mesh = _slab(ex, ey, pose.elevation + k * h, h, pose.x, pose.y)
+        mesh = _slab(ex, ey, pose.elevation + k * h, h, pose.x, pose.y, to_y_up)
         mesh.visual = TextureVisuals(material=material(part.finish, part.srgb, {"finish": part.finish, "class": part.cls}))
         mesh.metadata.update({"class": part.cls, "finish": part.finish, "instance_id": inst.id})
         name = f"{node}:{part.cls}"

@@ -174,7 +174,7 @@ def _pack_room(room: RoomProblem, scene: Scene) -> RoomLayout:
     grid_y = [miny + i * GRID for i in range(int((maxy - miny) / GRID) + 1)]
     copies = _copies(room, scene)
     copies.sort(key=lambda c: (not c[0].floor, -c[0].area, c[1], c[2]))
-    placed: list[Any] = []  # shapely boxes, grown by GAP / 2
+    placed: list[tuple[float, float, float, float]] = []  # boxes grown by GAP / 2: x0, y0, x1, y1
     edges_x: set[float] = set()
     edges_y: set[float] = set()
     items: list[Item] = []
@@ -189,10 +189,13 @@ def _pack_room(room: RoomProblem, scene: Scene) -> RoomLayout:
                     ex, ey = (inst.depth, inst.width) if rotated else (inst.width, inst.depth)
                     if x + ex > maxx + 1e-9 or y + ey > maxy + 1e-9:
                         continue
-                    rect = box(x, y, x + ex, y + ey)
-                    if not inner_p.contains(rect):
+                    # the overlap test in plain arithmetic first (the shapely one dominated
+                    # exporting buildings), the containment in the room after it
+                    if any((min(x + ex, o[2]) - max(x, o[0])) > 0 and (min(y + ey, o[3]) - max(y, o[1])) > 0
+                           and (min(x + ex, o[2]) - max(x, o[0])) * (min(y + ey, o[3]) - max(y, o[1])) > 1e-9
+                           for o in placed):
                         continue
-                    if any(rect.intersects(o) and rect.intersection(o).area > 1e-9 for o in placed):
+                    if not inner_p.contains(box(x, y, x + ex, y + ey)):
                         continue
                     spot = (x, y, rotated)
                     break
@@ -209,7 +212,7 @@ def _pack_room(room: RoomProblem, scene: Scene) -> RoomLayout:
             ex, ey = (inst.depth, inst.width) if rotated else (inst.width, inst.depth)
             cx, cy = x + ex / 2.0, y + ey / 2.0
             fits = True
-            placed.append(box(x - GAP / 2, y - GAP / 2, x + ex + GAP / 2, y + ey + GAP / 2))
+            placed.append((x - GAP / 2, y - GAP / 2, x + ex + GAP / 2, y + ey + GAP / 2))
             edges_x.add(round(x + ex + GAP, 6))
             edges_y.add(round(y + ey + GAP, 6))
         items.append(
@@ -271,15 +274,32 @@ def fixture_items(room: RoomProblem, poses: tuple[Pose, ...]) -> list[Item]:
     return out
 
 
+#: the packings of the last rooms asked for, by (id(room), id(its RoomScene)) with both objects
+#: (which keeps the ids valid): the plan, the GLB and scene.json of one answer share them.
+_PACKED: dict[tuple[int, int], tuple[RoomProblem, Any, RoomLayout]] = {}
+_PACKED_MAX = 4096
+
+
+def _packed(room: RoomProblem, scene: Scene) -> RoomLayout:
+    rs = scene.room(room.room_id)
+    key = (id(room), id(rs))
+    hit = _PACKED.get(key)
+    if hit is None or hit[0] is not room or hit[1] is not rs:
+        if len(_PACKED) >= _PACKED_MAX:
+            _PACKED.clear()
+        hit = _PACKED[key] = (room, rs, _pack_room(room, scene))
+    return hit[2]
+
+
 def arrange(problem: Problem, scene: Scene) -> dict[str, RoomLayout]:
     """Room id -> the positions of its object copies: the layout stage's poses for an arranged
-    room, else the indicative packing (deterministic)."""
+    room, else the indicative packing (deterministic; memoised per room answer)."""
     out = {}
     for room in problem.rooms:
         posed = _posed_room(room, scene)
         if posed is None:
             rs = scene.room(room.room_id)
-            packed = _pack_room(room, scene)
+            packed = _packed(room, scene)
             posed = RoomLayout(packed.room_id, packed.items, False, rs.arrangement if rs else "none")
         out[room.room_id] = posed
     return out

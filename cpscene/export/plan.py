@@ -215,6 +215,71 @@ def _draw_item(ax: Any, it: Item, rectangle: Any) -> None:
             rotation=90 if vertical else 0, zorder=6, clip_on=True)
 
 
+#: above this many rooms the plan is drawn compactly (a building): rooms, objects and swatches
+#: as a few matplotlib collections instead of one patch each, no per-object labels (they are
+#: unreadable at that scale; scene.json lists every object), one line of swatches per room.
+COMPACT_ROOMS = 40
+
+
+def _draw_plan_compact(ax: Any, problem: Problem, layouts: dict[str, RoomLayout]) -> None:
+    from matplotlib.collections import PolyCollection
+
+    ax.add_collection(PolyCollection([r.polygon for r in problem.rooms], closed=True, facecolors="#f5f2ea",
+                                     edgecolors="#333333", linewidths=0.8, zorder=1))
+    _draw_openings(ax, problem)
+    boxes, faces, edges, styles = [], [], [], []
+    for room in problem.rooms:
+        for it in layouts[room.room_id].items:
+            ex, ey = it.extent
+            x0, y0 = it.x - ex / 2, it.y - ey / 2
+            boxes.append(((x0, y0), (x0 + ex, y0), (x0 + ex, y0 + ey), (x0, y0 + ey)))
+            faces.append(it.main_rgb)
+            edges.append("#222222" if it.fits else "#cc0000")
+            styles.append("solid" if it.floor else "dashed")
+    if boxes:
+        ax.add_collection(PolyCollection(boxes, closed=True, facecolors=faces, edgecolors=edges, linestyles=styles,
+                                         linewidths=0.3, zorder=3))
+    for room in problem.rooms:
+        xs = [x for x, _ in room.polygon]
+        ys = [y for _, y in room.polygon]
+        ax.text((min(xs) + max(xs)) / 2, max(ys) - 0.15, room.room_id, ha="center", va="top", fontsize=2.5,
+                color="#222222", zorder=5)
+
+
+def _draw_palettes_compact(ax: Any, problem: Problem, rv: ResultView, layouts: dict[str, RoomLayout]) -> None:
+    """One row per room: its id, its target palette (widths by weight) and the used finish
+    colours (what the objective matched), as two collections of swatches."""
+    from matplotlib.collections import PolyCollection
+
+    n = len(problem.rooms)
+    ax.set_xlim(0, 10)
+    ax.set_ylim(0, n + 1.5)
+    ax.axis("off")
+    ax.text(0.0, n + 1.2, "per room: target palette | used finish colours", fontsize=5, va="top", ha="left",
+            color="#555555")
+    finishes_by_name = {f.name: f for r in problem.rooms for fs in r.finishes.values() for f in fs}
+    boxes, faces = [], []
+    for i, room in enumerate(problem.rooms):
+        y = n - i - 0.1
+        ax.text(0.0, y + 0.4, room.room_id, fontsize=3.5, va="center", ha="left")
+        total_w = sum(max(t.weight, 0.0) for t in room.target_palette) or 1.0
+        x = 3.2
+        for t in room.target_palette:
+            w = 3.0 * max(t.weight, 0.0) / total_w
+            boxes.append(((x, y), (x + w, y), (x + w, y + 0.8), (x, y + 0.8)))
+            faces.append(t.rgb)
+            x += w
+        ev = rv.evaluation.rooms.get(room.room_id)
+        used = [finishes_by_name[nm] for nm in (ev.used_finishes if ev else ()) if nm in finishes_by_name]
+        for k, u in enumerate(used):
+            w = 3.6 / max(len(used), 1)
+            x = 6.4 + k * w
+            boxes.append(((x, y), (x + w, y), (x + w, y + 0.8), (x, y + 0.8)))
+            faces.append(u.colour.rgb)
+    if boxes:
+        ax.add_collection(PolyCollection(boxes, closed=True, facecolors=faces, edgecolors="white", linewidths=0.2))
+
+
 def _nearest(room: RoomProblem, used: list[FinishOption], problem: Problem) -> list[tuple[Colour, FinishOption | None, float]]:
     out: list[tuple[Colour, FinishOption | None, float]] = []
     for t in room.target_palette:
@@ -294,8 +359,9 @@ def _figure(problem: Problem, result: Any) -> Any:
     w_m, h_m = max(maxx - minx, 1.0), max(maxy - miny, 1.0)
     scale = min(1.0, 9.0 / w_m, 8.0 / h_m)  # inches per metre
     plan_w, plan_h = w_m * scale + 0.6, h_m * scale + 0.6
+    compact = len(problem.rooms) > COMPACT_ROOMS
     panel_w = 4.6
-    panel_h = 1.05 * len(problem.rooms) + 0.3
+    panel_h = (0.09 if compact else 1.05) * len(problem.rooms) + 0.3
     fig_w = plan_w + panel_w + 0.4
     fig_h = max(plan_h, panel_h) + 1.2
     # a bare Figure (no pyplot): no backend is chosen or switched, no global figure registry
@@ -305,9 +371,12 @@ def _figure(problem: Problem, result: Any) -> Any:
     ax.set_xlim(minx - 0.3, maxx + 0.3)
     ax.set_ylim(miny - 0.3, maxy + 0.3)
     ax.axis("off")
-    _draw_plan(ax, problem, layouts, scale)
+    if compact:
+        _draw_plan_compact(ax, problem, layouts)
+    else:
+        _draw_plan(ax, problem, layouts, scale)
     axp = fig.add_axes(((plan_w + 0.35) / fig_w, 0.5 / fig_h, panel_w / fig_w, (fig_h - 1.2) / fig_h))
-    _draw_palettes(axp, problem, rv, layouts)
+    (_draw_palettes_compact if compact else _draw_palettes)(axp, problem, rv, layouts)
     fig.suptitle(_title(problem, rv), fontsize=9, y=1 - 0.18 / fig_h, va="top")
     arranged = sum(1 for lay in layouts.values() if lay.arranged)
     sampled = sum(1 for lay in layouts.values() if lay.arranged and lay.arrangement != "solved")
@@ -331,34 +400,42 @@ def _figure(problem: Problem, result: Any) -> Any:
     return fig
 
 
-def _render(problem: Problem, result: Any, fmt: str, dpi: int) -> bytes:
-    """Draw on a bare :class:`~matplotlib.figure.Figure` and print it with the canvas of ``fmt``
-    (``FigureCanvasAgg`` for PNG, ``FigureCanvasSVG`` for SVG): the user's backend is untouched."""
+def _render(problem: Problem, result: Any, formats: tuple[tuple[str, int], ...]) -> list[bytes]:
+    """Draw once on a bare :class:`~matplotlib.figure.Figure` and print it with the canvas of
+    each ``(format, dpi)`` (``FigureCanvasAgg`` for PNG, ``FigureCanvasSVG`` for SVG): the
+    user's backend is untouched."""
     import matplotlib
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.backends.backend_svg import FigureCanvasSVG
 
-    if fmt == "svg":
-        from matplotlib.backends.backend_svg import FigureCanvasSVG as Canvas
-    else:
-        from matplotlib.backends.backend_agg import FigureCanvasAgg as Canvas  # type: ignore[assignment]
-
-    buf = io.BytesIO()
+    out = []
     # deterministic SVG ids; text kept as <text> elements (searchable, selectable), not glyph paths
     with matplotlib.rc_context({"svg.hashsalt": "cpscene", "svg.fonttype": "none", "hatch.linewidth": 0.6}):
         fig = _figure(problem, result)
-        Canvas(fig)
-        metadata: dict[str, Any] = {"Date": None} if fmt == "svg" else {}
-        fig.savefig(buf, format=fmt, dpi=dpi, metadata=metadata)
-    return buf.getvalue()
+        for fmt, dpi in formats:
+            (FigureCanvasSVG if fmt == "svg" else FigureCanvasAgg)(fig)
+            buf = io.BytesIO()
+            metadata: dict[str, Any] = {"Date": None} if fmt == "svg" else {}
+            fig.savefig(buf, format=fmt, dpi=dpi, metadata=metadata)
+            out.append(buf.getvalue())
+    return out
 
 
 def plan_svg(problem: Problem, result: Any) -> bytes:
     """The plan as SVG bytes (deterministic for the same inputs)."""
-    return _render(problem, result, "svg", 100)
+    return _render(problem, result, (("svg", 100),))[0]
 
 
 def plan_png(problem: Problem, result: Any, dpi: int = 120) -> bytes:
     """The plan as PNG bytes."""
-    return _render(problem, result, "png", dpi)
+    return _render(problem, result, (("png", dpi),))[0]
 
 
-__all__ = ["plan_png", "plan_svg", "short_name"]
+def plan_files(problem: Problem, result: Any, dpi: int = 120) -> dict[str, bytes]:
+    """``plan.svg`` and ``plan.png`` from one drawing (what :func:`plan_svg` and
+    :func:`plan_png` give one by one)."""
+    svg, png = _render(problem, result, (("svg", 100), ("png", dpi)))
+    return {"plan.svg": svg, "plan.png": png}
+
+
+__all__ = ["COMPACT_ROOMS", "plan_files", "plan_png", "plan_svg", "short_name"]

@@ -123,8 +123,26 @@ def result_scene(result: Any) -> Scene:
     return scene
 
 
+#: the last views by (id(problem), id(result)) with both objects: scene.json, the plan and the
+#: GLB of one answer re-scored the whole house each (immutable results only, not JSON dicts).
+_VIEWS: dict[tuple[int, int], tuple[Problem, Any, ResultView]] = {}
+
+
 def view(problem: Problem, result: Any) -> ResultView:
-    """Normalise ``result`` (Result, its JSON, or a Scene) against ``problem``."""
+    """Normalise ``result`` (Result, its JSON, or a Scene) against ``problem`` (memoised for a
+    Result or a Scene: the exporters of one answer share the re-score)."""
+    if isinstance(result, Mapping):
+        return _view(problem, result)
+    key = (id(problem), id(result))
+    hit = _VIEWS.get(key)
+    if hit is None or hit[0] is not problem or hit[1] is not result:
+        if len(_VIEWS) >= 4:
+            _VIEWS.clear()
+        hit = _VIEWS[key] = (problem, result, _view(problem, result))
+    return hit[2]
+
+
+def _view(problem: Problem, result: Any) -> ResultView:
     if isinstance(result, Scene):
         scene: Scene | None = result
         data: dict[str, Any] = {"status": "given"}
