@@ -46,9 +46,9 @@ SOLVED_STATUSES = ("proven_optimal", "optimal_within_gap", "feasible", "partial"
 #: ``--export`` formats (ai2thor writes house.json).
 EXPORTS = ("ai2thor",)
 #: time kept for writing the outputs at the end of the limit: this plus EXPORT_S_PER_ROOM per room
-#: (0.16 s per room measured at 200 rooms), at most a quarter of the limit.
+#: (0.07 s per room measured at 500 rooms on the shared machine: docs/benchmarks.md), at most a quarter of the limit.
 EXPORT_RESERVE_S = 1.0
-EXPORT_S_PER_ROOM = 0.2
+EXPORT_S_PER_ROOM = 0.07
 
 
 class NoAnswerError(CpsceneError):

@@ -180,13 +180,15 @@ def _solve_by_rooms(
         except Exception:  # noqa: BLE001 - a user callback must not kill the solve
             logger.exception("on_incumbent callback failed")
 
-    greedy: dict[int, Scene] = {}
-    for i in reps:  # the hints, and every room's answer until CP-SAT has one
-        g = _greedy(subs[i])
-        if g is not None:
-            greedy[i] = g
-            house.offer(i, g, evaluate(subs[i], g).g)
-    emit()
+    pool = _executor(params)
+    if pool is None:
+        # the hints, and every room's answer until CP-SAT has one (over a pool every room's job
+        # makes its own hint: the greedy of hundreds of rooms here would keep the workers idle)
+        for i in reps:
+            g = _greedy(subs[i])
+            if g is not None:
+                house.offer(i, g, evaluate(subs[i], g).g)
+        emit()
 
     def attempt(i: int, sub_params: SolveParams, budget: float, cb: Callable[[Incumbent], None] | None,
                 hint_scene: Scene | None = None) -> Result:
@@ -237,8 +239,16 @@ def _solve_by_rooms(
     # room leaves unused goes to the rooms after it
     weight = [ROOM_WEIGHT_BASE + sum(len(s.instances) for s in r.categories) for r in problem.rooms]
     order = sorted(reps, key=lambda k: (weight[k], k))  # small rooms first: leftovers go to big ones
-    pool = _executor(params)
     jobs = max(1, params.jobs) if pool is not None else 1
+    # what a room's solve costs beyond its CP-SAT budget (its hint, building the model, the
+    # presolve, the transfer to a worker), measured as the rooms finish: the rooms still to
+    # come keep that much each, so the last of hundreds of rooms still gets its CP-SAT search
+    overhead = [0.0, 0.0]  # [estimate in s, measurements]
+
+    def measured(spent: float, budget: float) -> None:
+        extra = max(0.0, spent - budget)
+        overhead[0] = extra if overhead[1] == 0 else 0.7 * overhead[0] + 0.3 * extra
+        overhead[1] += 1
 
     def run_pass(rooms: list[int], share_of: float, hints: bool) -> None:
         """Solve ``rooms`` (in this order), each with ``share_of`` of its proportional share of the
@@ -247,6 +257,7 @@ def _solve_by_rooms(
 
         queue = list(rooms)
         flight: dict[Any, int] = {}
+        budgets: dict[int, tuple[float, float]] = {}  # room -> (its budget, when it was sent)
         while queue or flight:
             while queue and len(flight) < jobs and not stop.is_set():
                 i = queue.pop(0)
@@ -257,7 +268,8 @@ def _solve_by_rooms(
                     continue
                 w_all = weight[i] + sum(weight[k] for k in queue) + sum(weight[k] for k in flight.values())
                 lanes = min(jobs, 1 + len(queue) + len(flight))
-                budget = max(left * lanes * weight[i] / w_all * share_of, 0.05)
+                avail = max(0.0, left - overhead[0] * (1 + len(queue)) / lanes)
+                budget = max(avail * lanes * weight[i] / w_all * share_of, 0.05)
                 budget = min(budget, max(left, 0.05))
                 sub_params = params
                 if params.deterministic:
@@ -268,15 +280,19 @@ def _solve_by_rooms(
                     hint = Scene((house.current[i],))  # type: ignore[arg-type]
                 logger.debug("room %s: %.2f s of %.2f s left", problem.rooms[i].room_id, budget, left)
                 if pool is None:
+                    started = time.perf_counter()
                     record(i, attempt(i, sub_params, budget, room_callback(i), hint))
+                    measured(time.perf_counter() - started, budget)
                 else:
                     flight[pool.submit(_room_job, subs[i], sub_params, budget, hint)] = i
+                    budgets[i] = (budget, time.perf_counter())
             if stop.is_set() and not flight:
                 return
             if flight:
                 finished, _ = wait(list(flight), return_when=FIRST_COMPLETED)
                 for fut in finished:
                     i = flight.pop(fut)
+                    measured(time.perf_counter() - budgets[i][1], budgets[i][0])
                     try:
                         res = fut.result()
                     except Exception as exc:  # noqa: BLE001 - one room's failure must not lose the others
@@ -304,6 +320,8 @@ def _solve_by_rooms(
     if stop.is_set():  # Ctrl-C or a stop request: the rooms not reached keep their greedy answer
         for i in reps:
             if results[i].status == "unknown" and not results[i].incumbents and not from_cpsat[i]:
+                if house.current[i] is None and (g := _greedy(subs[i])) is not None:
+                    house.offer(i, g, evaluate(subs[i], g).g)
                 for j in members[i]:
                     results[j] = dataclasses.replace(results[j], explanation=(
                         *results[j].explanation, "stopped before this room was solved"))
