@@ -409,6 +409,28 @@ def test_plan_png_and_svg() -> None:
     assert not any(e.tag.endswith("use") for e in root.iter())  # no glyph references
 
 
+def test_plan_files_are_one_drawing_of_both_formats_and_buildings_draw_compactly(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """``plan_files`` gives the bytes ``plan_svg`` and ``plan_png`` give; above COMPACT_ROOMS
+    rooms (lowered here to 1) the plan is drawn with collections: the room ids stay text, the
+    per-object labels go."""
+    import cpscene.export.plan as plan
+
+    p, _, result = solved()
+    both = plan.plan_files(p, result)
+    assert both["plan.svg"] == plan_svg(p, result)
+    assert _png_size(both["plan.png"]) == _png_size(plan_png(p, result))
+    full = both["plan.svg"].decode("utf-8")
+    monkeypatch.setattr(plan, "COMPACT_ROOMS", 1)
+    compact = plan.plan_files(p, result)
+    text = compact["plan.svg"].decode("utf-8")
+    root = ET.fromstring(compact["plan.svg"])
+    texts = " ".join("".join(e.itertext()) for e in root.iter() if e.tag.endswith("text"))
+    for r in p.rooms:
+        assert r.room_id in texts
+    assert text.count("<text") < full.count("<text")
+
+
 def test_plan_leaves_the_matplotlib_backend_and_pyplot_alone() -> None:
     import matplotlib
     import matplotlib.pyplot as plt

@@ -315,6 +315,22 @@ def _solve_by_rooms(
             )
             if deadline - time.perf_counter() > 0.5:
                 run_pass(open_rooms, 1.0, True)
+        # a room without a CP-SAT answer gets the annealing baseline's (from its greedy answer),
+        # never the greedy answer alone: over the pool when there is one, within what is left
+        late = [i for i in reps if not from_cpsat[i] and results[i].status != "infeasible"]
+        if late and not stop.is_set():
+            lanes = jobs if pool is not None else 1
+            each = max(0.0, deadline - time.perf_counter()) * lanes / len(late)
+            if pool is None:
+                found = [_fallback(subs[i], params.seed, each, deterministic=params.deterministic) for i in late]
+            else:
+                futures = [pool.submit(_fallback, subs[i], params.seed, each, params.deterministic) for i in late]
+                found = [_outcome(fut) for fut in futures]
+            for i, fb in zip(late, found, strict=True):
+                if fb is not None:
+                    house.offer(i, fb[0], fb[1].g)
+                results[i] = dataclasses.replace(results[i], explanation=(
+                    *results[i].explanation, "no CP-SAT answer within its time: the annealing baseline's answer"))
     finally:
         _close(pool)
     if stop.is_set():  # Ctrl-C or a stop request: the rooms not reached keep their greedy answer
@@ -325,18 +341,6 @@ def _solve_by_rooms(
                 for j in members[i]:
                     results[j] = dataclasses.replace(results[j], explanation=(
                         *results[j].explanation, "stopped before this room was solved"))
-    # a room without a CP-SAT answer gets the annealing baseline's (from its greedy answer), never
-    # the greedy answer alone
-    late = [i for i in reps if not from_cpsat[i] and results[i].status != "infeasible"]
-    for pos, i in enumerate(late):
-        if not stop.is_set():
-            # within what is left of the limit (at least a few hundred moves per room)
-            fb = _fallback(subs[i], params.seed, (deadline - time.perf_counter()) / (len(late) - pos),
-                           deterministic=params.deterministic)
-            if fb is not None:
-                house.offer(i, fb[0], fb[1].g)
-            results[i] = dataclasses.replace(results[i], explanation=(
-                *results[i].explanation, "no CP-SAT answer within its time: the annealing baseline's answer"))
     total_time = time.perf_counter() - t0
     det_time = sum(results[i].deterministic_time for i in reps)
     fp = "|".join(r.model_fingerprint for r in results)
@@ -396,6 +400,15 @@ def _solve_by_rooms(
         room_bounds={problem.rooms[j].room_id: house.bounds[j] for j in range(n)},
         **common,
     )
+
+
+def _outcome(future: Any) -> Any:
+    """A worker's answer, or None when its job failed (logged): one room must not lose the others."""
+    try:
+        return future.result()
+    except Exception:  # noqa: BLE001
+        logger.exception("a room's fallback job failed")
+        return None
 
 
 def _renamed(room: RoomScene, room_id: str) -> RoomScene:
