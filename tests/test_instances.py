@@ -5,9 +5,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Iterator, Sequence
 from pathlib import Path
-from typing import Any
 
 import pytest
 
@@ -20,57 +18,6 @@ from cpscene.verify import evaluate
 ROOT = Path(__file__).resolve().parents[1] / "instances"
 FAMILIES = ("s", "m", "l", "xl", "multilabel", "tight", "infeasible")
 SOLU = ROOT / "cpscene.solu"
-
-
-def _box_fits(polygon: Sequence[Sequence[float]], width: float, depth: float) -> bool | None:
-    """``rectangle_fits`` for an axis-aligned rectangular room in closed form (None for other
-    shapes): the centres of a ``w x d`` footprint shrunk by the tolerance form a
-    ``(W - w) x (H - d)`` box, and geometry accepts a fit when that box has area > tol^2."""
-    from cpscene.geometry import FIT_TOLERANCE as tol
-
-    xs = sorted({p[0] for p in polygon})
-    ys = sorted({p[1] for p in polygon})
-    if len(polygon) != 4 or len(xs) != 2 or len(ys) != 2:
-        return None
-    big_w, big_h = xs[1] - xs[0], ys[1] - ys[0]
-    w, d = width - 2 * tol, depth - 2 * tol
-    if w <= 0 or d <= 0:
-        w, d = max(w, tol), max(d, tol)
-    return any(big_w - a > 0 and big_h - b > 0 and (big_w - a) * (big_h - b) > tol * tol for a, b in ((w, d), (d, w)))
-
-
-def _fits(polygon: Sequence[Sequence[float]], width: float, depth: float, *args: Any) -> bool:
-    from cpscene.geometry import rectangle_fits
-
-    quick = _box_fits(polygon, width, depth) if not args else None
-    return rectangle_fits(polygon, width, depth, *args) if quick is None else quick
-
-
-@pytest.fixture(scope="module", autouse=True)
-def _fast_fits() -> Iterator[None]:
-    """Rebuilding the Problems is dominated by ``rectangle_fits`` over the catalog (shapely
-    erosions); most rooms of the suite are axis-aligned rectangles, for which the answer has a
-    closed form (checked against ``rectangle_fits`` by ``test_box_fits_matches_geometry``)."""
-    import cpscene.prepare as prep
-
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(prep, "rectangle_fits", _fits)
-        yield
-
-
-def test_box_fits_matches_geometry() -> None:
-    from cpscene.catalog import load_catalog
-    from cpscene.geometry import rectangle_fits
-
-    sizes = sorted({(i.width, i.depth) for i in load_catalog()})[::6]
-    rooms: list[tuple[tuple[float, float], ...]] = [
-        ((0.0, 0.0), (2.0, 0.0), (2.0, 1.43), (0.0, 1.43)), ((3.0, 1.0), (3.3, 1.0), (3.3, 7.0), (3.0, 7.0))]
-    rooms += [r.polygon for p in (ROOT / "tight" / "t01.json", ROOT / "s" / "s04.json") for r in load_house(p).rooms]
-    for poly in rooms:
-        for w, d in sizes:
-            for ww, dd in ((w, d), (min(w, d), min(w, d))):
-                assert _box_fits(poly, ww, dd) == rectangle_fits(poly, ww, dd), (poly, ww, dd)
-    assert _box_fits(((0, 0), (1, 0), (1, 1)), 0.1, 0.1) is None
 
 
 def suite() -> list[Path]:
