@@ -139,7 +139,7 @@ def test_an_export_failure_leaves_no_partial_output(house: Path, tmp_path: Path,
     def boom(*_a: object, **_k: object) -> bytes:
         raise OSError(28, "No space left on device")
 
-    monkeypatch.setattr(export, "plan_png", boom)
+    monkeypatch.setattr(export, "plan_files", boom)
     out = tmp_path / "out"
     with pytest.raises(OSError):
         main(["solve", str(house), "-s", "sample:coffee", "-o", str(out)])
