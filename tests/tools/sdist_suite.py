@@ -54,7 +54,7 @@ def main(argv: list[str] | None = None) -> int:
         env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
         env["PATH"] = f"{venv / 'bin'}{os.pathsep}{env.get('PATH', '')}"
         env["VIRTUAL_ENV"] = str(venv)
-        return run([python, "-m", "pytest", "-q", "-p", "no:cacheprovider", "--deselect", NESTED, *pytest_args],
+        return run([python, "-m", "pytest", "-q", "--deselect", NESTED, *pytest_args],
                    cwd=tree, env=env)
 
 
