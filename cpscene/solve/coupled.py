@@ -57,7 +57,7 @@ from cpscene.certificate import gaps, status_of
 from cpscene.log import logger
 from cpscene.problem import Problem
 from cpscene.scene import RoomScene, Scene
-from cpscene.solve.result import Incumbent, Result, SolveParams
+from cpscene.solve.result import Incumbent, Result, SolveParams, notify
 from cpscene.verify import coherence_strength, evaluate
 
 #: the share of the time limit the separable first step gets (under G4; under the paper's
@@ -504,12 +504,7 @@ def _price_rounds(problem: Problem, params: SolveParams, first: Result, deadline
                     g_best, house = polished[0], polished[1]
                     if on_incumbent is not None:
                         lb = min(state.best_bound, g_best)
-                        gap, rel = gaps(g_best, lb)
-                        assert gap is not None and rel is not None
-                        try:
-                            on_incumbent(Incumbent(g_best, lb, gap, rel, time.perf_counter() - t0, house))
-                        except Exception:  # noqa: BLE001 - a user callback must not kill the solve
-                            logger.exception("on_incumbent callback failed")
+                        notify(on_incumbent, Incumbent.of(g_best, lb, time.perf_counter() - t0, house))
             logger.debug("price round %d: L = %.6g (best %.6g), G = %.6g", state.rounds, value, state.best_bound, g_best)
             continue
         break

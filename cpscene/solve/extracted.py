@@ -36,10 +36,9 @@ import time
 from collections.abc import Callable
 
 from cpscene.certificate import gaps, status_of
-from cpscene.log import logger
 from cpscene.problem import Problem
 from cpscene.scene import Scene
-from cpscene.solve.result import Incumbent, Result, SolveParams
+from cpscene.solve.result import Incumbent, Result, SolveParams, notify
 from cpscene.verify import Evaluation, evaluate, extracted_distance_bound
 
 #: shares of the time limit of the relaxation and the surrogate; the local search gets the rest.
@@ -125,12 +124,7 @@ def solve_extracted(
         if on_incumbent is not None and best[3] == source:
             lb = first.certified_lower_bound
             low = -math.inf if lb is None else min(lb + mu3 * floor, ev.g)
-            gap, rel = gaps(ev.g, low)
-            try:
-                on_incumbent(Incumbent(ev.g, low, gap if gap is not None else math.inf,
-                                       rel if rel is not None else math.inf, time.perf_counter() - t0, scene))
-            except Exception:  # noqa: BLE001 - a user callback must not kill the solve
-                logger.exception("on_incumbent callback failed")
+            notify(on_incumbent, Incumbent.of(ev.g, low, time.perf_counter() - t0, scene))
 
     def proven() -> bool:
         """The relaxation's bound already closes the gap of the best answer to the tolerance."""

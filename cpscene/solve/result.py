@@ -3,19 +3,21 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 import platform
 import tomllib
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
-from cpscene.certificate import ANSWER_STATUSES
+from cpscene.certificate import ANSWER_STATUSES, gaps
 from cpscene.certificate import GAP_FORMULA as GAP_FORMULA
 from cpscene.certificate import STATUSES as STATUSES
 from cpscene.errors import InfeasibleError, InputError
 from cpscene.layout.params import LayoutParams
 from cpscene.limits import check_seed
+from cpscene.log import logger
 from cpscene.problem import Problem
 from cpscene.scene import Scene
 from cpscene.values import typed
@@ -113,6 +115,24 @@ class Incumbent:
     gap_rel: float
     elapsed_s: float
     scene: Scene
+
+    @classmethod
+    def of(cls, g_exact: float, lower_bound: float, elapsed_s: float, scene: Scene) -> Incumbent:
+        """An answer of exact G with a certified lower bound; the gaps are infinite when the
+        bound is not finite (``cpscene.certificate.gaps``)."""
+        gap, rel = gaps(g_exact, lower_bound)
+        return cls(g_exact, lower_bound, math.inf if gap is None else gap, math.inf if rel is None else rel,
+                   elapsed_s, scene)
+
+
+def notify(on_incumbent: Callable[[Incumbent], None] | None, incumbent: Incumbent | None) -> None:
+    """Hand an incumbent to the user's callback; a failing callback is logged, never kills the solve."""
+    if on_incumbent is None or incumbent is None:
+        return
+    try:
+        on_incumbent(incumbent)
+    except Exception:  # noqa: BLE001 - a user callback must not kill the solve
+        logger.exception("on_incumbent callback failed")
 
 
 @dataclass(frozen=True)

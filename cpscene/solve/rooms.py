@@ -14,7 +14,7 @@ from cpscene.log import logger
 from cpscene.problem import Problem
 from cpscene.scene import RoomScene, Scene
 from cpscene.solve.explain import explain_problem
-from cpscene.solve.result import Incumbent, Result, SolveParams
+from cpscene.solve.result import Incumbent, Result, SolveParams, notify
 from cpscene.solve.search import _fallback, _greedy
 from cpscene.solve.whole import _solve_whole
 from cpscene.verify import evaluate
@@ -96,10 +96,8 @@ class _House:
             return None
         self.emitted = self.g_sum
         lb = min(self.lb_sum, self.g_sum)
-        gap, rel = gaps(self.g_sum, lb)
-        assert gap is not None and rel is not None
         scene = Scene(tuple(r for r in self.current if r is not None))
-        return Incumbent(self.g_sum, lb, gap, rel, time.perf_counter() - t0, scene)
+        return Incumbent.of(self.g_sum, lb, time.perf_counter() - t0, scene)
 
 
 def _executor(params: SolveParams) -> Any:
@@ -170,15 +168,8 @@ def _solve_by_rooms(
     from_cpsat = [False] * n
 
     def emit() -> None:
-        if on_incumbent is None:
-            return
-        inc = house.incumbent(t0)
-        if inc is None:
-            return
-        try:
-            on_incumbent(inc)
-        except Exception:  # noqa: BLE001 - a user callback must not kill the solve
-            logger.exception("on_incumbent callback failed")
+        if on_incumbent is not None:
+            notify(on_incumbent, house.incumbent(t0))
 
     pool = _executor(params)
     if pool is None:

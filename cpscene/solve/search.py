@@ -14,7 +14,7 @@ from cpscene.certificate import gaps, status_of
 from cpscene.log import logger
 from cpscene.problem import Problem
 from cpscene.scene import Scene
-from cpscene.solve.result import Incumbent, Result, SolveParams
+from cpscene.solve.result import Incumbent, Result, SolveParams, notify
 from cpscene.verify import Evaluation
 
 
@@ -101,12 +101,7 @@ def _run(
                     improved = False
             if improved and on_incumbent is not None:
                 lb = min(bound / scale - total_error, exact)  # as in the Result: never above a feasible value
-                gap, rel = gaps(exact, lb)
-                assert gap is not None and rel is not None
-                try:
-                    on_incumbent(Incumbent(exact, lb, gap, rel, time.perf_counter() - t0, scene))
-                except Exception:  # noqa: BLE001 - a user callback must not kill the solve
-                    logger.exception("on_incumbent callback failed")
+                notify(on_incumbent, Incumbent.of(exact, lb, time.perf_counter() - t0, scene))
 
     consumer = threading.Thread(target=consume, name="cpscene-verify", daemon=True)
     consumer.start()
