@@ -257,12 +257,16 @@ def test_refined_model_keeps_the_bound_valid_and_tightens_it_at_the_answer() -> 
         lb = solver.best_objective_bound / im.scale - im.lower_bound_slack
         assert lb <= ev.g + 1e-12
         assert ev.g - lb <= 1e-4 * ev.g  # the gap the coarse model leaves is closed at the answer
+        # the scale follows the cap: one objective unit is a small fixed share of the answer's G
+        assert 1.0 / im.scale <= 1e-7 * ev.g
+        # capped models go past 2^31 (the inclusion presolve of google/or-tools#5293 is off), but
+        # every constraint's activity keeps a wide int64 margin
         proto = im.model.proto
         for ct in proto.constraints:
             if ct.linear.coeffs:
                 s = sum(abs(c) * max(abs(d) for d in proto.variables[v].domain) for v, c in
                         zip(ct.linear.vars, ct.linear.coeffs, strict=True))
-                assert s < 2**31
+                assert s < 2**62
 
 
 @pytest.mark.parametrize("seed", (0, 5))

@@ -51,8 +51,16 @@ CEILING_RES = 1_000_000
 G3_FINE = 10
 #: under a Refinement, a room's palette distance window holds at most this many units.
 REFINED_DISTANCE_UNITS = 2_000_000
+#: under a Refinement with a cap, a room's fine occupation-deviation window holds at most this many units.
+REFINED_OCC_UNITS = 2_000_000
 #: default global scale: integer objective units per 1.0 of G.
 DEFAULT_SCALE = 10_000_000
+#: the largest scale of a model whose objective is capped by a known answer's G (a Refinement):
+#: the reachable objective is then at most about CAP_MARGIN x g_cap x scale (choose_scale).
+CAPPED_SCALE = 10**13
+#: the capped scale budgets for an objective of up to this many times the cap (the cap itself,
+#: the lower-bound slack and every term's rounding up to one unit).
+CAP_MARGIN = 4.0
 #: offer one instance per group of interchangeable candidates (docs/solver.md, "Interchangeable
 #: instances"); the benchmark switches it off for comparison.
 MERGE_INTERCHANGEABLE = True
@@ -301,18 +309,26 @@ def upper_bounds(room: RoomProblem, form: Formulation, n_rooms: int) -> float:
     return g1 + g2 + fid
 
 
-def scale_for(total: float) -> int:
-    """Objective units per 1.0 for an objective estimated at most ``total``: DEFAULT_SCALE,
-    lowered so that 8 x total x scale stays within COEFFICIENT_BUDGET, and at least 1000."""
-    return int(max(1000, min(DEFAULT_SCALE, COEFFICIENT_BUDGET // (8 * total))))
+def scale_for(total: float, top: int = DEFAULT_SCALE) -> int:
+    """Objective units per 1.0 for an objective estimated at most ``total``: ``top``
+    (DEFAULT_SCALE), lowered so that 8 x total x scale stays within COEFFICIENT_BUDGET, and at
+    least 1000."""
+    return int(max(1000, min(top, COEFFICIENT_BUDGET // (8 * total))))
 
 
-def choose_scale(rooms: Sequence[RoomProblem], form: Formulation, n_rooms: int) -> int:
+def choose_scale(rooms: Sequence[RoomProblem], form: Formulation, n_rooms: int, cap: float | None = None) -> int:
+    """The model's scale. Without a cap: from the rooms' cheap upper bounds (at most DEFAULT_SCALE).
+    With the cap of a :class:`Refinement` (the exact G of a verified answer, which the model's
+    objective is constrained to, see :func:`build_instance_model`): from the cap, up to
+    CAPPED_SCALE, so that one objective unit is about 1e-8 of G or less whatever G's magnitude
+    (docs/solver.md, "Scale relative to the answer")."""
     total = sum(upper_bounds(r, form, n_rooms) for r in rooms) + form.weights.mu3 + 1e-9
     if form.coherent:
         from cpscene.verify import coherence_strength
 
         total += form.coherence.weight * coherence_strength(form) * sum(len(r.categories) for r in rooms) / max(1, n_rooms)
+    if cap is not None and cap > 0 and CAP_MARGIN * cap < total:
+        return scale_for(CAP_MARGIN * cap, CAPPED_SCALE)
     return scale_for(total)
 
 
@@ -322,8 +338,8 @@ class Refinement:
 
     - ``fine`` and ``occ_fine``: the palette distances and the occupation sum are rounded that
       many times finer (``G3_FINE * fine``, ``OCC_FINE * occ_fine``), which shrinks the
-      input-rounding share of the G3 and G1 errors by that factor (``occ_fine`` stays at 10 so
-      that every G1 secant's coefficient sum stays below 2^31);
+      input-rounding share of the G3 and G1 errors by that factor; with a cap the occupation
+      goes up to ``occ_fine_max`` times finer where the room's deviation window allows it;
     - ``g_cap``: the exact G of a verified answer. Every term is >= 0, so an optimum x* has
       ``mu3/n (1 - exp(-D_i/sigma3)) <= g_cap`` and ``mu1/(2n) dev_i^2 / sigma_i^2 <= g_cap`` in
       every room: the model's palette distance and occupation deviation are restricted to those
@@ -336,8 +352,11 @@ class Refinement:
     paper's G3 the distances keep their resolution (``fine`` applies to the corrected variant).
     """
 
-    fine: int = 100
+    fine: int = 10_000
     occ_fine: int = 10
+    #: with a cap, the occupation is rounded up to this many times finer than OCC_FINE, as fine as
+    #: keeps the deviation window within REFINED_OCC_UNITS fine units (Builder._occ_fine_for).
+    occ_fine_max: int = 1000
     g_cap: float | None = None
     anchors: Mapping[str, float] = field(default_factory=dict)
 
@@ -375,6 +394,7 @@ class Builder:
         act: Any = 1 if active is None else active
         rid = room.room_id
         slots: list[SlotVars] = []
+        self.occ_fine = self._occ_fine_for(room)
         for s in room.categories:
             groups = interchangeable_groups(room, usable_instances(room, s), self.form, self.merge, self.occ_fine)
             cands = [g[0] for g in groups]
@@ -955,6 +975,25 @@ class Builder:
         k = int(min(self.g3_fine // G3_FINE, max(1, REFINED_DISTANCE_UNITS // max(1.0, window))))
         return G3_FINE * k
 
+    def _occ_fine_for(self, room: RoomProblem) -> int:
+        """The room's occupation sub-grid (fine units per G1 resolution unit): OCC_FINE without a
+        Refinement, ``OCC_FINE * occ_fine`` under one, and with a cap up to ``OCC_FINE *
+        occ_fine_max``, as fine as keeps the deviation window the cap allows (``w dev^2 <= g_cap``)
+        within REFINED_OCC_UNITS (the G1 error tables are arrays over it). The input rounding of
+        the occupation, and so G1's error at the answer, shrinks by the same factor."""
+        if self.refine is None:
+            return OCC_FINE
+        base = OCC_FINE * self.refine.occ_fine
+        form = self.form
+        if self.refine.g_cap is None or form.weights.mu1 == 0 or room.area <= 0:
+            return base
+        R = form.g1.resolution
+        sig2 = room.sigma**2 if form.g1.variant == "sigma" and room.sigma > 0 else 1.0
+        w = form.weights.mu1 / (2 * self.n_rooms) / (R * R * sig2)
+        reach = math.sqrt(max(0.0, float(self.refine.g_cap)) / w) + 2.0  # coarse units
+        k = int(REFINED_OCC_UNITS // (OCC_FINE * 2 * reach))
+        return OCC_FINE * max(self.refine.occ_fine, min(self.refine.occ_fine_max, k))
+
     def _cap(self, block: RoomBlock) -> float | None:
         """The refinement's cap on the room's G share (None: no cap; never in the joint model)."""
         if self.refine is None or self.refine.g_cap is None or block.active is not None:
@@ -1186,7 +1225,8 @@ def build_instance_model(problem: Problem, *, strict_ceiling: bool = False, scal
     check_encodable(form)
     prime_colour_distances(problem)
     n = max(1, len(problem.rooms))
-    S = scale if scale is not None else choose_scale(problem.rooms, form, n)
+    cap = refine.g_cap if refine is not None else None
+    S = scale if scale is not None else choose_scale(problem.rooms, form, n, cap)
     model = CpModel()
     b = Builder(model, form, n, S, strict_ceiling, refine)
     blocks = [b.room_block(r) for r in problem.rooms]
@@ -1202,7 +1242,14 @@ def build_instance_model(problem: Problem, *, strict_ceiling: bool = False, scal
     if form.coherent:
         terms, errors["G4"], over["G4"] = b.coherence(blocks)
         objective.extend(terms)
-    model.minimize(sum(c * v for c, v in objective))
+    obj = sum(c * v for c, v in objective)
+    if cap is not None and objective:
+        # an optimum x* has exact G(x*) <= g_cap and its surrogate at most G(x*) + the lower-bound
+        # slack, plus under one unit per term of rounding: x* stays feasible, the bound valid, and
+        # the reachable objective is what choose_scale budgeted for
+        slack = sum(over.values())
+        model.add(obj <= math.floor((max(0.0, cap) + slack) * S * (1 + 1e-9)) + len(objective) + 1)
+    model.minimize(obj)
     return InstanceModel(problem, model, b, blocks, S, errors, over, strict_ceiling, refine)
 
 

@@ -161,7 +161,8 @@ def _refine(problem: Problem, im: Any, out: _Outcome, res: Result, params: Solve
             break  # the model is already centred on this answer: a new round would be the same model
         centre = out.best.exact
         refine = _refinement_around(problem, out.best.scene)
-        rim = _with_cuts(build_instance_model(problem, refine=refine, scale=im.scale), cuts)
+        # its own scale, from its own (lower) cap: the roundings shrink with the answer
+        rim = _with_cuts(build_instance_model(problem, refine=refine), cuts)
         rim.add_hint(out.best.scene)
 
         def score(values: list[int], rim: Any = rim) -> tuple[float, Scene, Evaluation, Any] | None:
@@ -185,7 +186,6 @@ def _refine(problem: Problem, im: Any, out: _Outcome, res: Result, params: Solve
         best = out_r.best if out_r.best.exact < out.best.exact else out.best
         # the refined model's run decides whether the search is complete
         out = dataclasses.replace(out_r, best=best, incumbents=incumbents, det_time=det)
-        im = rim
         res = _certified_result(out, best.exact, rim, fp, t0, params, common, lower_bound=lb)
         if out_r.status != "OPTIMAL":
             break
