@@ -411,3 +411,26 @@ def test_an_infeasible_hint_is_removed() -> None:
     w = m.new_int_var(0, 1, "w")
     m.add_hint(w, 5)  # out of its domain: removed
     assert not complete_hint(m)
+
+
+@pytest.mark.parametrize("seed", (1, 2, 3, 4))
+def test_closed_form_g1_errors_bound_the_grid_ones(seed: int, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The closed-form G1 error bounds of a wide (capped) window are valid: never below the
+    exact maxima over the fine grid, and within a few objective units of them."""
+    import cpscene.models.instances as mi
+    from cpscene.baselines.greedy import solve_greedy
+    from cpscene.models.instances import Refinement
+
+    p = random_problem(seed, n_rooms=1, n_categories=3, n_instances=3, n_finishes=3)
+    scene, ev = solve_greedy(p)
+    assert scene is not None
+    refine = Refinement(g_cap=ev.g, anchors={r: e.palette_distance for r, e in ev.rooms.items()})
+    monkeypatch.setattr(mi, "G1_GRID_UNITS", 10**12)
+    grid = build_instance_model(p, refine=refine)
+    monkeypatch.setattr(mi, "G1_GRID_UNITS", 0)
+    closed = build_instance_model(p, refine=refine)
+    assert grid.scale == closed.scale
+    for key in ("G1",):
+        assert closed.over[key] >= grid.over[key] - 1e-15
+        assert closed.errors[key] >= grid.errors[key] - 1e-15
+        assert closed.over[key] <= grid.over[key] + 4.0 / grid.scale + 1e-9 * grid.over[key] + 2e-12

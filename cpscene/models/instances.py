@@ -50,9 +50,11 @@ CEILING_RES = 1_000_000
 #: palette distances are rounded to units of 1 / (g3.resolution * G3_FINE).
 G3_FINE = 10
 #: under a Refinement, a room's palette distance window holds at most this many units.
-REFINED_DISTANCE_UNITS = 2_000_000
+REFINED_DISTANCE_UNITS = 200_000
 #: under a Refinement with a cap, a room's fine occupation-deviation window holds at most this many units.
 REFINED_OCC_UNITS = 2_000_000
+#: G1 windows of more fine units than this get their error bounds in closed form, not over a grid.
+G1_GRID_UNITS = 20_000
 #: default global scale: integer objective units per 1.0 of G.
 DEFAULT_SCALE = 10_000_000
 #: the largest scale of a model whose objective is capped by a known answer's G (a Refinement):
@@ -564,7 +566,6 @@ class Builder:
             khi = klo + 1
         ks = np.arange(klo, khi + 1, dtype=np.float64)
         F = np.round(alpha * ks * ks)
-        grid = np.arange(lof, hif + 1, dtype=np.float64)
         ds = (F[1:] - F[:-1]).astype(np.int64)
         cs = (K * F[:-1] - ds * K * ks[:-1]).astype(np.int64)
         if err_f > 0:
@@ -576,17 +577,25 @@ class Builder:
             # answer's own (small) slope
             cs = np.floor(cs - np.abs(ds) * err_f).astype(np.int64)
         lines = list(zip(ds.tolist(), cs.tolist(), strict=True))
-        Y = np.zeros_like(grid)
-        if alpha >= 0.5 and len(lines) > 1 and err_f <= 0:
-            # F is discrete-convex (second differences >= 2 alpha - 1 >= 0), so at a fine point the
-            # largest secant is the one of its own coarse interval or a neighbour's
-            own = np.clip(np.floor(grid / K).astype(np.int64) - klo, 0, len(lines) - 1)
-            for shift in (-1, 0, 1):
-                j = np.clip(own + shift, 0, len(lines) - 1)
-                Y = np.maximum(Y, np.ceil((ds[j] * grid + cs[j]) / K))
+        E = err_f  # fine units
+        if hif - lof > G1_GRID_UNITS:
+            # a fine window (a capped Refinement): the error bounds in closed form per secant
+            ymax = self._g1_tangent_errors(block, ds, cs, klo, lof, hif, E, w)
         else:
-            Y = np.maximum(Y, np.ceil(upper_envelope(ds, cs, grid) / K))
-        y = m.new_int_var(0, int(Y.max()) + 1, f"g1[{rid}]")
+            grid = np.arange(lof, hif + 1, dtype=np.float64)
+            Y = np.zeros_like(grid)
+            if alpha >= 0.5 and len(lines) > 1 and err_f <= 0:
+                # F is discrete-convex (second differences >= 2 alpha - 1 >= 0), so at a fine point the
+                # largest secant is the one of its own coarse interval or a neighbour's
+                own = np.clip(np.floor(grid / K).astype(np.int64) - klo, 0, len(lines) - 1)
+                for shift in (-1, 0, 1):
+                    j = np.clip(own + shift, 0, len(lines) - 1)
+                    Y = np.maximum(Y, np.ceil((ds[j] * grid + cs[j]) / K))
+            else:
+                Y = np.maximum(Y, np.ceil(upper_envelope(ds, cs, grid) / K))
+            self._g1_errors(block, Y, (grid - E) / K, (grid + E) / K, w)  # coarse units
+            ymax = int(Y.max())
+        y = m.new_int_var(0, ymax + 1, f"g1[{rid}]")
         devf = m.new_int_var(lof, hif, f"devf[{rid}]")
         m.add(devf == occ - t_f)
         for d, c in lines:
@@ -594,8 +603,52 @@ class Builder:
             if enforce:
                 ct.only_enforce_if(*enforce)
         block.objective.append((1, y))
-        E = err_f  # fine units
-        self._g1_errors(block, Y, (grid - E) / K, (grid + E) / K, w)  # coarse units
+
+    def _g1_tangent_errors(self, block: RoomBlock, ds: Any, cs: Any, klo: int, lof: int, hif: int,
+                           E: float, w: float) -> int:
+        """G1's error and lower-bound slack for the secants ``K y >= d_j g + c_j`` over the fine
+        deviations g in [lof, hif], in closed form instead of over every fine point (a capped
+        window holds up to REFINED_OCC_UNITS of them). The exact deviation lies within E fine
+        units of g, so the exact term is between ``w ((|g| - E)+ / K)^2`` and ``w ((|g| + E) / K)^2``
+        and the surrogate is ``Y(g) = max(0, ceil(max_j l_j(g)))`` with ``l_j = (d_j g + c_j) / K``.
+
+        - slack: ``max_g Y/S - w ((|g|-E)+/K)^2 <= max_j max_g (l_j(g) + 1)/S - w ((|g|-E)+/K)^2``
+          (the maxima commute); for one line that is linear minus a convex piecewise quadratic of
+          g, maximal at its stationary points or at the ends of its pieces, all evaluated;
+        - error below: ``w ((|g|+E)/K)^2 - Y(g)/S <= w ((|g|+E)/K)^2 - l_j(g)/S`` for the secant j
+          of g's own coarse interval, convex in g on the interval, so maximal at its ends.
+
+        Both are valid upper bounds over the real window (so over its integers). Returns the
+        largest Y on the window (the domain of y)."""
+        K, S = self.occ_fine, float(self.S)
+        d = np.asarray(ds, dtype=np.float64)
+        c = np.asarray(cs, dtype=np.float64)
+        a = w / (K * K)  # G units per fine unit^2
+        lo, hi = float(lof), float(hif)
+
+        # candidate points per line: the window's ends, +-E, and the stationary points of both
+        # quadratic pieces (g = +-E + d K / (2 S w), clipped to their pieces)
+        stat = d * K / (2.0 * S * w)
+        cand = np.stack([np.full_like(d, lo), np.full_like(d, hi), np.full_like(d, E), np.full_like(d, -E),
+                         np.clip(E + stat, max(E, lo), hi), np.clip(-E + stat, lo, min(-E, hi))], axis=1)
+        best = -np.inf
+        for col in range(cand.shape[1]):
+            g = np.clip(cand[:, col], lo, hi)
+            v = (d * g + c) / (K * S) + 1.0 / S - a * np.maximum(np.abs(g) - E, 0.0) ** 2
+            best = max(best, float(v.max()))
+        over = max(0.0, best)
+        # below: each coarse interval [K k, K (k+1)] (clipped to the window) with its own secant
+        ks = klo + np.arange(len(d), dtype=np.float64)
+        g0 = np.clip(K * ks, lo, hi)
+        g1 = np.clip(K * (ks + 1), lo, hi)
+        under = 0.0
+        for g in (g0, g1):
+            v = a * (np.abs(g) + E) ** 2 - (d * g + c) / (K * S)
+            under = max(under, float(v.max()))
+        block.errors["G1"] = max(over, under) * (1 + 1e-9) + 1e-12
+        block.over["G1"] = over * (1 + 1e-9) + 1e-12
+        ends = np.array([lo, hi])
+        return int(max(0.0, math.ceil(float(((d[:, None] * ends + c[:, None]) / K).max()))))
 
     # ----------------------------------------------------------------- G2
     def _g2(self, block: RoomBlock) -> None:

@@ -45,6 +45,15 @@ FIRST_PASS_SHARE = 0.9
 #: a room's time weight: this plus its number of candidate instances (the fixed part covers
 #: building the model and the presolve, which every room pays).
 ROOM_WEIGHT_BASE = 25.0
+#: when the first pass has less than this many seconds per room and lane (a building of hundreds of
+#: rooms), its rooms aim at FIRST_PASS_GAP instead of the house's tolerance: every room gets a
+#: certified answer within a fraction of a percent before any room spends time on the last digits,
+#: which the second pass (warm-started, at the house's tolerance) then spends on the widest gaps.
+COARSE_FIRST_PASS_S = 1.0
+FIRST_PASS_GAP = 2e-3
+#: the least CP-SAT budget a room is sent with while time is left: below it the presolve does not
+#: finish and the room would end with no CP-SAT answer at all.
+MIN_ROOM_BUDGET = 0.3
 
 
 def _room_job(sub: Problem, params: SolveParams, budget: float, hint: Scene | None) -> Result:
@@ -241,9 +250,10 @@ def _solve_by_rooms(
         overhead[0] = extra if overhead[1] == 0 else 0.7 * overhead[0] + 0.3 * extra
         overhead[1] += 1
 
-    def run_pass(rooms: list[int], share_of: float, hints: bool) -> None:
+    def run_pass(rooms: list[int], share_of: float, hints: bool, rel_gap: float | None = None) -> None:
         """Solve ``rooms`` (in this order), each with ``share_of`` of its proportional share of the
-        time left, in this process or over the pool (``jobs`` rooms at a time)."""
+        time left, in this process or over the pool (``jobs`` rooms at a time); ``rel_gap``: the
+        rooms' target gap (default the house's tolerance)."""
         from concurrent.futures import FIRST_COMPLETED, wait
 
         queue = list(rooms)
@@ -260,12 +270,12 @@ def _solve_by_rooms(
                 w_all = weight[i] + sum(weight[k] for k in queue) + sum(weight[k] for k in flight.values())
                 lanes = min(jobs, 1 + len(queue) + len(flight))
                 avail = max(0.0, left - overhead[0] * (1 + len(queue)) / lanes)
-                budget = max(avail * lanes * weight[i] / w_all * share_of, 0.05)
+                budget = max(avail * lanes * weight[i] / w_all * share_of, min(MIN_ROOM_BUDGET, left))
                 budget = min(budget, max(left, 0.05))
-                sub_params = params
+                sub_params = params if rel_gap is None else dataclasses.replace(params, rel_gap=rel_gap)
                 if params.deterministic:
                     det = params.det_time_limit if params.det_time_limit is not None else params.time_limit_s
-                    sub_params = dataclasses.replace(params, det_time_limit=det * weight[i] / sum(weight[k] for k in reps))
+                    sub_params = dataclasses.replace(sub_params, det_time_limit=det * weight[i] / sum(weight[k] for k in reps))
                 hint = None
                 if params.hint and house.current[i] is not None:
                     hint = Scene((house.current[i],))  # type: ignore[arg-type]
@@ -294,14 +304,18 @@ def _solve_by_rooms(
                 return
 
     try:
-        # first pass: every room its CP-SAT answer (and, when it is quick, its proof)
-        run_pass(order, 1.0 if params.deterministic else FIRST_PASS_SHARE, True)
-        # second pass: the time left goes to the rooms still open, largest gap first, warm-started
-        # from their best answer; a room's bound only ever improves
+        # first pass: every room its CP-SAT answer (and, when it is quick, its proof); with little
+        # time per room, to a coarse gap first
+        coarse = (not params.deterministic and params.rel_gap < FIRST_PASS_GAP
+                  and (deadline - time.perf_counter()) * jobs / max(1, len(reps)) < COARSE_FIRST_PASS_S)
+        run_pass(order, 1.0 if params.deterministic else FIRST_PASS_SHARE, True,
+                 rel_gap=FIRST_PASS_GAP if coarse else None)
+        # second pass: the time left goes to the rooms still open at the house's tolerance, largest
+        # absolute gap first, warm-started from their best answer; a room's bound only ever improves
         if not params.deterministic and not stop.is_set():
             open_rooms = sorted(
-                (i for i in reps if results[i].status not in ("proven_optimal", "infeasible")
-                 and house.current[i] is not None),
+                (i for i in reps if results[i].status != "infeasible" and house.current[i] is not None
+                 and house.g[i] - house.bounds[i] > params.rel_gap * house.g[i] + 1e-15),
                 key=lambda k: -(house.g[k] - house.bounds[k]),
             )
             if deadline - time.perf_counter() > 0.5:
@@ -332,6 +346,11 @@ def _solve_by_rooms(
                 for j in members[i]:
                     results[j] = dataclasses.replace(results[j], explanation=(
                         *results[j].explanation, "stopped before this room was solved"))
+    for i in reps:  # a room proven to a coarse first-pass gap only is complete, not proven at the tolerance
+        r = results[i]
+        if r.status == "proven_optimal" and house.g[i] - house.bounds[i] > params.rel_gap * house.g[i] + 1e-15:
+            for j in members[i]:
+                results[j] = dataclasses.replace(r, status="optimal_within_gap")
     total_time = time.perf_counter() - t0
     det_time = sum(results[i].deterministic_time for i in reps)
     fp = "|".join(r.model_fingerprint for r in results)
