@@ -19,8 +19,9 @@ import time
 from cpscene import prepare
 from cpscene.baselines.greedy import solve_greedy
 from cpscene.house import load_house
-from cpscene.models.instances import Refinement, build_instance_model
+from cpscene.models.instances import build_instance_model
 from cpscene.models.lists import solve_lists
+from cpscene.models.scale import Refinement
 from cpscene.problem import Problem
 from cpscene.scene import Scene
 from cpscene.solve import SolveParams, room_subproblem

@@ -11,7 +11,8 @@ from hypothesis import strategies as st
 from cpscene.baselines.exhaustive import solve_exhaustive
 from cpscene.formulation import Formulation
 from cpscene.models.cpsat import SolverSetup, make_solver
-from cpscene.models.instances import build_instance_model, segment_breakpoints
+from cpscene.models.instances import build_instance_model
+from cpscene.models.pwl import segment_breakpoints
 from cpscene.problem import Problem
 from cpscene.solve import SolveParams, solve_problem
 from cpscene.synthetic import random_problem
@@ -243,7 +244,7 @@ def test_exclusive_pairs_hold_in_the_model_exhaustive_and_verifier(seed: int) ->
 def test_refined_model_keeps_the_bound_valid_and_tightens_it_at_the_answer() -> None:
     """The refinement (finer roundings, the window a known G allows, breakpoints at the answer's
     distance) keeps the certified bound below the exhaustive optimum and closes the gap at it."""
-    from cpscene.models.instances import Refinement
+    from cpscene.models.scale import Refinement
 
     for seed in (1, 2, 3):
         p = random_problem(seed, n_rooms=1, n_categories=3, n_instances=3, n_finishes=3)
@@ -272,7 +273,7 @@ def test_refined_model_keeps_the_bound_valid_and_tightens_it_at_the_answer() -> 
 @pytest.mark.parametrize("seed", (0, 5))
 def test_refined_bound_stays_below_the_optimum_with_a_cap_from_another_answer(seed: int) -> None:
     from cpscene.baselines.greedy import solve_greedy
-    from cpscene.models.instances import Refinement
+    from cpscene.models.scale import Refinement
 
     p = tiny(seed)
     _, best = solve_exhaustive(p)
@@ -289,7 +290,7 @@ def test_refined_bound_stays_below_the_optimum_with_a_cap_from_another_answer(se
 def test_upper_envelope_is_the_maximum_of_the_lines() -> None:
     import numpy as np
 
-    from cpscene.models.instances import upper_envelope
+    from cpscene.models.pwl import upper_envelope
 
     rng = np.random.default_rng(0)
     grid = np.arange(-300, 301, dtype=np.float64)
@@ -308,7 +309,7 @@ def test_paper_tangents_stay_under_the_curve_and_close_to_it(scale: float) -> No
 
     import numpy as np
 
-    from cpscene.models.instances import paper_tangent
+    from cpscene.models.pwl import paper_tangent
 
     R3, pmax = 10_000, 200_000
     step = R3 // 40
@@ -333,7 +334,7 @@ def test_paper_envelope_never_exceeds_the_max_of_the_tangents(scale: float) -> N
 
     import numpy as np
 
-    from cpscene.models.instances import paper_envelope, paper_tangent
+    from cpscene.models.pwl import paper_envelope, paper_tangent
 
     R3, pmax = 10_000, 200_000
     step = R3 // 40
@@ -419,7 +420,7 @@ def test_closed_form_g1_errors_bound_the_grid_ones(seed: int, monkeypatch: pytes
     exact maxima over the fine grid, and within a few objective units of them."""
     import cpscene.models.instances as mi
     from cpscene.baselines.greedy import solve_greedy
-    from cpscene.models.instances import Refinement
+    from cpscene.models.scale import Refinement
 
     p = random_problem(seed, n_rooms=1, n_categories=3, n_instances=3, n_finishes=3)
     scene, ev = solve_greedy(p)

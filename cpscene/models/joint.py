@@ -26,9 +26,8 @@ from cpscene.models.instances import (
     CertifiedModel,
     RoomBlock,
     check_encodable,
-    scale_for,
-    upper_bounds,
 )
+from cpscene.models.scale import scale_for, upper_bounds
 from cpscene.problem import ListOption, ListProblem, Problem, RoomProblem
 from cpscene.scene import Scene
 

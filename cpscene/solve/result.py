@@ -43,7 +43,7 @@ class SolveParams:
     #: the paper's exp(-sum D)); the house's certified bound is the sum of the rooms' bounds.
     decompose: bool = True
     #: when CP-SAT proves its surrogate optimal but the certified gap is above ``rel_gap``,
-    #: re-solve a finer surrogate around the answer (``cpscene.models.instances.Refinement``).
+    #: re-solve a finer surrogate around the answer (``cpscene.models.scale.Refinement``).
     refine: bool = True
     #: furnish every room that can be furnished and report the others (status ``partial``)
     #: instead of failing the whole house (``strict``).

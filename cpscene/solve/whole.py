@@ -124,9 +124,9 @@ def _with_cuts(model: Any, cuts: Mapping[str, Sequence[Sequence[tuple[str, Seque
 
 
 def _refinement_around(problem: Problem, scene: Scene) -> Any:
-    """The :class:`~cpscene.models.instances.Refinement` centred on a verified answer (None if
+    """The :class:`~cpscene.models.scale.Refinement` centred on a verified answer (None if
     the answer is not feasible)."""
-    from cpscene.models.instances import Refinement
+    from cpscene.models.scale import Refinement
 
     ev = evaluate(problem, scene)
     if not ev.feasible:
@@ -140,7 +140,7 @@ def _refine(problem: Problem, im: Any, out: _Outcome, res: Result, params: Solve
             cuts: Mapping[str, Sequence[Sequence[tuple[str, Sequence[str], int]]]] | None = None) -> Result:
     """CP-SAT proved its surrogate optimal but the certified gap is above the tolerance: the gap
     is discretisation error. Re-solve a finer surrogate around the best answer
-    (:class:`~cpscene.models.instances.Refinement`: finer roundings, the windows its G allows,
+    (:class:`~cpscene.models.scale.Refinement`: finer roundings, the windows its G allows,
     breakpoints at its distances) with the time left, until the certificate holds, CP-SAT no
     longer proves the refined model, or the time is up. Every refined bound is valid, so the
     highest is kept; the answer is the best verified one over all rounds. ``centre`` is the exact
