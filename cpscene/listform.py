@@ -93,43 +93,49 @@ def _contributions(lp: ListProblem, k: int) -> dict[str, float] | None:
 
 
 def category_form(lp: ListProblem) -> CategoryForm | None:
-    """The category form of ``lp``'s H, or None when it does not apply."""
-    from cpscene.lists import label_pairs, pair_unit
+    """The category form of ``lp``'s H, or None when it does not apply. Built per pair of groups
+    (:func:`cpscene.lists.group_pairs`), never per pair of rooms."""
+    from cpscene.lists import distinct_unit, group_pairs
 
     if lp.formulation.h.h2 not in ("expectation", "distinct"):
         return None
-    contrib = [_contributions(lp, k) for k in range(len(lp.rooms))]
+    groups = interchangeable_rooms(lp)
+    contrib = [_contributions(lp, rooms[0]) for rooms in groups]
     if any(c is None for c in contrib):
         return None
     lam = lp.formulation.weights.lam
-    pairs = label_pairs(lp)
-    deg = [0] * len(lp.rooms)
-    for i, j in pairs:
-        deg[i] += 1
-        deg[j] += 1
-    groups = interchangeable_rooms(lp)
-    group_of = {i: g for g, rooms in enumerate(groups) for i in rooms}
+    pairs = group_pairs(lp, groups)
+    # deg of a room: the rooms it shares a label with (its own group's others included)
+    deg = [0] * len(groups)
+    for g, h in pairs:
+        deg[g] += len(groups[h]) - (1 if g == h else 0)
+        if h != g:
+            deg[h] += len(groups[g])
+    distinct = lp.formulation.h.h2 == "distinct"
+    units = [distinct_unit(lp.rooms[rooms[0]]) if distinct else 0.0 for rooms in groups]
     unary = tuple(
-        tuple(o.score * (1.0 + lam * deg[rooms[0]] / 2.0) for o in lp.rooms[rooms[0]].options) for rooms in groups
+        tuple(o.score * (1.0 + lam * deg[g] / 2.0) for o in lp.rooms[rooms[0]].options)
+        for g, rooms in enumerate(groups)
     )
     within: dict[tuple[int, Item], float] = {}
     cross: dict[tuple[int, int, Item], float] = {}
     constant = 0.0
-    for i, j in pairs:
-        g, h = group_of[i], group_of[j]
-        ci, cj = contrib[i], contrib[j]
-        assert ci is not None and cj is not None
-        coef: dict[Item, float] = {c: lam / 2.0 * (ci[c] + cj[c]) for c in sorted(set(ci) & set(cj))}
-        unit = pair_unit(lp, i, j)
+    for g, h in pairs:
+        cg, ch = contrib[g], contrib[h]
+        assert cg is not None and ch is not None
+        coef: dict[Item, float] = {c: lam / 2.0 * (cg[c] + ch[c]) for c in sorted(set(cg) & set(ch))}
+        unit = 0.5 * (units[g] + units[h])
         if unit:
-            constant += lam * unit
-            sets_i = {frozenset(o.categories) for o in lp.rooms[i].options}
-            coef.update({s: lam * unit for s in sets_i & {frozenset(o.categories) for o in lp.rooms[j].options}})
+            n_pairs = math.comb(len(groups[g]), 2) if g == h else len(groups[g]) * len(groups[h])
+            constant += lam * unit * n_pairs
+            sets_h = {frozenset(o.categories) for o in lp.rooms[groups[h][0]].options}
+            sets_g = dict.fromkeys(frozenset(o.categories) for o in lp.rooms[groups[g][0]].options)
+            coef.update({s: lam * unit for s in sets_g if s in sets_h})
         for item, w in coef.items():
             if g == h:
                 within[(g, item)] = w
             else:
-                cross[(g, h, item) if g < h else (h, g, item)] = w
+                cross[(g, h, item)] = w
     return CategoryForm(tuple(tuple(g) for g in groups), unary, within, cross, constant)
 
 

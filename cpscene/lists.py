@@ -23,7 +23,8 @@ Steps (see ``docs/recommendation.md``):
 from __future__ import annotations
 
 import itertools
-from collections import defaultdict
+import math
+from collections import Counter, defaultdict
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from functools import lru_cache
@@ -35,6 +36,7 @@ from cpscene.corpus import Corpus, load_corpus
 from cpscene.errors import InfeasibleError, InputError
 from cpscene.formulation import Formulation, HParams, ListParams
 from cpscene.house import House
+from cpscene.listform import interchangeable_rooms
 from cpscene.problem import ListOption, ListProblem, ListRoom
 from cpscene.rules import Rules, derive_rules
 from cpscene.topics import (
@@ -588,34 +590,74 @@ def label_pairs(lp: ListProblem) -> list[tuple[int, int]]:
     ]
 
 
+def group_pairs(lp: ListProblem, groups: Sequence[Sequence[int]]) -> list[tuple[int, int]]:
+    """Index pairs ``g <= h`` of ``groups`` (of interchangeable rooms, :func:`cpscene.listform.interchangeable_rooms`)
+    whose rooms share a label: ``(g, g)`` when the group holds two or more rooms with a label. The room pairs
+    of :func:`label_pairs` are exactly the pairs inside and between these groups, without a loop over pairs of
+    rooms."""
+    labels = [set(lp.rooms[rooms[0]].labels) for rooms in groups]
+    return [
+        (g, h) for g in range(len(groups)) for h in range(g, len(groups))
+        if labels[g] & labels[h] and (g != h or len(groups[g]) > 1)
+    ]
+
+
 def repeated_rooms(lp: ListProblem) -> set[int]:
-    return {k for pair in label_pairs(lp) for k in pair}
-
-
-def _option(room: ListRoom, option_id: str) -> ListOption:
-    for o in room.options:
-        if o.id == option_id:
-            return o
-    raise InputError(f"unknown option {option_id!r}", f"room {room.room_id}")
+    """Rooms that share a label with another room."""
+    groups = interchangeable_rooms(lp)
+    return {k for g, h in group_pairs(lp, groups) for k in (*groups[g], *groups[h])}
 
 
 def evaluate_lists(lp: ListProblem, choice: Mapping[str, str]) -> dict[str, float]:
-    """Exact H1, H2 and H = H1 + lambda * H2 (floats) of a choice {room_id: option_id}."""
+    """Exact H1, H2 and H = H1 + lambda * H2 (floats) of a choice {room_id: option_id}.
+
+    H2 is summed over the room pairs of :func:`label_pairs` grouped by what a pair's distance
+    depends on (the two rooms' interchangeable groups and chosen options): each distinct pair of
+    lists is valued once and counted with its multiplicity, so the cost grows with groups and
+    options, not with pairs of rooms."""
     lam = lp.formulation.weights.lam
-    chosen = []
+    chosen_index = []
     for r in lp.rooms:
         if r.room_id not in choice:
             raise InputError("no option chosen", f"room {r.room_id}")
-        chosen.append(_option(r, choice[r.room_id]))
+        chosen_index.append(_option_index(r, choice[r.room_id]))
+    chosen = [r.options[i] for r, i in zip(lp.rooms, chosen_index, strict=True)]
     if lp.formulation.h.h2 == "paper":
         rep = repeated_rooms(lp)
         h1 = sum(o.score for k, o in enumerate(chosen) if k not in rep)
         h2 = sum(o.score for k, o in enumerate(chosen) if k in rep)
     else:
         h1 = sum(o.score for o in chosen)
-        h2 = sum(pair_distance(chosen[i], chosen[j], lp.formulation.h.h2, pair_unit(lp, i, j))
-                 for i, j in label_pairs(lp))
+        h2 = _grouped_h2(lp, chosen_index)
     return {"H1": h1, "H2": h2, "H": h1 + lam * h2, "lambda": lam}
+
+
+def _grouped_h2(lp: ListProblem, index: Sequence[int]) -> float:
+    """H2 of a choice (option index per room) for the pairwise forms, by groups (see
+    :func:`evaluate_lists`)."""
+    form = lp.formulation.h.h2
+    groups = interchangeable_rooms(lp)
+    counts = [Counter(index[i] for i in rooms) for rooms in groups]
+    units = [distinct_unit(lp.rooms[rooms[0]]) for rooms in groups] if form == "distinct" else [0.0] * len(groups)
+    total = 0.0
+    for g, h in group_pairs(lp, groups):
+        og, oh = lp.rooms[groups[g][0]].options, lp.rooms[groups[h][0]].options
+        unit = 0.5 * (units[g] + units[h])
+        for a, ma in sorted(counts[g].items()):
+            for b, mb in sorted(counts[h].items()):
+                if g == h and a > b:
+                    continue
+                mult = math.comb(ma, 2) if g == h and a == b else ma * mb
+                if mult:
+                    total += mult * pair_distance(og[a], oh[b], form, unit)
+    return total
+
+
+def _option_index(room: ListRoom, option_id: str) -> int:
+    for i, o in enumerate(room.options):
+        if o.id == option_id:
+            return i
+    raise InputError(f"unknown option {option_id!r}", f"room {room.room_id}")
 
 
 def greedy_lists(lp: ListProblem) -> list[int]:
@@ -623,7 +665,11 @@ def greedy_lists(lp: ListProblem) -> list[int]:
     better by exact H of every room's best-scoring option and a sequential greedy, in which each
     room takes the option with the largest exact gain of H given the rooms before it (its score,
     weighted by lambda for a repeated room under ``paper``, plus lambda times its distance to
-    every earlier room sharing a label). The list model's hint and its fallback."""
+    every earlier room sharing a label). The list model's hint and its fallback.
+
+    The earlier rooms are counted per interchangeable group and chosen option, and an option's
+    distances to a (group, option) are computed once, so the cost grows with rooms times the
+    options in use, not with pairs of rooms."""
     lam = lp.formulation.weights.lam
     h2 = lp.formulation.h.h2
     allowed = [[i for i, o in enumerate(r.options) if not lp.option_conflicts(o)] or list(range(len(r.options)))
@@ -635,19 +681,39 @@ def greedy_lists(lp: ListProblem) -> list[int]:
     best = [top(r, a) for r, a in zip(lp.rooms, allowed, strict=True)]
     if h2 == "paper" or lam == 0:
         return best
+    groups = interchangeable_rooms(lp)
+    group_of = {i: g for g, rooms in enumerate(groups) for i in rooms}
     partners: dict[int, list[int]] = defaultdict(list)
-    for i, j in label_pairs(lp):
-        partners[j].append(i)
+    for g, h in group_pairs(lp, groups):
+        partners[g].append(h)
+        if h != g:
+            partners[h].append(g)
+    units = [distinct_unit(lp.rooms[rooms[0]]) for rooms in groups] if h2 == "distinct" else [0.0] * len(groups)
+    taken: list[Counter[int]] = [Counter() for _ in groups]
+    columns: dict[tuple[int, int, int], np.ndarray] = {}
+
+    def column(g: int, h: int, b: int) -> np.ndarray:
+        """Distances of group g's allowed options to option b of group h."""
+        key = (g, h, b)
+        if key not in columns:
+            other = lp.rooms[groups[h][0]].options[b]
+            opts = lp.rooms[groups[g][0]].options
+            unit = 0.5 * (units[g] + units[h])
+            columns[key] = np.array([pair_distance(other, opts[i], h2, unit) for i in allowed[groups[g][0]]])
+        return columns[key]
+
     greedy: list[int] = []
     for k, r in enumerate(lp.rooms):
-        units = {j: pair_unit(lp, j, k) for j in partners[k]}
-
-        def gain(i: int, k: int = k, r: ListRoom = r, units: dict[int, float] = units) -> tuple[float, int]:
-            o = r.options[i]
-            d = sum(pair_distance(lp.rooms[j].options[greedy[j]], o, h2, u) for j, u in units.items())
-            return (o.score + lam * d, -i)
-
-        greedy.append(max(allowed[k], key=gain))
+        g = group_of[k]
+        gain = np.array([r.options[i].score for i in allowed[k]], dtype=float)
+        dist = np.zeros_like(gain)
+        for h in partners[g]:
+            for b, m in sorted(taken[h].items()):
+                dist += m * column(g, h, b)
+        gain += lam * dist
+        choice = allowed[k][int(np.argmax(gain))]
+        greedy.append(choice)
+        taken[g][choice] += 1
 
     def value(index: list[int]) -> float:
         return evaluate_lists(lp, {r.room_id: r.options[i].id for r, i in zip(lp.rooms, index, strict=True)})["H"]
