@@ -33,7 +33,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from cpscene.problem import ListProblem
 
@@ -45,9 +45,12 @@ def interchangeable_rooms(lp: ListProblem) -> list[list[int]]:
     """Groups of room indices with equal label sets and equal option lists (singletons
     included, in order of first room)."""
     groups: dict[tuple[object, ...], list[int]] = {}
+    # a building's rooms of one kind share one options tuple (build_list_problem): its key once
+    keys: dict[int, tuple[object, ...]] = {}
     for i, r in enumerate(lp.rooms):
-        key = (tuple(sorted(r.labels)), tuple((o.id, o.categories, o.score, o.contributions) for o in r.options))
-        groups.setdefault(key, []).append(i)
+        if id(r.options) not in keys:
+            keys[id(r.options)] = tuple((o.id, o.categories, o.score, o.contributions) for o in r.options)
+        groups.setdefault((tuple(sorted(r.labels)), keys[id(r.options)]), []).append(i)
     return list(groups.values())
 
 
@@ -75,6 +78,10 @@ class CategoryForm:
     cross: Mapping[tuple[int, int, Item], float]
     #: lambda sum_pairs u_ij (``distinct``; 0 otherwise).
     constant: float = 0.0
+    #: (group, item) -> lambda E_g(c) for a category, lambda u_g for a category set, for every
+    #: item of a term: ``within`` is this weight, ``cross`` the mean of the two groups' weights
+    #: (what the list model's convex bound, :func:`cpscene.models.lists.convex_cuts`, is built of).
+    weights: Mapping[tuple[int, Item], float] = field(default_factory=dict)
 
     def size(self, g: int) -> int:
         return len(self.groups[g])
@@ -119,6 +126,7 @@ def category_form(lp: ListProblem) -> CategoryForm | None:
     )
     within: dict[tuple[int, Item], float] = {}
     cross: dict[tuple[int, int, Item], float] = {}
+    weights: dict[tuple[int, Item], float] = {}
     constant = 0.0
     for g, h in pairs:
         cg, ch = contrib[g], contrib[h]
@@ -136,7 +144,9 @@ def category_form(lp: ListProblem) -> CategoryForm | None:
                 within[(g, item)] = w
             else:
                 cross[(g, h, item)] = w
-    return CategoryForm(tuple(tuple(g) for g in groups), unary, within, cross, constant)
+            for k, ck in ((g, cg), (h, ch)):
+                weights[(k, item)] = lam * (ck[item] if isinstance(item, str) else units[k])
+    return CategoryForm(tuple(tuple(g) for g in groups), unary, within, cross, constant, weights)
 
 
 def _counts(lp: ListProblem, form: CategoryForm, option_index: Sequence[int]) -> dict[tuple[int, Item], int]:

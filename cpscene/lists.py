@@ -691,15 +691,27 @@ def greedy_lists(lp: ListProblem) -> list[int]:
     units = [distinct_unit(lp.rooms[rooms[0]]) for rooms in groups] if h2 == "distinct" else [0.0] * len(groups)
     taken: list[Counter[int]] = [Counter() for _ in groups]
     columns: dict[tuple[int, int, int], np.ndarray] = {}
+    tables = _distance_tables(lp, groups, allowed) if h2 in ("expectation", "distinct") else None
 
     def column(g: int, h: int, b: int) -> np.ndarray:
         """Distances of group g's allowed options to option b of group h."""
         key = (g, h, b)
         if key not in columns:
-            other = lp.rooms[groups[h][0]].options[b]
-            opts = lp.rooms[groups[g][0]].options
             unit = 0.5 * (units[g] + units[h])
-            columns[key] = np.array([pair_distance(other, opts[i], h2, unit) for i in allowed[groups[g][0]]])
+            tg, th = (tables[g], tables[h]) if tables is not None else (None, None)
+            if tg is not None and th is not None:
+                (inc_g, val_g, score_g, size_g), (inc_h, val_h, score_h, size_h) = tg, th
+                rows = allowed[groups[g][0]]
+                shared = inc_g[rows] * inc_h[b]  # the categories each of g's options shares with b
+                d = 0.5 * (score_g[rows] + score_h[b] - shared @ (val_g + val_h))
+                if unit:
+                    same = (shared.sum(axis=1) == size_g[rows]) & (size_g[rows] == size_h[b])
+                    d = d + unit * ~same
+                columns[key] = d
+            else:
+                other = lp.rooms[groups[h][0]].options[b]
+                opts = lp.rooms[groups[g][0]].options
+                columns[key] = np.array([pair_distance(other, opts[i], h2, unit) for i in allowed[groups[g][0]]])
         return columns[key]
 
     greedy: list[int] = []
@@ -719,6 +731,35 @@ def greedy_lists(lp: ListProblem) -> list[int]:
         return evaluate_lists(lp, {r.room_id: r.options[i].id for r, i in zip(lp.rooms, index, strict=True)})["H"]
 
     return greedy if value(greedy) > value(best) else best
+
+
+def _distance_tables(
+    lp: ListProblem, groups: Sequence[Sequence[int]], allowed: Sequence[Sequence[int]],
+) -> list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None]:
+    """Per group, for :func:`greedy_lists`' vectorised distances: the incidence matrix (the group's
+    options x the house's categories), the categories' contributions, the options' scores and
+    sizes; None for a group whose options do not carry consistent contributions (its distances are
+    computed one by one). With those, :func:`expectation_distance` of options A and B is
+    ``1/2 (s_A + s_B - sum_{c in A and B} (E_A(c) + E_B(c)))`` (equal up to float rounding)."""
+    from cpscene.listform import _contributions
+
+    cats = sorted({c for r in lp.rooms for o in r.options for c in o.categories})
+    col = {c: k for k, c in enumerate(cats)}
+    out: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None] = []
+    for rooms in groups:
+        contrib = _contributions(lp, rooms[0])
+        if contrib is None:
+            out.append(None)
+            continue
+        opts = lp.rooms[rooms[0]].options
+        inc = np.zeros((len(opts), len(cats)))
+        for i, o in enumerate(opts):
+            inc[i, [col[c] for c in set(o.categories)]] = 1.0
+        val = np.zeros(len(cats))
+        for c, v in contrib.items():
+            val[col[c]] = v
+        out.append((inc, val, np.array([o.score for o in opts]), inc.sum(axis=1)))
+    return out
 
 
 def exact_coefficients(lp: ListProblem) -> tuple[list[list[float]], dict[tuple[int, int], list[list[float]]]]:

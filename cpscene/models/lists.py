@@ -22,6 +22,7 @@ certified on the exact H (:func:`list_certificate`).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable
@@ -32,7 +33,15 @@ from ortools.sat.python import cp_model
 
 from cpscene.errors import InfeasibleError, InputError
 from cpscene.limits import check_seed
-from cpscene.listform import CategoryForm, Item, category_form, holds, interchangeable_rooms
+from cpscene.listform import (
+    CategoryForm,
+    Item,
+    category_form,
+    form_objective,
+    form_rounding_error,
+    holds,
+    interchangeable_rooms,
+)
 from cpscene.lists import (
     evaluate_lists,
     greedy_lists,
@@ -40,6 +49,7 @@ from cpscene.lists import (
     integer_objective,
     rounding_error,
 )
+from cpscene.log import logger
 from cpscene.models import cpsat
 from cpscene.problem import ListProblem
 
@@ -66,6 +76,10 @@ class ListSolution:
     certified_bound: float = math.inf
     gap_abs: float = math.inf
     gap_rel: float = math.inf
+    #: CP-SAT's time of the parts' searches (s); ``wall_time`` is the whole call's.
+    search_time: float = 0.0
+    #: independent parts of the house solved apart (:func:`components`).
+    parts: int = 1
 
     @property
     def optimal(self) -> bool:
@@ -92,16 +106,18 @@ LIST_TOLERANCE = 1e-4
 ROUNDING_SHARE = 0.1
 
 
-def certifying_resolution(lp: ListProblem) -> int:
+def certifying_resolution(lp: ListProblem, form: CategoryForm | None = None) -> int:
     """The smallest ``h.resolution * 10**k`` (k <= 3) whose rounding error
     (:func:`cpscene.lists.rounding_error`) is at most ``ROUNDING_SHARE * LIST_TOLERANCE * |H|``
-    of the best-score choice (a lower bound on the optimum's H for lambda >= 0)."""
+    of the best-score choice (a lower bound on the optimum's H for lambda >= 0). ``form``: the
+    category form of ``lp`` when it is already built."""
     base = lp.formulation.h.resolution
     ref = abs(evaluate_lists(lp, {r.room_id: max(r.options, key=lambda o: o.score).id for r in lp.rooms})["H"])
     res = base
     for k in range(4):
         res = base * 10**k
-        if rounding_error(lp, res) <= ROUNDING_SHARE * LIST_TOLERANCE * ref:
+        error = form_rounding_error(form, res) if form is not None else rounding_error(lp, res)
+        if error <= ROUNDING_SHARE * LIST_TOLERANCE * ref:
             break
     return res
 
@@ -178,6 +194,8 @@ def _category_model(
     inequality, the counts of two groups through C(n_g + n_h, 2). Returns the decoder (rooms of
     a group take the group's options in option order)."""
     terms: list[cp_model.LinearExprT] = []
+    # per item, the objective's penalty terms (coef, var) of its H2 (the objective holds -coef * var)
+    penalty: dict[Item, list[tuple[int, Any]]] = {}
     counts: list[list[Any]] = []
     n: dict[tuple[int, Item], Any] = {}
     for g, rooms in enumerate(form.groups):
@@ -230,13 +248,21 @@ def _category_model(
         else:  # maximised: the largest p <= cnt, p <= big * b
             m.add(p <= cnt)
             m.add(p <= big * b)
-        terms.append(-coef * p)
+        penalty.setdefault(c, []).append((coef, p))
     for (g, c), coef in within.items():
         if coef and form.size(g) > 1:
-            terms.append(-coef * _comb2(m, n[(g, c)], form.size(g), coef, f"{g},{_name(c)}"))
+            penalty.setdefault(c, []).append((coef, _comb2(m, n[(g, c)], form.size(g), coef, f"{g},{_name(c)}")))
     for (g, h, c), coef in joined.items():
         both = n[(g, c)] + n[(h, c)]
-        terms.append(-coef * _comb2(m, both, form.size(g) + form.size(h), coef, f"{g}+{h},{_name(c)}"))
+        penalty.setdefault(c, []).append(
+            (coef, _comb2(m, both, form.size(g) + form.size(h), coef, f"{g}+{h},{_name(c)}")))
+    for pen in penalty.values():
+        terms.extend(-coef * v for coef, v in pen)
+    if CONVEX_CUTS:
+        crossed = dict.fromkeys(c for _, _, c in form.cross)
+        assignments = _label_assignments(lp, form)
+        for c in crossed:
+            _convex_cut(m, lp, form, c, n, penalty.get(c, []), res, assignments, hinted)
     m.maximize(sum(terms) + round(res * form.constant))
 
     def decode(value: Callable[[Any], int]) -> list[int]:
@@ -248,6 +274,118 @@ def _category_model(
         return out
 
     return decode
+
+
+#: add the convex lower bound of every coupled item's penalty (:func:`_convex_cut`) to the
+#: category model: redundant for the integers, it closes the LP bound at building scale.
+CONVEX_CUTS = True
+#: tangents of a clique's square over its whole range, and near the hint's value.
+CUT_TANGENTS = 16
+CUT_TANGENTS_NEAR = 8
+
+
+def _label_assignments(lp: ListProblem, form: CategoryForm) -> list[list[str]]:
+    """Ways of giving every group one of its labels, each a partition of the groups into cliques
+    (two groups with one label share it) for :func:`_convex_cut`: first each group's label held by
+    the most rooms of the house (ties: by name), then for every label that some group holds besides
+    another one, that label wherever a group holds it."""
+    held: dict[str, int] = {}
+    for r in lp.rooms:
+        for lab in set(r.labels):
+            held[lab] = held.get(lab, 0) + 1
+    labels = [sorted(set(lp.rooms[rooms[0]].labels)) for rooms in form.groups]
+    primary = [max(labs, key=lambda lab: held[lab]) if labs else "" for labs in labels]
+    out = [primary]
+    for lab in sorted({lab for labs in labels if len(labs) > 1 for lab in labs}):
+        other = [lab if lab in labs else p for labs, p in zip(labels, primary, strict=True)]
+        if other not in out:
+            out.append(other)
+    return out
+
+
+def _convex_cut(
+    m: cp_model.CpModel, lp: ListProblem, form: CategoryForm, item: Item, n: dict[tuple[int, Item], Any],
+    penalty: list[tuple[int, Any]], res: int, assignments: list[list[str]], hinted: list[int],
+) -> None:
+    """Valid convex lower bounds on one item's H2 penalty, added as constraints (one per label
+    assignment of :func:`_label_assignments`).
+
+    The item's penalty is ``P(n) = sum_g w_g C(n_g, 2) + sum_{g<h sharing a label} (w_g + w_h) / 2 n_g n_h``
+    (``w_g`` = :attr:`CategoryForm.weights`, ``n_g`` the group's rooms holding the item): a quadratic form
+    whose off-diagonal is the arithmetic mean of the diagonal's and is indefinite when the weights differ,
+    so the products' LP relaxation is weak (12 % of H at 200 rooms). With the groups partitioned into
+    cliques by an assignment of labels (two groups of one clique share that label), Cauchy-Schwarz
+    (``sqrt(w_g w_h) <= (w_g + w_h) / 2``) gives, for n >= 0 and w >= 0,
+
+        P(n) >= sum_L 1/2 (sum_{g in L} sqrt(w_g) n_g)^2 - 1/2 sum_g w_g n_g
+                + sum_{g<h} r_gh max(0, k_h n_g + k_g n_h - k_g k_h),
+
+    exact when a clique's weights are equal: ``r_gh`` is what the squares leave of the pair's weight,
+    ``(w_g + w_h) / 2 - sqrt(w_g w_h)`` in a clique and all of it between cliques, on the product's
+    McCormick envelope. Each square is bounded below by tangents ``2 t q - t^2``; every coefficient is
+    rounded towards a smaller right-hand side and the item's rounding error (integer against exact
+    penalty) plus one unit per clique is subtracted, so no integer choice is cut off: the model stays
+    exact, its LP bound tightens."""
+    groups = [g for g in range(len(form.groups)) if (g, item) in n and (g, item) in form.weights]
+    w = {g: form.weights[(g, item)] for g in groups}
+    if not penalty or any(v < 0 for v in w.values()):
+        return
+    root = {g: math.sqrt(w[g]) for g in groups}
+    # the item's rounding error in units: |integer - res * exact penalty| over every choice
+    error = sum(abs(res * v - round(res * v)) * math.comb(form.size(g), 2)
+                for (g, c), v in form.within.items() if c == item)
+    error += sum(abs(res * v - round(res * v)) * form.size(g) * form.size(h)
+                 for (g, h, c), v in form.cross.items() if c == item)
+    pairs = [(g, h) for (g, h, c) in form.cross if c == item and g in w and h in w]
+    linear = sum(math.ceil(res * w[g] / 2) * n[(g, item)] for g in groups)
+    exact = sum(coef * v for coef, v in penalty)
+    products: dict[tuple[int, int], Any] = {}
+    squares: dict[tuple[int, ...], Any] = {}
+    for labels in assignments:
+        cliques: dict[str, list[int]] = {}
+        for g in groups:
+            cliques.setdefault(labels[g], []).append(g)
+        rhs = []
+        for members in cliques.values():
+            key = tuple(members)
+            if key not in squares:
+                squares[key] = _square(m, lp, form, item, n, members, root, res, hinted)
+            if squares[key] is not None:
+                rhs.append(squares[key])
+        for g, h in pairs:
+            mean = (w[g] + w[h]) / 2
+            coef = math.floor(res * (mean - root[g] * root[h] if labels[g] == labels[h] else mean))
+            if coef <= 0:
+                continue
+            if (g, h) not in products:
+                kg, kh = form.size(g), form.size(h)
+                mc = m.new_int_var(0, kg * kh, f"mc[{_name(item)},{g},{h}]")
+                m.add(mc >= kh * n[(g, item)] + kg * n[(h, item)] - kg * kh)
+                products[(g, h)] = mc
+            rhs.append(coef * products[(g, h)])
+        if rhs:
+            m.add(exact >= sum(rhs) - linear - (math.ceil(error) + len(cliques)))
+
+
+def _square(
+    m: cp_model.CpModel, lp: ListProblem, form: CategoryForm, item: Item, n: dict[tuple[int, Item], Any],
+    members: list[int], root: dict[int, float], res: int, hinted: list[int],
+) -> Any:
+    """A variable at most ``res / 2 (sum_g sqrt(w_g) n_g)^2`` (plus one unit) in every integer choice and at
+    least the tangents of that square (rounded down) at :data:`CUT_TANGENTS` points of its range and
+    :data:`CUT_TANGENTS_NEAR` points about the hint's value; None for an empty range."""
+    top = sum(root[g] * form.size(g) for g in members)
+    if top <= 0:
+        return None
+    near = sum(root[g] * sum(holds(lp.rooms[i].options[hinted[i]].categories, item) for i in form.groups[g])
+               for g in members)
+    points = {top * k / CUT_TANGENTS for k in range(CUT_TANGENTS + 1)}
+    step = top / (CUT_TANGENTS * CUT_TANGENTS_NEAR)
+    points |= {min(top, max(0.0, near + step * (k - CUT_TANGENTS_NEAR // 2))) for k in range(CUT_TANGENTS_NEAR)}
+    sq = m.new_int_var(0, math.ceil(res * top * top / 2), f"cs[{_name(item)},{'+'.join(map(str, members))}]")
+    for t in sorted(points):
+        m.add(sq >= sum(math.floor(res * t * root[g]) * n[(g, item)] for g in members) - math.ceil(res * t * t / 2))
+    return sq
 
 
 def _comb2(m: cp_model.CpModel, count: Any, k: int, coef: int, name: str) -> Any:
@@ -269,29 +407,75 @@ def _name(item: Item) -> str:
     return item if isinstance(item, str) else "=" + "+".join(sorted(item))
 
 
-def solve_lists(lp: ListProblem, time_limit: float = 10.0, workers: int = 1, seed: int = 0,
-                log: bool = False) -> ListSolution:
-    """Choose one option per room maximising H1 + lambda * H2 (the category form when it
-    applies, else the pairwise form); the answer is certified on the exact H. ``log``: CP-SAT's
-    search log on stderr."""
-    if not (math.isfinite(time_limit) and time_limit > 0):
-        raise InputError(f"the time limit must be a positive number of seconds, got {time_limit!r}", "time_limit")
-    check_seed(seed, "seed")
-    for r in lp.rooms:
-        if not r.options:
-            raise InfeasibleError("no list option", [f"room {r.room_id} has no candidate list"])
-    res = certifying_resolution(lp)
-    form = category_form(lp)
+#: CP-SAT stops a component's search once its relative gap (integer units) is within this; the
+#: rounding error takes at most ROUNDING_SHARE of LIST_TOLERANCE (:func:`certifying_resolution`).
+SEARCH_GAP = 0.1 * LIST_TOLERANCE
+#: CP-SAT's presolve on the category model (off: at 200 rooms it took longer than the search).
+CATEGORY_PRESOLVE = False
+#: further CP-SAT parameters of the list searches (experiments).
+EXTRA_PARAMETERS: dict[str, Any] = {}
+#: the share of the time limit kept for scoring the answer after the searches.
+FINISH_SHARE = 0.03
+#: the least time a component's search is given (s), however little is left.
+MIN_COMPONENT_TIME = 0.05
+
+
+def components(lp: ListProblem) -> list[list[int]]:
+    """Room indices of the independent parts of the list problem: rooms linked by shared labels
+    (H2 only pairs rooms that share one, H1 is per room), in order of first room. H is the sum of
+    the parts' H, so each part is solved alone and the bounds add up."""
+    parent = list(range(len(lp.rooms)))
+
+    def find(i: int) -> int:
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    first: dict[str, int] = {}
+    for i, r in enumerate(lp.rooms):
+        for lab in r.labels:
+            if lab in first:
+                parent[find(i)] = find(first[lab])
+            else:
+                first[lab] = i
+    parts: dict[int, list[int]] = {}
+    for i in range(len(lp.rooms)):
+        parts.setdefault(find(i), []).append(i)
+    return list(parts.values())
+
+
+@dataclass(frozen=True)
+class _Part:
+    index: list[int]
+    objective_units: int
+    #: CP-SAT's bound in integer units (None: no answer or no finite bound).
+    bound_units: int | None
+    status: str
+    error: float
+    wall: float
+
+
+def _solve_part(sub: ListProblem, form: CategoryForm | None, res: int, hinted: list[int], end: float,
+                workers: int, seed: int, log: bool) -> _Part:
+    """One model (the category form when it applies, else the pairwise form) of ``sub``, solved
+    until the ``end`` (``time.perf_counter()``) that includes building it."""
     m = cp_model.CpModel()
-    hinted = _hint(lp)
-    decode = _pairwise_model(m, lp, res, hinted) if form is None else _category_model(m, lp, form, res, hinted)
+    decode = _pairwise_model(m, sub, res, hinted) if form is None else _category_model(m, sub, form, res, hinted)
     solver = cp_model.CpSolver()
-    solver.parameters.max_time_in_seconds = float(time_limit)
     solver.parameters.num_workers = int(workers)
     solver.parameters.random_seed = int(seed)
+    solver.parameters.relative_gap_limit = SEARCH_GAP
     # Ctrl-C is cpscene's to handle (cpsat.solve_interruptibly), not CP-SAT's: its own handler would
     # swallow the interrupt here and leave SIGINT at the system default for the later searches
     solver.parameters.catch_sigint_signal = False
+    if form is not None:
+        # the category model's LP bound is what certifies it: every constraint (the convex cuts)
+        # in the LP from the start, and no presolve (at building scale it took the whole limit)
+        solver.parameters.cp_model_presolve = CATEGORY_PRESOLVE
+        solver.parameters.add_lp_constraints_lazily = False
+    for key, value in EXTRA_PARAMETERS.items():
+        setattr(solver.parameters, key, value)
     if log:
         from cpscene.models.cpsat import stream_log_to_stderr
 
@@ -299,24 +483,79 @@ def solve_lists(lp: ListProblem, time_limit: float = 10.0, workers: int = 1, see
     t0 = time.perf_counter()
     if cpsat.COMPLETE_HINTS:
         cpsat.complete_hint(m)  # google/or-tools#5288: only a complete, feasible hint reaches presolve
+    solver.parameters.max_time_in_seconds = max(MIN_COMPONENT_TIME, end - time.perf_counter())
     status = solver.solve(m)
     wall = time.perf_counter() - t0
     name = solver.status_name(status)
     if status in (cp_model.INFEASIBLE, cp_model.MODEL_INVALID):
-        raise InfeasibleError(f"list model: {name}", [f"house {lp.name}"])
+        raise InfeasibleError(f"list model: {name}", [f"house {sub.name}"])
     found = status in (cp_model.OPTIMAL, cp_model.FEASIBLE)
     # no answer within the limit (a very large house): the hint (greedy_lists)
-    index = decode(solver.value) if found else hinted
+    index = decode(solver.value) if found else list(hinted)
+    if form is not None:
+        units = int(form_objective(sub, form, index, res))
+        error = form_rounding_error(form, res)
+    else:
+        units = integer_objective(sub, {r.room_id: r.options[i].id for r, i in zip(sub.rooms, index, strict=True)},
+                                  res)
+        error = rounding_error(sub, res)
+    raw = solver.best_objective_bound
+    # without a finite bound nothing is certified (gap infinite)
+    bound = int(round(raw)) if found and math.isfinite(raw) else None
+    return _Part(index, units, bound, name, error, wall)
+
+
+def solve_lists(lp: ListProblem, time_limit: float = 10.0, workers: int = 1, seed: int = 0,
+                log: bool = False) -> ListSolution:
+    """Choose one option per room maximising H1 + lambda * H2 (the category form when it
+    applies, else the pairwise form); the answer is certified on the exact H. ``log``: CP-SAT's
+    search log on stderr.
+
+    ``time_limit`` covers the whole call (model building included). The house's independent
+    parts (:func:`components`) are solved one after another, smallest first, each given the time
+    left in proportion to its rooms (a part that finishes early leaves its time to the next); the
+    certified bound is the sum of the parts' bounds plus their rounding errors."""
+    t_start = time.perf_counter()
+    if not (math.isfinite(time_limit) and time_limit > 0):
+        raise InputError(f"the time limit must be a positive number of seconds, got {time_limit!r}", "time_limit")
+    check_seed(seed, "seed")
+    for r in lp.rooms:
+        if not r.options:
+            raise InfeasibleError("no list option", [f"room {r.room_id} has no candidate list"])
+    # what follows the searches (the exact H of the choice) is kept out of their time
+    deadline = t_start + time_limit * (1.0 - FINISH_SHARE)
+    whole_form = category_form(lp)
+    res = certifying_resolution(lp, whole_form)
+    hinted = _hint(lp)
+    parts = components(lp) if whole_form is not None else [list(range(len(lp.rooms)))]
+    parts.sort(key=len)
+    index = list(hinted)
+    bound_units: int | None = 0
+    units = 0
+    error = 0.0
+    statuses = []
+    search = 0.0
+    for k, part in enumerate(parts):
+        sub = lp if len(parts) == 1 else dataclasses.replace(lp, rooms=tuple(lp.rooms[i] for i in part))
+        form = whole_form if len(parts) == 1 else category_form(sub)
+        now = time.perf_counter()
+        share = (deadline - now) * len(part) / sum(len(p) for p in parts[k:])
+        got = _solve_part(sub, form, res, [hinted[i] for i in part], now + share, workers, seed, log)
+        for i, o in zip(part, got.index, strict=True):
+            index[i] = o
+        units += got.objective_units
+        error += got.error
+        bound_units = None if bound_units is None or got.bound_units is None else bound_units + got.bound_units
+        statuses.append(got.status)
+        search += got.wall
+        logger.debug("list part %d/%d: %d rooms, %.2f s of %.2f s, %s, %d units, bound %s", k + 1, len(parts),
+                   len(part), got.wall, share, got.status, got.objective_units, got.bound_units)
+    status = next((s for s in ("UNKNOWN", "FEASIBLE") if s in statuses), statuses[0] if statuses else "OPTIMAL")
     choice = {r.room_id: r.options[i].id for r, i in zip(lp.rooms, index, strict=True)}
     cats = {r.room_id: r.options[i].categories for r, i in zip(lp.rooms, index, strict=True)}
     ev = evaluate_lists(lp, choice)
-    units = integer_objective(lp, choice, res)
-    raw_bound = solver.best_objective_bound
-    # without a finite bound nothing is certified (gap infinite)
-    bound_units = int(round(raw_bound)) if found and math.isfinite(raw_bound) else None
-    err = rounding_error(lp, res)
-    cert = (list_certificate(ev["H"], bound_units, res, err) if bound_units is not None else
-            {"certified_bound": math.inf, "gap_abs": math.inf, "gap_rel": math.inf, "rounding_error": err})
+    cert = (list_certificate(ev["H"], bound_units, res, error) if bound_units is not None else
+            {"certified_bound": math.inf, "gap_abs": math.inf, "gap_rel": math.inf, "rounding_error": error})
     return ListSolution(
         choice=choice,
         H1=ev["H1"],
@@ -325,10 +564,12 @@ def solve_lists(lp: ListProblem, time_limit: float = 10.0, workers: int = 1, see
         objective_units=units,
         bound_units=bound_units if bound_units is not None else units,
         bound=(bound_units if bound_units is not None else math.inf) / res,
-        status=name,
-        wall_time=wall,
+        status=status,
+        wall_time=time.perf_counter() - t_start,
         categories=cats,
         resolution=res,
+        search_time=search,
+        parts=len(parts),
         **cert,
     )
 
@@ -337,6 +578,7 @@ __all__ = [
     "LIST_TOLERANCE",
     "ListSolution",
     "certifying_resolution",
+    "components",
     "interchangeable_rooms",
     "list_certificate",
     "solve_lists",
