@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import random
 
@@ -14,8 +15,11 @@ from cpscene.formulation import Formulation
 from cpscene.house import House, Room
 from cpscene.listform import category_form, form_objective
 from cpscene.models.lists import (
+    COMB2_DENSE,
     LIST_TOLERANCE,
     certifying_resolution,
+    comb2_points,
+    components,
     list_certificate,
     solve_lists,
 )
@@ -256,3 +260,122 @@ def test_cli_bad_time_limit_and_lambda(capsys: pytest.CaptureFixture[str]) -> No
     assert "--time-limit" in capsys.readouterr().err
     assert main(["lists", "--lambda", "nan", str(house)]) == 2
     assert "--lambda: expected a finite number" in capsys.readouterr().err  # the option typed, not an internal path
+
+
+def building_problem(seed: int, lam: float, h2: str) -> ListProblem:
+    """2-3 kinds of rooms with 1-3 rooms each (interchangeable groups), overlapping labels and
+    non-negative contributions: pairs of groups of several rooms share labels with different
+    weights, what the category model's convex cuts bound."""
+    rng = random.Random(seed)
+    labelsets = [("bedroom",), ("bedroom", "study"), ("study",), ("kitchen",)]
+    rooms: list[ListRoom] = []
+    for k in range(rng.randint(2, 3)):
+        labels = labelsets[rng.randrange(len(labelsets))]
+        value = {c: round(rng.uniform(0.05, 1.0), 3) for c in POOL}
+        opts = []
+        for o in range(rng.randint(2, 3)):
+            cats = tuple(sorted(rng.sample(POOL, rng.randint(1, 4))))
+            contrib = tuple((c, value[c]) for c in cats)
+            opts.append(ListOption(f"o{o}", cats, sum(v for _, v in contrib), contrib))
+        for j in range(rng.randint(1, 3)):
+            if len(rooms) < 7:
+                rooms.append(ListRoom(f"r{k}{j}", labels, tuple(opts)))
+    f = Formulation().replace(**{"weights.lambda": lam, "h.h2": h2})
+    return ListProblem(f"building{seed}", tuple(rooms), f)
+
+
+def exact_optimum(lp: ListProblem) -> float:
+    return max(
+        lists.evaluate_lists(lp, {r.room_id: o.id for r, o in zip(lp.rooms, combo, strict=True)})["H"]
+        for combo in itertools.product(*([o for o in r.options if not lp.option_conflicts(o)] for r in lp.rooms))
+    )
+
+
+def test_convex_cuts_keep_the_model_exact(monkeypatch: pytest.MonkeyPatch) -> None:
+    """With the convex cuts on every part (not only from CUT_MIN_ROOMS rooms on) the list model
+    still finds the exhaustive optimum and proves it: the cuts remove no choice."""
+    from cpscene.models import lists as models_lists
+
+    monkeypatch.setattr(models_lists, "CUT_MIN_ROOMS", 0)
+    calls = []
+    original = models_lists._convex_cut
+    monkeypatch.setattr(models_lists, "_convex_cut", lambda *a, **k: calls.append(1) or original(*a, **k))
+    for seed in range(8):
+        for lam, h2 in ((1.0, "distinct"), (3.0, "expectation")):
+            lp = building_problem(seed, lam, h2)
+            sol = solve_lists(lp, time_limit=20.0)
+            _, best = lists.enumerate_lists(lp, sol.resolution)
+            assert sol.optimal and sol.objective_units == best, (seed, lam, h2)
+            assert sol.objective <= exact_optimum(lp) + 1e-12 <= sol.certified_bound + 1e-9
+    assert calls  # the cuts were built
+
+
+def test_independent_parts_are_solved_apart() -> None:
+    """Rooms that share no label (directly or through other rooms) are separate parts; the
+    answer and its certificate are the whole house's."""
+    a = building_problem(1, 1.0, "distinct")
+    kitchen = ListRoom("k", ("kitchen",), (ListOption("k0", ("fridge",), 1.0, (("fridge", 1.0),)),
+                                           ListOption("k1", ("fridge", "stove"), 1.5,
+                                                      (("fridge", 1.0), ("stove", 0.5)))))
+    rooms = tuple(r for r in a.rooms if "kitchen" not in r.labels)
+    lp = ListProblem("parts", (*rooms, kitchen, dataclasses.replace(kitchen, room_id="k2")), a.formulation)
+    parts = components(lp)
+    assert sorted(map(len, parts)) == sorted([2, len(rooms)]) or len({r.labels for r in rooms}) > 1
+    assert sorted(i for p in parts for i in p) == list(range(len(lp.rooms)))
+    assert [i for p in parts if len(lp.rooms) - 1 in p for i in p][-2:] == [len(lp.rooms) - 2, len(lp.rooms) - 1]
+    sol = solve_lists(lp)
+    _, best = lists.enumerate_lists(lp, sol.resolution)
+    assert sol.parts == len(parts) >= 2
+    assert sol.optimal and sol.objective_units == best == sol.bound_units
+    assert sol.objective <= exact_optimum(lp) + 1e-12 <= sol.certified_bound + 1e-9
+
+
+@pytest.mark.parametrize("k", [0, 1, 2, 15, 16, 17, 40, 93, 268])
+@pytest.mark.parametrize("near", [0, 10, 50])
+def test_comb2_points(k: int, near: int) -> None:
+    """Lines at every integer for a small count, then the dense start, the hint's neighbourhood
+    and a geometric sequence, always ending at k - 1."""
+    points = comb2_points(k, near)
+    assert points == sorted(set(points)) and all(0 <= q < k for q in points)
+    assert set(range(min(k, COMB2_DENSE))) <= set(points)
+    if k:
+        assert points[-1] == k - 1
+    if near < k:
+        assert set(range(max(0, near - COMB2_DENSE // 2), min(k, near + COMB2_DENSE // 2))) <= set(points)
+    assert len(points) <= max(k, 2 * COMB2_DENSE + 30)
+
+
+@pytest.mark.parametrize("seed", range(20))
+@pytest.mark.parametrize("h2", ["expectation", "distinct", "jaccard"])
+def test_evaluate_lists_by_groups_is_the_sum_over_pairs(seed: int, h2: str) -> None:
+    lp = random_problem(seed, 1.0, h2, contributions=bool(seed % 2))
+    rng = random.Random(seed)
+    index = [rng.randrange(len(r.options)) for r in lp.rooms]
+    choice = {r.room_id: r.options[i].id for r, i in zip(lp.rooms, index, strict=True)}
+    chosen = [r.options[i] for r, i in zip(lp.rooms, index, strict=True)]
+    h2_pairs = sum(lists.pair_distance(chosen[i], chosen[j], h2, lists.pair_unit(lp, i, j))
+                   for i, j in lists.label_pairs(lp))
+    ev = lists.evaluate_lists(lp, choice)
+    assert ev["H2"] == pytest.approx(h2_pairs, abs=1e-12)
+    assert ev["H1"] == pytest.approx(sum(o.score for o in chosen), abs=1e-12)
+
+
+@pytest.mark.parametrize("seed", range(20))
+@pytest.mark.parametrize("h2", ["expectation", "distinct", "jaccard"])
+def test_greedy_lists_is_the_sequential_greedy(seed: int, h2: str) -> None:
+    """The grouped, vectorised greedy is a plain sequential greedy (each room an option of largest
+    exact gain given the rooms before it, ties within float noise either way), or the best-score choice."""
+    lp = building_problem(seed, 1.0, h2) if seed % 2 else random_problem(seed, 1.0, h2, contributions=True)
+    allowed = [[i for i, o in enumerate(r.options) if not lp.option_conflicts(o)] or list(range(len(r.options)))
+               for r in lp.rooms]
+    got = lists.greedy_lists(lp)
+    best = [max(a, key=lambda i, r=r: (r.options[i].score, -i)) for r, a in zip(lp.rooms, allowed, strict=True)]
+    if got == best:
+        return
+    for k, r in enumerate(lp.rooms):
+        def gain(i: int, k: int = k, r: ListRoom = r) -> float:
+            return r.options[i].score + sum(
+                lists.pair_distance(lp.rooms[j].options[got[j]], r.options[i], h2, lists.pair_unit(lp, j, k))
+                for j in range(k) if set(lp.rooms[j].labels) & set(r.labels))
+        assert got[k] in allowed[k]
+        assert gain(got[k]) >= max(gain(i) for i in allowed[k]) - 1e-9, (k, got)

@@ -219,12 +219,15 @@ def _category_model(
         held = [v for v, o in zip(row, room.options, strict=True) if holds(o.categories, item)]
         if len(held) == 1:
             n[(g, item)] = held[0]
-        elif form.size(g) == 1:
-            n[(g, item)] = sum(held)
-        else:
+        else:  # a variable of its own (also for one room): the cuts' many lines name it, not the sum
             nv = m.new_int_var(0, form.size(g), f"n[{g},{_name(item)}]")
             m.add(nv == sum(held))
             n[(g, item)] = nv
+
+    def at_hint(g: int, item: Item) -> int:
+        """The count of ``(g, item)`` in the hint."""
+        return sum(holds(lp.rooms[i].options[hinted[i]].categories, item) for i in form.groups[g])
+
     # n_g n_h of two groups of 2+ rooms is C(n_g + n_h, 2) - C(n_g, 2) - C(n_h, 2) (exact on the
     # integers): the two C(n, 2) join the groups' own terms, so a product only remains where that
     # leaves a negative coefficient, and then with the (small) difference of the two weights
@@ -251,14 +254,16 @@ def _category_model(
         penalty.setdefault(c, []).append((coef, p))
     for (g, c), coef in within.items():
         if coef and form.size(g) > 1:
-            penalty.setdefault(c, []).append((coef, _comb2(m, n[(g, c)], form.size(g), coef, f"{g},{_name(c)}")))
+            penalty.setdefault(c, []).append(
+                (coef, _comb2(m, n[(g, c)], form.size(g), coef, f"{g},{_name(c)}", at_hint(g, c))))
     for (g, h, c), coef in joined.items():
         both = n[(g, c)] + n[(h, c)]
         penalty.setdefault(c, []).append(
-            (coef, _comb2(m, both, form.size(g) + form.size(h), coef, f"{g}+{h},{_name(c)}")))
+            (coef, _comb2(m, both, form.size(g) + form.size(h), coef, f"{g}+{h},{_name(c)}",
+                          at_hint(g, c) + at_hint(h, c))))
     for pen in penalty.values():
         terms.extend(-coef * v for coef, v in pen)
-    if CONVEX_CUTS:
+    if CONVEX_CUTS and len(lp.rooms) >= CUT_MIN_ROOMS:
         crossed = dict.fromkeys(c for _, _, c in form.cross)
         assignments = _label_assignments(lp, form)
         for c in crossed:
@@ -279,6 +284,9 @@ def _category_model(
 #: add the convex lower bound of every coupled item's penalty (:func:`_convex_cut`) to the
 #: category model: redundant for the integers, it closes the LP bound at building scale.
 CONVEX_CUTS = True
+#: the cuts are added to parts of at least this many rooms: on the suite's houses (at most 8 rooms)
+#: the products' own relaxation proves the optimum faster without them (0.2-0.4 s against 0.7-1.3 s).
+CUT_MIN_ROOMS = 12
 #: tangents of a clique's square over its whole range, and near the hint's value.
 CUT_TANGENTS = 16
 CUT_TANGENTS_NEAR = 8
@@ -388,13 +396,36 @@ def _square(
     return sq
 
 
-def _comb2(m: cp_model.CpModel, count: Any, k: int, coef: int, name: str) -> Any:
+#: C(n, 2) of a count in [0, k] gets a line at every integer below this, then at a geometric
+#: sequence (ratio COMB2_RATIO): at 268 rooms of one kind the lines at every integer were 30 000
+#: constraints and made the first LP solve take 3 s.
+COMB2_DENSE = 16
+COMB2_RATIO = 1.25
+
+
+def comb2_points(k: int, near: int = 0) -> list[int]:
+    """The integers q whose lines ``C(q, 2) + q (n - q)`` bound C(n, 2) from below for n in [0, k]
+    (:func:`_comb2`): all of 0..k-1 when k <= COMB2_DENSE, else those below COMB2_DENSE, those
+    within COMB2_DENSE / 2 of ``near`` (the hint's count) and a geometric sequence up to k - 1."""
+    points = sorted(set(range(min(k, COMB2_DENSE)))
+                    | set(range(max(0, near - COMB2_DENSE // 2), min(k, near + COMB2_DENSE // 2))))
+    q = float(COMB2_DENSE)
+    while int(q) < k - 1:
+        points.append(int(q))
+        q = max(q * COMB2_RATIO, q + 1)
+    return sorted(set(points) | ({k - 1} if k > 0 else set()))
+
+
+def _comb2(m: cp_model.CpModel, count: Any, k: int, coef: int, name: str, near: int = 0) -> Any:
     """A variable equal to C(count, 2) where the objective term ``-coef * t`` needs it, for an
-    integer ``count`` in [0, k]: for ``coef > 0`` (minimised) the tangents of C(n, 2) at the
-    integers (exact and the convex envelope), else the product ``count * count``."""
+    integer ``count`` in [0, k]: for ``coef > 0`` (minimised) the lines through C(n, 2) at the
+    integers q and q + 1 (:func:`comb2_points`: all of them for a small k, exact and the convex
+    envelope; for a large k the dense start and a geometric sequence beyond, each line below C(n, 2)
+    at every integer, so the model is a relaxation, exact where the lines are), else the product
+    ``count * count``."""
     t = m.new_int_var(0, math.comb(k, 2), f"t[{name}]")
     if coef > 0:
-        for q in range(k):
+        for q in comb2_points(k, near):
             m.add(t >= math.comb(q, 2) + q * (count - q))
     else:
         sq = m.new_int_var(0, k * k, f"sq[{name}]")
@@ -407,9 +438,6 @@ def _name(item: Item) -> str:
     return item if isinstance(item, str) else "=" + "+".join(sorted(item))
 
 
-#: CP-SAT stops a component's search once its relative gap (integer units) is within this; the
-#: rounding error takes at most ROUNDING_SHARE of LIST_TOLERANCE (:func:`certifying_resolution`).
-SEARCH_GAP = 0.1 * LIST_TOLERANCE
 #: CP-SAT's presolve on the category model (off: at 200 rooms it took longer than the search).
 CATEGORY_PRESOLVE = False
 #: further CP-SAT parameters of the list searches (experiments).
@@ -465,7 +493,6 @@ def _solve_part(sub: ListProblem, form: CategoryForm | None, res: int, hinted: l
     solver = cp_model.CpSolver()
     solver.parameters.num_workers = int(workers)
     solver.parameters.random_seed = int(seed)
-    solver.parameters.relative_gap_limit = SEARCH_GAP
     # Ctrl-C is cpscene's to handle (cpsat.solve_interruptibly), not CP-SAT's: its own handler would
     # swallow the interrupt here and leave SIGINT at the system default for the later searches
     solver.parameters.catch_sigint_signal = False
