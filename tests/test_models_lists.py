@@ -292,11 +292,11 @@ def exact_optimum(lp: ListProblem) -> float:
 
 
 def test_convex_cuts_keep_the_model_exact(monkeypatch: pytest.MonkeyPatch) -> None:
-    """With the convex cuts on every part (not only from CUT_MIN_ROOMS rooms on) the list model
-    still finds the exhaustive optimum and proves it: the cuts remove no choice."""
+    """With the convex cuts on every part (not only where groups of several rooms are coupled) the
+    list model still finds the exhaustive optimum and proves it: the cuts remove no choice."""
     from cpscene.models import lists as models_lists
 
-    monkeypatch.setattr(models_lists, "CUT_MIN_ROOMS", 0)
+    monkeypatch.setattr(models_lists, "coupled_groups", lambda form: True)
     calls = []
     original = models_lists._convex_cut
     monkeypatch.setattr(models_lists, "_convex_cut", lambda *a, **k: calls.append(1) or original(*a, **k))

@@ -263,7 +263,7 @@ def _category_model(
                           at_hint(g, c) + at_hint(h, c))))
     for pen in penalty.values():
         terms.extend(-coef * v for coef, v in pen)
-    if CONVEX_CUTS and len(lp.rooms) >= CUT_MIN_ROOMS:
+    if CONVEX_CUTS and coupled_groups(form):
         crossed = dict.fromkeys(c for _, _, c in form.cross)
         assignments = _label_assignments(lp, form)
         for c in crossed:
@@ -284,9 +284,15 @@ def _category_model(
 #: add the convex lower bound of every coupled item's penalty (:func:`_convex_cut`) to the
 #: category model: redundant for the integers, it closes the LP bound at building scale.
 CONVEX_CUTS = True
-#: the cuts are added to parts of at least this many rooms: on the suite's houses (at most 8 rooms)
-#: the products' own relaxation proves the optimum faster without them (0.2-0.4 s against 0.7-1.3 s).
-CUT_MIN_ROOMS = 12
+
+
+def coupled_groups(form: CategoryForm) -> bool:
+    """Whether two groups of two or more rooms each share a label and an item: then the category
+    model gets the convex cuts (:func:`_convex_cut`) and stops at :data:`BUILDING_GAP`. On the
+    suite's houses (single rooms and a few repeated ones) the products' own relaxation proves the
+    optimum faster without them (0.2-0.4 s against 0.7-1.3 s)."""
+    return any(form.size(g) > 1 and form.size(h) > 1 for g, h, _ in form.cross)
+
 #: tangents of a clique's square over its whole range, and near the hint's value.
 CUT_TANGENTS = 16
 CUT_TANGENTS_NEAR = 8
@@ -438,6 +444,9 @@ def _name(item: Item) -> str:
     return item if isinstance(item, str) else "=" + "+".join(sorted(item))
 
 
+#: a part with coupled groups (:func:`coupled_groups`) stops when CP-SAT's relative gap (integer
+#: units) is this.
+BUILDING_GAP = 0.5 * LIST_TOLERANCE
 #: CP-SAT's presolve on the category model (off: at 200 rooms it took longer than the search).
 CATEGORY_PRESOLVE = False
 #: further CP-SAT parameters of the list searches (experiments).
@@ -501,6 +510,10 @@ def _solve_part(sub: ListProblem, form: CategoryForm | None, res: int, hinted: l
         # in the LP from the start, and no presolve (at building scale it took the whole limit)
         solver.parameters.cp_model_presolve = CATEGORY_PRESOLVE
         solver.parameters.add_lp_constraints_lazily = False
+        if coupled_groups(form):
+            # a building's part stops once it is proven within the tolerance (the rounding error
+            # takes at most ROUNDING_SHARE of it); a small house's search runs to its full proof
+            solver.parameters.relative_gap_limit = BUILDING_GAP
     for key, value in EXTRA_PARAMETERS.items():
         setattr(solver.parameters, key, value)
     if log:
