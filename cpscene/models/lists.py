@@ -444,8 +444,8 @@ def _name(item: Item) -> str:
     return item if isinstance(item, str) else "=" + "+".join(sorted(item))
 
 
-#: a part with coupled groups (:func:`coupled_groups`) stops when CP-SAT's relative gap (integer
-#: units) is this.
+#: a part with coupled groups (:func:`coupled_groups`) or a group of more than COMB2_DENSE rooms
+#: stops when CP-SAT's relative gap (integer units) is this.
 BUILDING_GAP = 0.5 * LIST_TOLERANCE
 #: CP-SAT's presolve on the category model (off: at 200 rooms it took longer than the search).
 CATEGORY_PRESOLVE = False
@@ -510,9 +510,11 @@ def _solve_part(sub: ListProblem, form: CategoryForm | None, res: int, hinted: l
         # in the LP from the start, and no presolve (at building scale it took the whole limit)
         solver.parameters.cp_model_presolve = CATEGORY_PRESOLVE
         solver.parameters.add_lp_constraints_lazily = False
-        if coupled_groups(form):
-            # a building's part stops once it is proven within the tolerance (the rounding error
-            # takes at most ROUNDING_SHARE of it); a small house's search runs to its full proof
+        if coupled_groups(form) or any(len(g) > COMB2_DENSE for g in form.groups):
+            # a building's part (cuts, or sparse lines) stops once it is proven within the tolerance
+            # (the rounding error takes at most ROUNDING_SHARE of it): without presolve the last
+            # units of a proof can take the whole limit (b025's 19 bedrooms: 2 units of 254 million
+            # open after 9.4 s). A small house's search runs to its full proof
             solver.parameters.relative_gap_limit = BUILDING_GAP
     for key, value in EXTRA_PARAMETERS.items():
         setattr(solver.parameters, key, value)
