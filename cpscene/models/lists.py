@@ -451,8 +451,10 @@ BUILDING_GAP = 0.5 * LIST_TOLERANCE
 CATEGORY_PRESOLVE = False
 #: further CP-SAT parameters of the list searches (experiments).
 EXTRA_PARAMETERS: dict[str, Any] = {}
-#: the share of the time limit kept for scoring the answer after the searches.
+#: the share of the time limit, and the seconds, kept for scoring the answer after the searches
+#: (and for CP-SAT stopping a little after its limit).
 FINISH_SHARE = 0.03
+FINISH_S = 0.2
 #: the least time a component's search is given (s), however little is left.
 MIN_COMPONENT_TIME = 0.05
 
@@ -565,7 +567,7 @@ def solve_lists(lp: ListProblem, time_limit: float = 10.0, workers: int = 1, see
         if not r.options:
             raise InfeasibleError("no list option", [f"room {r.room_id} has no candidate list"])
     # what follows the searches (the exact H of the choice) is kept out of their time
-    deadline = t_start + time_limit * (1.0 - FINISH_SHARE)
+    deadline = t_start + max(time_limit / 2, time_limit * (1.0 - FINISH_SHARE) - FINISH_S)
     whole_form = category_form(lp)
     res = certifying_resolution(lp, whole_form)
     hinted = _hint(lp)
