@@ -12,7 +12,7 @@ list problem (not timed: preparation) and times ``solve_lists(lp, time_limit, wo
 stage as ``cpscene solve`` runs it, model building included). The limit is ``--time-limit`` or the
 list stage's share of the ``-t`` that ``docs/bench_buildings.py`` (buildings: max(60, 0.6 x rooms) s)
 and ``cpscene bench sm`` (10 s) give: ``max(0.1, min(10, t / 4))``. With ``--before DIR`` (a checkout
-of another commit, e.g. ``git worktree add /tmp/before main``) each house is run with that code and
+of another commit, e.g. ``git worktree add --detach ../before main``) each house is run with that code and
 then with this one, one after the other, so both see the same machine; a row per house and code
 (``code`` = before | after) with the 1-minute load when the run started. A Markdown table at the end.
 """
