@@ -75,14 +75,23 @@ class InstanceOption:
     def family_id(self) -> str:
         return self.family or self.id
 
-    def class_surfaces(self) -> dict[str, float]:
-        """Visible surface (m2) per part class (docs/formulation.md, "The room palette")."""
+    def class_surfaces(self) -> Mapping[str, float]:
+        """Visible surface (m2) per part class (docs/formulation.md, "The room palette"); computed
+        once per instance (the model builder reads it for every candidate, finish and class); read it,
+        do not change it."""
+        cached = self.__dict__.get("_class_surfaces")
+        if cached is not None:
+            return cached  # type: ignore[no-any-return]
         if self.surfaces:
-            return dict(zip(self.classes, self.surfaces, strict=True))
-        if not self.classes:
-            return {}
-        share = visible_surface(self.width, self.depth, self.height, self.floor) / len(self.classes)
-        return {k: share for k in self.classes}
+            out = dict(zip(self.classes, self.surfaces, strict=True))
+        elif not self.classes:
+            out = {}
+        else:
+            share = visible_surface(self.width, self.depth, self.height, self.floor) / len(self.classes)
+            out = {k: share for k in self.classes}
+        # a cache, not a field (equality, hash, repr and asdict ignore it); callers only read it
+        object.__setattr__(self, "_class_surfaces", out)
+        return out
 
 
 def visible_surface(width: float, depth: float, height: float, floor: bool) -> float:
@@ -192,11 +201,16 @@ def surface_reference(room: RoomProblem) -> float:
     the footprint estimate of a small room allows (at least 1e-6)."""
     if room.surface_ref > 0:
         return room.surface_ref
+    cached = room.__dict__.get("_surface_reference")
+    if cached is not None:
+        return float(cached)
     forced = sum(
         s.theta_min * min(sum(i.class_surfaces().values()) for i in s.instances)
         for s in room.categories if s.theta_min > 0 and s.instances
     )
-    return max(1e-6, SURFACE_PER_FOOTPRINT * max(room.delta, 0.05) * room.area + forced)
+    ref = max(1e-6, SURFACE_PER_FOOTPRINT * max(room.delta, 0.05) * room.area + forced)
+    object.__setattr__(room, "_surface_reference", ref)  # a cache of a frozen value, not a field
+    return ref
 
 
 @dataclass(frozen=True)
