@@ -104,6 +104,23 @@ def test_deterministic_mode_is_reproducible() -> None:
     assert strip(a) == strip(b)
 
 
+@pytest.mark.parametrize("det", (0.05, 0.3))
+def test_deterministic_second_pass_is_reproducible(det: float) -> None:
+    """A deterministic limit too short for every room in the first pass: the rooms left open share
+    the deterministic time the first pass did not use, and two runs are still identical."""
+    p = random_problem(7, n_rooms=4, n_categories=4, n_instances=4, n_finishes=3)
+    params = SolveParams(mode="instances", deterministic=True, time_limit_s=det)
+
+    def strip(r: Result) -> dict:  # type: ignore[type-arg]
+        d = r.to_json_dict()
+        d.pop("time_s")
+        return d
+
+    a, b = solve_problem(p, params), solve_problem(p, params)
+    assert strip(a) == strip(b)
+    assert a.certified_lower_bound is None or a.g_exact is None or a.certified_lower_bound <= a.g_exact
+
+
 def test_incumbents_are_verified_and_bounded() -> None:
     p = random_problem(11, n_rooms=3, n_categories=3, n_instances=3, n_finishes=3)
     got: list[Incumbent] = []

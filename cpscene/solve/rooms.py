@@ -238,6 +238,10 @@ def _solve_by_rooms(
     # time is shared in proportion to a room's model size (its candidate instances), and what a
     # room leaves unused goes to the rooms after it
     weight = [ROOM_WEIGHT_BASE + sum(len(s.instances) for s in r.categories) for r in problem.rooms]
+    # deterministic mode: each room's share of the deterministic limit (the second pass re-shares
+    # what the first pass left unused)
+    det_total = params.det_time_limit if params.det_time_limit is not None else params.time_limit_s
+    det_share = {i: det_total * weight[i] / sum(weight[k] for k in reps) for i in reps}
     order = sorted(reps, key=lambda k: (weight[k], k))  # small rooms first: leftovers go to big ones
     jobs = max(1, params.jobs) if pool is not None else 1
     # what a room's solve costs beyond its CP-SAT budget (its hint, building the model, the
@@ -274,8 +278,7 @@ def _solve_by_rooms(
                 budget = min(budget, max(left, 0.05))
                 sub_params = params if rel_gap is None else dataclasses.replace(params, rel_gap=rel_gap)
                 if params.deterministic:
-                    det = params.det_time_limit if params.det_time_limit is not None else params.time_limit_s
-                    sub_params = dataclasses.replace(sub_params, det_time_limit=det * weight[i] / sum(weight[k] for k in reps))
+                    sub_params = dataclasses.replace(sub_params, det_time_limit=det_share[i])
                 hint = None
                 if params.hint and house.current[i] is not None:
                     hint = Scene((house.current[i],))  # type: ignore[arg-type]
@@ -311,14 +314,22 @@ def _solve_by_rooms(
         run_pass(order, 1.0 if params.deterministic else FIRST_PASS_SHARE, True,
                  rel_gap=FIRST_PASS_GAP if coarse else None)
         # second pass: the time left goes to the rooms still open at the house's tolerance, largest
-        # absolute gap first, warm-started from their best answer; a room's bound only ever improves
-        if not params.deterministic and not stop.is_set():
+        # absolute gap first, warm-started from their best answer; a room's bound only ever improves.
+        # In deterministic mode the time left is the deterministic time the first pass did not use,
+        # shared by weight: every quantity it reads is deterministic, so runs stay identical
+        if not stop.is_set():
             open_rooms = sorted(
                 (i for i in reps if results[i].status != "infeasible" and house.current[i] is not None
                  and house.g[i] - house.bounds[i] > params.rel_gap * house.g[i] + 1e-15),
-                key=lambda k: -(house.g[k] - house.bounds[k]),
+                key=lambda k: (-(house.g[k] - house.bounds[k]), k),
             )
-            if deadline - time.perf_counter() > 0.5:
+            if params.deterministic:
+                unused = det_total - sum(results[i].deterministic_time for i in reps)
+                if unused > 0.05 and open_rooms:
+                    w_open = sum(weight[k] for k in open_rooms)
+                    det_share.update({k: unused * weight[k] / w_open for k in open_rooms})
+                    run_pass(open_rooms, 1.0, True)
+            elif deadline - time.perf_counter() > 0.5:
                 run_pass(open_rooms, 1.0, True)
         # a room without a CP-SAT answer gets the annealing baseline's (from its greedy answer),
         # never the greedy answer alone: over the pool when there is one, within what is left
