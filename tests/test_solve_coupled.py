@@ -1,4 +1,4 @@
-"""The Lagrangian decomposition of the coupled (G4) house (cpscene/solve/coupled.py) against
+"""The consensus decomposition of the coupled (G4) house (cpscene/solve/coupled.py) against
 exhaustive optima of tiny two-room fixtures."""
 
 from __future__ import annotations
@@ -17,13 +17,16 @@ from cpscene.scene import Scene
 from cpscene.solve import SolveParams
 from cpscene.solve.coupled import (
     Coupling,
-    DualState,
+    FamilyTable,
     PricedRoom,
-    dual_value,
-    family_dual,
+    _consensus_rounds,
+    best_weights,
+    consensus_bound,
     harmonise,
+    relaxed,
     scene_families,
 )
+from cpscene.solve.rooms import _solve_by_rooms
 from cpscene.synthetic import random_problem
 from cpscene.verify import evaluate
 
@@ -35,16 +38,42 @@ def fixture(seed: int):  # noqa: ANN201 - a Problem
                                           formulation=COHERENT))
 
 
-@pytest.mark.parametrize("seed", range(30))
-def test_family_dual_is_the_minimum_over_every_set_of_families(seed: int) -> None:
-    rng = random.Random(seed)
-    k = rng.uniform(0.05, 1.0)
-    totals = {f"f{j}": rng.choice([0.0, rng.uniform(0, 2 * k)]) for j in range(rng.randint(1, 5))}
-    value, chosen = family_dual(k, totals)
-    brute = min(k * max(0, len(u) - 1) - sum(totals[f] for f in u)
-                for r in range(len(totals) + 1) for u in itertools.combinations(totals, r))
-    assert value == pytest.approx(brute, abs=1e-12)
-    assert k * max(0, len(chosen) - 1) - sum(totals[f] for f in chosen) == pytest.approx(value, abs=1e-12)
+def swapped(seed: int):  # noqa: ANN201 - a Problem
+    """The fixture with the family labels of the copy room reversed within every category: both
+    rooms prefer the same geometry, which is a different family in each, so the coupling costs."""
+    p = fixture(seed)
+    a, b = p.rooms
+    cats = []
+    for s in b.categories:
+        fams = [i.family for i in s.instances]
+        cats.append(dataclasses.replace(s, instances=tuple(dataclasses.replace(i, family=f)
+                                                           for i, f in zip(s.instances, reversed(fams), strict=True))))
+    return dataclasses.replace(p, rooms=(a, dataclasses.replace(b, categories=tuple(cats))))
+
+
+def test_consensus_bound_is_the_cheapest_family_capped_at_k() -> None:
+    """Two rooms, one category: room 0 entered a (0) and b (0.3), rest 0.5; room 1 entered b (0),
+    rest 0.2. Consensus on a: 0 + 0.2; on b: 0.3 + 0; on an unseen family: 0.5 + 0.2. So 0.2,
+    and K when K is lower; a class of two identical rooms counts twice."""
+    tables = {"c": {0: FamilyTable({"a": 1.0, "b": 1.3}, 1.5), 1: FamilyTable({"b": 2.0}, 2.2)}}
+    floors = {0: 1.0, 1: 2.0}
+    w = {(0, "c"): 1.0, (1, "c"): 1.0}
+    assert consensus_bound(1.0, tables, {0: 1, 1: 1}, floors, w) == pytest.approx(0.2)
+    assert consensus_bound(0.1, tables, {0: 1, 1: 1}, floors, w) == pytest.approx(0.1)
+    assert consensus_bound(1.0, tables, {0: 1, 1: 2}, floors, w) == pytest.approx(0.3)
+    assert best_weights(1.0, tables, {0: 1, 1: 1}, floors) == {(0, "c"): pytest.approx(1.0), (1, "c"): pytest.approx(1.0)}
+
+
+def test_best_weights_split_a_room_coupled_in_two_categories() -> None:
+    """Rooms 0 and 1 are coupled in c and d; room 0 pays 0.4 to leave its family a in either (room
+    1 pays 1 to leave b). One answer of room 0 may leave a in both, so the bound is at most 0.4:
+    the LP's weights (at most 1 per room over its categories) reach it."""
+    tables = {"c": {0: FamilyTable({"a": 0.0}, 0.4), 1: FamilyTable({"b": 0.0}, 1.0)},
+              "d": {0: FamilyTable({"a": 0.0}, 0.4), 1: FamilyTable({"b": 0.0}, 1.0)}}
+    floors = {0: 0.0, 1: 0.0}
+    w = best_weights(5.0, tables, {0: 1, 1: 1}, floors)
+    assert w[(0, "c")] + w[(0, "d")] <= 1 + 1e-9
+    assert consensus_bound(5.0, tables, {0: 1, 1: 1}, floors, w) == pytest.approx(0.4, abs=1e-9)
 
 
 def test_coupling_names_the_shared_categories_and_the_price_of_a_family() -> None:
@@ -85,33 +114,28 @@ def test_a_priced_room_brackets_its_exhaustive_priced_minimum(seed: int) -> None
         assert ans.complete and value - exact <= 1e-4
 
 
-@pytest.mark.parametrize("seed", range(3))
-def test_the_lagrangian_bound_never_exceeds_the_coupled_optimum(seed: int) -> None:
-    """For random prices and for the prices of a few subgradient steps, L(lambda) computed from the
-    rooms' certified bounds is at most the exhaustive coupled optimum."""
-    p = fixture(seed)
+@pytest.mark.parametrize(("seed", "strength"), [(0, None), (1, None), (2, None), (0, 50.0), (1, 50.0), (2, 50.0),
+                                              (3, 5.0), (4, 5.0)])
+def test_the_consensus_bound_never_exceeds_the_coupled_optimum(seed: int, strength: float | None) -> None:
+    """The consensus rounds run to the end (no gap tolerance) on the swapped fixtures: their bound
+    is at most the exhaustive coupled optimum and at least L(0); every house they hand over is
+    verified."""
+    p = swapped(seed)
+    if strength is not None:
+        p = dataclasses.replace(p, formulation=p.formulation.replace(**{"coherence.strength": strength}))
     _, best = solve_exhaustive(p)
-    coupling = Coupling.of(p)
-    rooms = [PricedRoom(p, i, coupling) for i in range(2)]
-    rng = random.Random(seed)
-    for _ in range(2):
-        prices = [{k: rng.choice([0.0, rng.uniform(0, 3 * coupling.per_family)]) for k in r.literals} for r in rooms]
-        answers = [r.solve(pr, ROOM, 20, None, None) for r, pr in zip(rooms, prices, strict=True)]
-        lb = dual_value(coupling, [a.bound for a in answers], [a.prices for a in answers])
-        assert lb <= best.g + 1e-12
-    start = [r.solve({}, ROOM, 20, None, None) for r in rooms]
-    state = DualState(coupling, [{} for _ in rooms], [a.bound for a in start], [a.families for a in start])
-    separable = state.value()
-    best_l = separable
-    for _ in range(4):
-        state.step(best.g - best_l, 1.0)
-        answers = [r.solve(pr, ROOM, 20, None, None) for r, pr in zip(rooms, state.prices, strict=True)]
-        state.prices = [a.prices for a in answers]
-        state.bounds = [a.bound for a in answers]
-        state.families = [a.families for a in answers]
-        best_l = max(best_l, state.value())
-        assert state.value() <= best.g + 1e-12
-    assert separable <= best_l <= best.g + 1e-12
+    first = _solve_by_rooms(relaxed(p), ROOM, 20, None, None)
+    assert first.certified_lower_bound is not None and first.scene is not None
+    candidates: list = []
+    steps, bound, note = _consensus_rounds(p, ROOM, first, time.perf_counter() + 60, None, candidates, None,
+                                           time.perf_counter())
+    assert bound is not None
+    assert first.certified_lower_bound - 1e-12 <= bound <= best.g + 1e-12
+    # the swapped labels make the coupling cost: the rounds close at least half of what L(0) leaves
+    assert best.g - bound <= 0.5 * (best.g - first.certified_lower_bound) + 1e-9
+    for g, scene, ev in candidates:
+        assert ev.feasible and g == pytest.approx(evaluate(p, scene).g) and g >= best.g - 1e-12
+    assert "consensus" in note
 
 
 @pytest.mark.parametrize("seed", range(3))

@@ -7,32 +7,38 @@ optimum); under the paper's term alone the coupled whole-house model then runs f
 warm-started from that answer. Under G4 the decomposition goes further.
 
 The coherence term ``mu4 G4 = K sum_c (|F_c| - 1)^+`` (``K = weight * strength / n_r`` per extra
-instance family of category c over the house) couples the rooms. With a family literal
-``z_rcf`` (room r uses family f for c) and a house-level ``u_cf >= z_rcf``, the coupled optimum is
+instance family of category c over the house) couples the rooms. Let ``B_r`` be room r's
+certified bound without G4 (``L(0) = sum_r B_r``). Every house either uses one family for c (or
+none) in every room, a *consensus* on some family f, or pays at least K for c. Under a consensus
+on f, room r costs at least ``v_rc(f)``, a certified lower bound on its G share over its answers
+that use f for c or omit c; a room coupled in several categories splits itself by weights
+``w_rc >= 0``, ``sum_c w_rc <= 1`` (``G_r >= sum_c w_rc v_rc(f_c)``, a convex combination of valid
+bounds). So, for all weights,
 
-    min  sum_r G_r(x_r) + K sum_c (sum_f u_cf - 1)^+    s.t.  z_rcf(x_r) <= u_cf.
+    G >= L(0) + sum_c min(K, min_f sum_r w_rc (v_rc(f) - B_r))        (consensus_bound)
 
-Relaxing ``z <= u`` with prices ``lambda_rcf >= 0`` (Lagrangian relaxation) separates it: for
-every choice of prices
+:class:`FamilyTable` holds what the priced solves of a room proved: ``v_rc(f)`` for the families
+entered, and one common value ``rest`` for all the others. Two kinds of solve of the room's own
+model (:class:`PricedRoom`, built once, its objective re-set; a price on a family literal
+``sum_{j in f} x_j``; its certified bound is CP-SAT's bound minus the surrogate's slack):
 
-    L(lambda) = sum_r min_x [G_r(x) + sum_cf lambda_rcf z_rcf(x)] + sum_c h_c(Lambda_c),
-    h_c(Lambda) = min_U K (|U| - 1)^+ - sum_{f in U} Lambda_f,   Lambda_cf = sum_r lambda_rcf,
+- *avoid*: a price on every entered family; its bound bounds every answer outside them (the new
+  ``rest``) and its answer's family enters at that value (the room's next-best family);
+- *target f*: a price on every family but f; its bound is ``v_rc(f)``.
 
-is a lower bound on the coupled optimum (weak duality), and it stays one when each room's
-minimum is replaced by that room's *certified* lower bound (its CP-SAT bound minus its
-surrogate's lower-bound slack; the prices are integers of the room model, so exact). ``h_c`` has
-a closed form (:func:`family_dual`). ``lambda = 0`` is the rooms solved without G4.
-
-The house is solved in four steps within the time limit:
+The weights come from a small LP (:func:`best_weights`). The house is solved in four steps
+within the time limit:
 
 1. every room on its own without G4 (``_solve_by_rooms`` on the relaxed problem, up to
    :data:`FIRST_SHARE` of the time; it returns early when the rooms are proven): its answer,
    and ``L(0)``;
-2. subgradient ascent on the prices (Polyak steps towards the best coupled G found, for
-   :data:`DUAL_SHARE` of the time left): each round re-solves every coupled room that the first step
-   certified (one model per room, its objective re-set, warm-started from its last answer;
-   identical rooms once), keeps the highest ``L`` and assembles the rooms' answers into a house
-   (scored exactly);
+2. consensus rounds (for :data:`DUAL_SHARE` of the time left), a best-first search over the
+   families: per category, the family f* of the least ``sum_r (v_rc(f) - B_r)`` (unweighted);
+   if f* is one no room has entered, every room takes an *avoid* step, else every room that has
+   not entered f* a *target* step. A category whose f* every room has entered is settled (the
+   bound is its value); a round ends with the bound and a house on the settled families (a room
+   coupled in one category takes its answer for it, one in several is solved once with a price
+   on every other family), harmonised;
 3. :func:`harmonise`, a local search under the exact coupled G that moves rooms onto the
    families other rooms use (on the first step's house and on every round's; at most
    :data:`HARMONISE_SHARE` of the limit at a time);
@@ -40,7 +46,7 @@ The house is solved in four steps within the time limit:
    while the certified gap is above the tolerance).
 
 The answer is the best verified house under the exact coupled G; the certified lower bound the
-largest of the three bounds.
+largest of the three bounds (``L(0)``, the consensus bound, the whole model's).
 """
 
 from __future__ import annotations
@@ -49,7 +55,7 @@ import dataclasses
 import math
 import threading
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -64,22 +70,16 @@ from cpscene.verify import coherence_strength, evaluate
 #: ``exp(-sum D)`` alone, PAPER_FIRST_SHARE, the whole model the rest).
 FIRST_SHARE = 0.85
 PAPER_FIRST_SHARE = 0.5
-#: of the time the first step leaves, the price rounds get this share (docs/style.md, "Coherence":
-#: on the suite they rarely raise the bound, so they are kept short); the whole coupled model gets
-#: the rest.
-DUAL_SHARE = 0.3
+#: of the time the first step leaves, the consensus rounds get this share; the whole coupled model
+#: gets the rest.
+DUAL_SHARE = 0.75
 #: the whole coupled model runs only with at least this share of the limit left (or no answer yet).
 MIN_WHOLE_SHARE = 0.02
 #: the family-harmonising local search (:func:`harmonise`) stops after this share of the limit.
 HARMONISE_SHARE = 0.05
-#: the Polyak step factor starts here and halves after this many rounds without a better bound.
-STEP_START = 1.0
-STALL_ROUNDS = 2
-#: the rounds stop when the step factor falls below this.
-STEP_MIN = 1.0 / 64
-#: a room takes part in the price rounds when the first step certified it within this share of its
-#: G (a room far from its proof would spend the rounds re-proving; its prices stay 0, its bound is
-#: the first step's).
+#: a room takes part in the consensus rounds when the first step certified it within this share of
+#: L(0) (a room far from its proof would spend the rounds re-proving; it counts 0 in the consensus
+#: bound, its bound is the first step's).
 PRICED_ROOM_GAP = 0.01
 
 #: (category, family) of a price.
@@ -118,35 +118,6 @@ class Coupling:
         return cls(k, {c: tuple(rs) for c, rs in sorted(by_cat.items()) if len(set(rs)) >= 2})
 
 
-def family_dual(per_family: float, totals: Mapping[str, float]) -> tuple[float, frozenset[str]]:
-    """``h_c``: the minimum over sets U of families of ``K (|U| - 1)^+ - sum_{f in U} totals[f]``
-    and a minimising U: the family of the largest total (if positive) and every other family whose
-    total exceeds K."""
-    ranked = sorted(((v, f) for f, v in totals.items() if v > 0), reverse=True)
-    if not ranked:
-        return 0.0, frozenset()
-    top_v, top_f = ranked[0]
-    chosen = {top_f} | {f for v, f in ranked[1:] if v > per_family}
-    return -top_v - sum(v - per_family for v, f in ranked[1:] if v > per_family), frozenset(chosen)
-
-
-def dual_value(coupling: Coupling, bounds: Sequence[float], prices: Sequence[Mapping[Key, float]]) -> float:
-    """``L``: the rooms' certified bounds under their prices plus every category's ``h_c``."""
-    total = float(sum(bounds))
-    for c in coupling.rooms:
-        total += family_dual(coupling.per_family, _totals(coupling, prices, c))[0]
-    return total
-
-
-def _totals(coupling: Coupling, prices: Sequence[Mapping[Key, float]], c: str) -> dict[str, float]:
-    out: dict[str, float] = {}
-    for r in set(coupling.rooms[c]):
-        for (cat, f), v in prices[r].items():
-            if cat == c:
-                out[f] = out.get(f, 0.0) + v
-    return out
-
-
 def scene_families(room: RoomScene, problem: Problem, index: int) -> dict[str, str]:
     """category -> instance family of every present placement of room ``index``."""
     fam = {i.id: i.family_id for s in problem.rooms[index].categories for i in s.instances}
@@ -179,6 +150,11 @@ class PricedRoom:
     problem: Problem
     index: int
     coupling: Coupling
+    #: a verified answer of the room and the most any solve adds to it in prices: the model is then
+    #: the refined surrogate around it (``models.instances.Refinement``, finer roundings; its window
+    #: ``g_cap`` = the answer's G + ``extra`` bounds every priced optimum, so the bound stays valid).
+    start: RoomScene | None = None
+    extra: float = 0.0
     sub: Problem = field(init=False)
     model: Any = field(init=False)
     base: list[tuple[int, Any]] = field(init=False)
@@ -189,7 +165,15 @@ class PricedRoom:
         from cpscene.solve.rooms import room_subproblem
 
         self.sub = room_subproblem(relaxed(self.problem, coherent=True), self.index)
-        self.model = build_instance_model(self.sub)
+        refine = None
+        if self.start is not None:
+            from cpscene.models.instances import Refinement
+
+            ev = evaluate(self.sub, Scene((self.start,)))
+            if ev.feasible:
+                refine = Refinement(g_cap=ev.g + max(0.0, self.extra),
+                                    anchors={rid: r.palette_distance for rid, r in ev.rooms.items()})
+        self.model = build_instance_model(self.sub, refine=refine)
         (block,) = self.model.blocks
         self.base = list(block.objective)
         coupled = {c for c, rs in self.coupling.rooms.items() if self.index in rs}
@@ -241,55 +225,6 @@ class PricedRoom:
         return PricedAnswer(bound, eff, dict(last["families"]), scene, g, out.status == "OPTIMAL", out.det_time)
 
 
-@dataclass
-class DualState:
-    """The subgradient ascent's state: per room its prices, certified bound and the families of
-    its current solution; the best bound and the best verified house so far."""
-
-    coupling: Coupling
-    prices: list[dict[Key, float]]
-    bounds: list[float]
-    families: list[dict[str, str]]
-    best_bound: float = -math.inf
-    rounds: int = 0
-
-    def value(self) -> float:
-        return dual_value(self.coupling, self.bounds, self.prices)
-
-    def subgradient(self) -> list[dict[Key, float]]:
-        """``z_rcf - u_cf`` at the current prices (u: the minimiser of every h_c)."""
-        out: list[dict[Key, float]] = [{} for _ in self.prices]
-        for c, rooms in self.coupling.rooms.items():
-            _, chosen = family_dual(self.coupling.per_family, _totals(self.coupling, self.prices, c))
-            fams = {f for (cat, f) in (k for r in rooms for k in self.prices[r]) if cat == c}
-            fams |= {self.families[r][c] for r in rooms if c in self.families[r]} | set(chosen)
-            for r in set(rooms):
-                for f in fams:
-                    s = (1.0 if self.families[r].get(c) == f else 0.0) - (1.0 if f in chosen else 0.0)
-                    if s != 0.0:
-                        out[r][(c, f)] = s
-        return out
-
-    def step(self, gap: float, factor: float) -> None:
-        """A Polyak step ``factor * gap / |s|^2`` along the subgradient s (``gap``: the best
-        coupled G found minus the best bound, an over-estimate of what the dual can still gain),
-        projected on ``0 <= lambda <= K`` (K, the price of an extra family, bounds the useful
-        prices; restricting them keeps every L a valid bound)."""
-        k = self.coupling.per_family
-        sub = self.subgradient()
-        norm = sum(v * v for s in sub for v in s.values())
-        if norm <= 0 or gap <= 0:
-            return
-        t = factor * gap / norm
-        for r, s in enumerate(sub):
-            for key, v in s.items():
-                new = min(k, self.prices[r].get(key, 0.0) + t * v)
-                if new > 0:
-                    self.prices[r][key] = new
-                else:
-                    self.prices[r].pop(key, None)
-
-
 def solve_coupled(
     problem: Problem,
     params: SolveParams,
@@ -311,10 +246,10 @@ def solve_coupled(
         if ev.feasible:
             candidates.append((ev.g, first.scene, ev))
     bounds = [first.certified_lower_bound] if first.certified_lower_bound is not None else []
-    dual_note = "no price rounds"
+    dual_note = "no consensus rounds"
     if first.scene is not None and first.room_bounds and not (stop_event is not None and stop_event.is_set()):
         now = time.perf_counter()
-        found, dual_lb, dual_note = _price_rounds(problem, params, first, now + DUAL_SHARE * (t0 + tl - now),
+        found, dual_lb, dual_note = _consensus_rounds(problem, params, first, now + DUAL_SHARE * (t0 + tl - now),
                                                   stop_event, candidates, on_incumbent, t0)
         if dual_lb is not None:
             bounds.append(dual_lb)
@@ -431,11 +366,111 @@ def _gap_line(rel: float | None, params: SolveParams) -> tuple[str, ...]:
     return (f"the house's certified gap is {rel:.3%} of G (tolerance {params.rel_gap:.3%})",)
 
 
-def _price_rounds(problem: Problem, params: SolveParams, first: Result, deadline: float,
+@dataclass
+class FamilyTable:
+    """What the priced solves of one room (a class of identical rooms) proved about one coupled
+    category c: ``entries[f]``, a certified lower bound on the room's G share over its answers that
+    use family f, and ``rest``, one over its answers that use none of the entered families (or omit
+    c). So every answer consistent with "the house uses only family f for c" costs the room at least
+    :meth:`value` (f). A step (:func:`_step`) solves the room with a price on every entered family:
+    its certified bound is the new ``rest`` and the family of its answer enters at that value."""
+
+    entries: dict[str, float]
+    rest: float
+    scenes: dict[str, RoomScene] = field(default_factory=dict)
+    #: no further step can enter a family (the answer omitted c or used an entered family).
+    closed: bool = False
+
+    def value(self, family: str | None) -> float:
+        return self.rest if family is None else self.entries.get(family, self.rest)
+
+
+def consensus_bound(per_family: float, tables: Mapping[str, Mapping[int, FamilyTable]], mult: Mapping[int, int],
+                    floors: Mapping[int, float], weights: Mapping[tuple[int, str], float]) -> float:
+    """``sum_c min(K, min_f sum_i mult_i w_ic (value_ic(f) - floor_i))``: a lower bound on how much
+    the coupled optimum exceeds the sum of the rooms' bounds (docs/solver.md, "Coupled objectives").
+    ``weights`` ``w_ic >= 0`` with ``sum_c w_ic <= 1`` per class i (rescaled here if they are not)."""
+    norm: dict[int, float] = {}
+    for (i, _), w in weights.items():
+        norm[i] = norm.get(i, 0.0) + max(0.0, w)
+    total = 0.0
+    for c, by_class in tables.items():
+        fams: set[str | None] = {None} | {f for t in by_class.values() for f in t.entries}
+        best = math.inf
+        for f in fams:
+            v = 0.0
+            for i, t in by_class.items():
+                w = max(0.0, weights.get((i, c), 0.0)) / max(1.0, norm.get(i, 0.0))
+                v += mult[i] * w * max(0.0, t.value(f) - floors[i])
+            best = min(best, v)
+        total += min(per_family, best)
+    return total
+
+
+def best_weights(per_family: float, tables: Mapping[str, Mapping[int, FamilyTable]], mult: Mapping[int, int],
+                 floors: Mapping[int, float]) -> dict[tuple[int, str], float]:
+    """The weights that maximise :func:`consensus_bound` (a small LP: ``max sum_c t_c`` with
+    ``t_c <= K`` and ``t_c <= sum_i mult_i w_ic delta_ic(f)`` for every family f); a class in one
+    coupled category puts its whole weight there. Falls back to equal weights."""
+    import numpy as np
+    from scipy.optimize import linprog
+
+    pairs = sorted({(i, c) for c, by in tables.items() for i in by})
+    cats = sorted(tables)
+    classes = sorted({i for i, _ in pairs})
+    equal = {(i, c): 1.0 / sum(1 for j, _ in pairs if j == i) for i, c in pairs}
+    if not pairs:
+        return {}
+    nw, nt = len(pairs), len(cats)
+    widx = {p: k for k, p in enumerate(pairs)}
+    rows: list[np.ndarray] = []
+    rhs: list[float] = []
+    for q, c in enumerate(cats):
+        by = tables[c]
+        for f in {None} | {f for t in by.values() for f in t.entries}:
+            row = np.zeros(nw + nt)
+            row[nw + q] = 1.0
+            for i, t in by.items():
+                row[widx[(i, c)]] = -mult[i] * max(0.0, t.value(f) - floors[i])
+            rows.append(row)
+            rhs.append(0.0)
+    for i in classes:
+        row = np.zeros(nw + nt)
+        for (j, _c), k in widx.items():
+            if j == i:
+                row[k] = 1.0
+        rows.append(row)
+        rhs.append(1.0)
+    cost = np.concatenate([np.zeros(nw), -np.ones(nt)])
+    bounds = [(0.0, 1.0)] * nw + [(0.0, per_family)] * nt
+    res = linprog(cost, A_ub=np.array(rows), b_ub=np.array(rhs), bounds=bounds, method="highs")
+    if res.status != 0 or res.x is None:
+        return equal
+    return {p: float(max(0.0, res.x[k])) for p, k in widx.items()}
+
+
+def _cheapest(by: Mapping[int, FamilyTable], mult: Mapping[int, int], floors: Mapping[int, float],
+              known: bool = False) -> tuple[str | None, float]:
+    """The family (None: one no room has entered) of the least ``sum_i mult_i (value_i(f) -
+    floor_i)`` over the classes of one category and that sum; ``known``: only families every
+    class has entered."""
+    fams: set[str | None] = {f for t in by.values() for f in t.entries}
+    if known:
+        fams = {f for f in fams if all(f in t.entries for t in by.values())}
+    else:
+        fams.add(None)
+    if not fams:
+        return None, math.inf
+    cost = {f: sum(mult[i] * (t.value(f) - floors[i]) for i, t in by.items()) for f in fams}
+    star = min(fams, key=lambda f: (cost[f], f is None, f or ""))
+    return star, cost[star]
+
+
+def _consensus_rounds(problem: Problem, params: SolveParams, first: Result, deadline: float,
                   stop_event: threading.Event | None, candidates: list[tuple[float, Scene, Any]],
                   on_incumbent: Callable[[Incumbent], None] | None, t0: float) -> tuple[int, float | None, str]:
     """Step 2 of the module docstring. Appends every verified house to ``candidates``; returns
-    (rounds, best Lagrangian bound or None, a note for the explanation)."""
+    (steps, the consensus bound or None, a note for the explanation)."""
     from cpscene.solve.rooms import _identical_rooms, room_subproblem
 
     coupling = Coupling.of(problem)
@@ -445,72 +480,132 @@ def _price_rounds(problem: Problem, params: SolveParams, first: Result, deadline
     assert first.scene is not None
     rooms = list(first.scene.rooms)
     floors = [max(0.0, first.room_bounds.get(r.room_id, 0.0)) for r in problem.rooms]
-    state = DualState(coupling, [{} for _ in range(n)], list(floors),
-                      [scene_families(rooms[i], problem, i) for i in range(n)])
-    state.best_bound = state.value()
+    base = float(sum(floors))
     subs = [room_subproblem(relaxed(problem, coherent=True), i) for i in range(n)]
     members = _identical_rooms(subs)
+    g_sub = [evaluate(subs[i], Scene((rooms[i],))).g for i in range(n)]
     reps = [i for i in range(n) if members[i][0] == i and any(i in rs for rs in coupling.rooms.values())
-            and evaluate(subs[i], Scene((rooms[i],))).g - floors[i] <= PRICED_ROOM_GAP * max(floors[i], 1e-12)]
+            and g_sub[i] - floors[i] <= PRICED_ROOM_GAP * max(base, 1e-12)]
     if not reps:
-        return 0, None, f"no price rounds (no coupled room certified within {PRICED_ROOM_GAP:.0%} by the first step)"
-    weight = {i: 25.0 + sum(len(s.instances) for s in problem.rooms[i].categories) for i in reps}
+        return 0, None, f"no priced rooms (no coupled room certified within {PRICED_ROOM_GAP:.0%} of L(0) by the first step)"
+    mult = {i: len(members[i]) for i in reps}
+    fl = {i: floors[i] for i in reps}
+    tables: dict[str, dict[int, FamilyTable]] = {}
+    for c, rs in coupling.rooms.items():
+        for i in reps:
+            if i in rs:
+                f0 = scene_families(rooms[i], problem, i).get(c)
+                # a room whose answer omits c is consistent with every family: nothing to learn
+                t = FamilyTable({} if f0 is None else {f0: floors[i]}, floors[i], closed=f0 is None)
+                if f0 is not None:
+                    t.scenes[f0] = rooms[i]
+                tables.setdefault(c, {})[i] = t
+    weights = best_weights(coupling.per_family, tables, mult, fl)
+    bound = base + consensus_bound(coupling.per_family, tables, mult, fl, weights)
     priced: dict[int, PricedRoom] = {}
-    # the first step's house moved onto common families: the steps aim at the gap to it
     polished = harmonise(problem, first.scene, min(deadline, time.perf_counter() + HARMONISE_SHARE * (deadline - time.perf_counter())))
     if polished is not None:
         candidates.append(polished)
     g_best = min((c[0] for c in candidates), default=math.inf)
-    factor, stall = STEP_START, 0
-    while factor >= STEP_MIN and time.perf_counter() < deadline and not (stop_event is not None and stop_event.is_set()):
-        if g_best < math.inf and gaps(g_best, state.best_bound)[1] is not None and \
-                gaps(g_best, state.best_bound)[1] <= params.rel_gap:  # type: ignore[operator]
+    steps = rounds = 0
+    weight = {i: 25.0 + sum(len(s.instances) for s in problem.rooms[i].categories) for i in reps}
+
+    def room(i: int) -> PricedRoom:
+        if i not in priced:
+            ncat = sum(1 for by in tables.values() if i in by)
+            priced[i] = PricedRoom(problem, i, coupling, rooms[i], ncat * (coupling.per_family * 1.05 + 1e-9))
+        return priced[i]
+
+    mixed: dict[int, tuple[tuple[str, str], ...]] = {}
+    while time.perf_counter() < deadline and not (stop_event is not None and stop_event.is_set()):
+        rel = gaps(g_best, bound)[1] if g_best < math.inf else None
+        if rel is not None and rel <= params.rel_gap:
             break
-        solved_prices = [dict(p) for p in state.prices]
-        state.step(g_best - state.best_bound, factor)
+        # the price of a family the solve must avoid: enough to prove the gap (a dearer family is
+        # never needed), at most K
+        price = min(coupling.per_family, max(0.0, g_best - base)) * 1.05 + 1e-9 if g_best < math.inf \
+            else coupling.per_family
+        todo: list[tuple[int, str, str | None]] = []  # (class, category, family to evaluate or None: avoid)
+        for c, by in tables.items():
+            star = _cheapest(by, mult, fl)
+            if star[1] >= coupling.per_family:
+                continue
+            if star[0] is None:
+                todo.extend((i, c, None) for i, t in by.items() if not t.closed)
+            else:
+                todo.extend((i, c, star[0]) for i, t in by.items() if star[0] not in t.entries)
+        if not todo:
+            break
         cut = False
-        for pos, i in enumerate(reps):
+        for pos, (i, c, target) in enumerate(todo):
             left = deadline - time.perf_counter()
             if left <= 0.05 or (stop_event is not None and stop_event.is_set()):
-                # the rooms not solved this round keep the prices their bounds are for
-                for k in reps[pos:]:
-                    for j in members[k]:
-                        state.prices[j] = solved_prices[j]
                 cut = True
                 break
-            budget = max(0.05, left * weight[i] / sum(weight[k] for k in reps[pos:]))
-            if i not in priced:
-                priced[i] = PricedRoom(problem, i, coupling)
-            ans = priced[i].solve(state.prices[i], params, budget, rooms[i], stop_event, floors[i])
-            for j in members[i]:
-                state.prices[j] = dict(ans.prices)
-                state.bounds[j] = ans.bound
-                state.families[j] = dict(ans.families)
-                if ans.scene is not None:
-                    rooms[j] = dataclasses.replace(ans.scene, room_id=problem.rooms[j].room_id)
-        if not cut:
-            state.rounds += 1
-            value = state.value()
-            if value > state.best_bound + 1e-12:
-                state.best_bound, stall = value, 0
+            budget = max(0.05, left * weight[i] / sum(weight[k] for k, _, _ in todo[pos:]))
+            t = tables[c][i]
+            pr = room(i)
+            if target is None:  # avoid every entered family: the room's next family and a higher rest
+                prices = {(c, f): price for f in t.entries if (c, f) in pr.literals}
+            else:  # only the target family (or none): the room's value for it
+                prices = {k: price for k in pr.literals if k[0] == c and k[1] != target}
+            hint = t.scenes.get(target or "") or next(iter(t.scenes.values()), rooms[i])
+            ans = pr.solve(prices, params, budget, hint, stop_event, floors[i])
+            steps += 1
+            fam = scene_families(ans.scene, problem, i).get(c) if ans.scene is not None else None
+            if target is None:
+                t.rest = max(t.rest, ans.bound)
+                if ans.scene is None or fam is None or fam in t.entries:
+                    t.closed = ans.scene is not None
+                else:
+                    t.entries[fam] = ans.bound
+                    t.scenes[fam] = ans.scene
             else:
-                stall += 1
-                if stall >= STALL_ROUNDS:
-                    factor, stall = factor / 2, 0
-            polished = harmonise(problem, Scene(tuple(rooms)), deadline)
-            if polished is not None:
-                candidates.append(polished)
-                if polished[0] < g_best - 1e-15:
-                    g_best, house = polished[0], polished[1]
-                    if on_incumbent is not None:
-                        lb = min(state.best_bound, g_best)
-                        notify(on_incumbent, Incumbent.of(g_best, lb, time.perf_counter() - t0, house))
-            logger.debug("price round %d: L = %.6g (best %.6g), G = %.6g", state.rounds, value, state.best_bound, g_best)
-            continue
-        break
-    # a round cut short still holds valid bounds: each room's bound is for the prices it was solved with
-    state.best_bound = max(state.best_bound, state.value())
-    return state.rounds, state.best_bound, f"Lagrangian over the families ({state.rounds} price rounds) {state.best_bound}"
+                t.entries[target] = max(t.rest, ans.bound)
+                if ans.scene is not None and fam in (target, None):
+                    t.scenes[target] = ans.scene
+        rounds += 1
+        weights = best_weights(coupling.per_family, tables, mult, fl)
+        bound = max(bound, base + consensus_bound(coupling.per_family, tables, mult, fl, weights))
+        # a house on the cheapest fully evaluated family of every category: a room coupled in one
+        # category takes its answer for that family, a room coupled in several is solved once on
+        # all of them; then harmonised
+        house = list(rooms)
+        for i in reps:
+            choice = {c: f for c, by in tables.items() if i in by
+                      and (f := _cheapest(by, mult, fl, known=True)[0]) is not None}
+            pick: RoomScene | None = None
+            if len(choice) == 1:
+                (c, f), = choice.items()
+                pick = tables[c][i].scenes.get(f)
+            elif choice and time.perf_counter() < deadline - 0.1:
+                key = tuple(sorted(choice.items()))
+                if mixed.get(i) != key:
+                    mixed[i] = key
+                    pr = room(i)
+                    prices = {k: price for k in pr.literals if k[0] in choice and k[1] != choice[k[0]]}
+                    ans = pr.solve(prices, params, max(0.05, 0.1 * (deadline - time.perf_counter())), rooms[i],
+                                   stop_event, floors[i])
+                    steps += 1
+                    if ans.scene is not None:
+                        fams = scene_families(ans.scene, problem, i)
+                        if all(fams.get(c) in (f, None) for c, f in choice.items()):
+                            pick = ans.scene
+            if pick is not None:
+                for j in members[i]:
+                    house[j] = dataclasses.replace(pick, room_id=problem.rooms[j].room_id)
+        polished = harmonise(problem, Scene(tuple(house)),
+                             min(deadline, time.perf_counter() + HARMONISE_SHARE * (deadline - t0)))
+        if polished is not None:
+            candidates.append(polished)
+            if polished[0] < g_best - 1e-15:
+                g_best = polished[0]
+                if on_incumbent is not None:
+                    notify(on_incumbent, Incumbent.of(g_best, min(bound, g_best), time.perf_counter() - t0, polished[1]))
+        logger.debug("consensus round %d (%d steps): bound %.6g, G = %.6g", rounds, steps, bound, g_best)
+        if cut:
+            break
+    return steps, bound, f"consensus over the families ({steps} priced room solves) {bound}"
 
 
-__all__ = ["Coupling", "DualState", "PricedRoom", "dual_value", "family_dual", "harmonise", "relaxed", "scene_families", "solve_coupled"]
+__all__ = ["Coupling", "FamilyTable", "PricedRoom", "best_weights", "consensus_bound", "harmonise", "relaxed", "scene_families", "solve_coupled"]
