@@ -55,7 +55,7 @@ import dataclasses
 import math
 import threading
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -68,7 +68,7 @@ from cpscene.verify import coherence_strength, evaluate
 
 #: the share of the time limit the separable first step gets (under G4; under the paper's
 #: ``exp(-sum D)`` alone, PAPER_FIRST_SHARE, the whole model the rest).
-FIRST_SHARE = 0.85
+FIRST_SHARE = 0.75
 PAPER_FIRST_SHARE = 0.5
 #: of the time the first step leaves, the consensus rounds get this share; the whole coupled model
 #: gets the rest.
@@ -77,6 +77,8 @@ DUAL_SHARE = 0.75
 MIN_WHOLE_SHARE = 0.02
 #: the family-harmonising local search (:func:`harmonise`) stops after this share of the limit.
 HARMONISE_SHARE = 0.05
+#: of the consensus rounds' time, the sequential house (:func:`_sequential_house`) may take this share.
+SEQUENTIAL_SHARE = 0.3
 #: a room takes part in the consensus rounds when the first step certified it within this share of
 #: L(0) (a room far from its proof would spend the rounds re-proving; it counts 0 in the consensus
 #: bound, its bound is the first step's).
@@ -302,8 +304,9 @@ def harmonise(problem: Problem, scene: Scene, deadline: float) -> tuple[float, S
     """First-improvement local search under the exact coupled G from ``scene``: in one room, the
     instance of a coupled category is replaced by one of a family another room uses for it (the
     other room's instance, or another member of that family the room can use), with the other
-    room's finishes or the room's own ones, class by class where the room offers them. Returns the
-    best verified house (None if ``scene`` is not feasible)."""
+    room's finishes or the room's own ones, class by class where the room offers them; before
+    those, every room placing the category moves to one family at once (:func:`_unify`). Returns
+    the best verified house (None if ``scene`` is not feasible)."""
     from cpscene.problem import usable_instances
     from cpscene.scene import Placement
 
@@ -325,6 +328,10 @@ def harmonise(problem: Problem, scene: Scene, deadline: float) -> tuple[float, S
             fam = {i: scene_families(rooms[i], problem, index[rooms[i].room_id]).get(c) for i in placed}
             if len(set(fam.values())) < 2:
                 continue
+            unified = _unify(problem, rooms, c, placed, fam, best[0], deadline)
+            if unified is not None:
+                best, improved = unified, True
+                break
             for i, p in placed.items():
                 room = problem.rooms[i]
                 slot = next(s for s in room.categories if s.category == c)
@@ -358,6 +365,53 @@ def harmonise(problem: Problem, scene: Scene, deadline: float) -> tuple[float, S
             if improved:
                 break
     return best
+
+
+#: the unifying move of :func:`harmonise` tries at most this many families a room does not use.
+UNIFY_FAMILIES = 6
+
+
+def _unify(problem: Problem, rooms: list[RoomScene], c: str, placed: Mapping[int, Any], fam: Mapping[int, str | None],
+           g: float, deadline: float) -> tuple[float, Scene, Any] | None:
+    """:func:`harmonise`'s bulk move: every room that places ``c`` moves to one family f at once
+    (the instance another room uses for it where the room can use it, else the family's smallest
+    member the room can use; the room's own finishes where it offers them, else the first). The
+    families tried: those in use (most used first), then up to :data:`UNIFY_FAMILIES` that every
+    such room can use, smallest footprint first. Returns the first better verified house."""
+    from cpscene.problem import usable_instances
+    from cpscene.scene import Placement
+
+    usable = {i: usable_instances(problem.rooms[i], next(s for s in problem.rooms[i].categories if s.category == c))
+              for i in placed}
+    used = sorted({f for f in fam.values() if f}, key=lambda f: (-sum(1 for v in fam.values() if v == f), f))
+    common = set.intersection(*({u.family_id for u in us} for us in usable.values())) - set(used)
+    size = {f: max(min(u.area for u in us if u.family_id == f) for us in usable.values()) for f in common}
+    for f in (*used, *sorted(common, key=lambda f: (size[f], f))[:UNIFY_FAMILIES]):
+        if time.perf_counter() >= deadline:
+            return None
+        ids = [p.instance_id for i, p in placed.items() if fam[i] == f]
+        house = list(rooms)
+        for i, p in placed.items():
+            if fam[i] == f:
+                continue
+            options = [u for u in usable[i] if u.family_id == f]
+            if not options:
+                break
+            inst = next((u for u in options if u.id in ids), min(options, key=lambda u: (u.area, u.id)))
+            offered = problem.rooms[i].finishes
+            fin = {}
+            for k in inst.classes:
+                names = [x.name for x in offered.get(k, ())]
+                fin[k] = p.finishes.get(k) if p.finishes.get(k) in names else (names[0] if names else "")
+            new = Placement(c, p.theta, inst.id, fin)
+            house[i] = dataclasses.replace(rooms[i], placements=tuple(new if x.category == c else x
+                                                                       for x in rooms[i].placements))
+        else:
+            cand = Scene(tuple(house))
+            e = evaluate(problem, cand)
+            if e.feasible and e.g < g - 1e-12:
+                return e.g, cand, e
+    return None
 
 
 def _gap_line(rel: float | None, params: SolveParams) -> tuple[str, ...]:
@@ -449,6 +503,37 @@ def best_weights(per_family: float, tables: Mapping[str, Mapping[int, FamilyTabl
     return {p: float(max(0.0, res.x[k])) for p, k in widx.items()}
 
 
+def _sequential_house(problem: Problem, params: SolveParams, rooms: list[RoomScene], shares: Sequence[float],
+                      members: list[list[int]], coupling: Coupling, room: Callable[[int], PricedRoom], deadline: float,
+                      stop_event: threading.Event | None) -> Scene | None:
+    """The coupled rooms solved one after the other, the largest share of G first: each with the
+    price K (an extra family's cost in G) on every family of a coupled category other than the one
+    the rooms before it placed, so each room minimises its G plus its exact G4 increment given
+    them. Returns the house (the other rooms keep their answers), or None if no room was solved."""
+    order = sorted((i for i in range(len(rooms)) if members[i][0] == i and any(i in rs for rs in coupling.rooms.values())),
+                   key=lambda i: -shares[i])
+    fixed: dict[str, str] = {}
+    house = list(rooms)
+    solved = False
+    k = coupling.per_family
+    for pos, i in enumerate(order):
+        left = deadline - time.perf_counter()
+        if left <= 0.05 or (stop_event is not None and stop_event.is_set()):
+            break
+        pr = room(i)
+        prices = {key: k for key in pr.literals if key[0] in fixed and key[1] != fixed[key[0]]}
+        ans = pr.solve(prices, params, max(0.05, left / (len(order) - pos)), rooms[i], stop_event)
+        if ans.scene is None:
+            continue
+        solved = True
+        for c, f in scene_families(ans.scene, problem, i).items():
+            if c in coupling.rooms:
+                fixed.setdefault(c, f)
+        for j in members[i]:
+            house[j] = dataclasses.replace(ans.scene, room_id=problem.rooms[j].room_id)
+    return Scene(tuple(house)) if solved else None
+
+
 def _cheapest(by: Mapping[int, FamilyTable], mult: Mapping[int, int], floors: Mapping[int, float],
               known: bool = False) -> tuple[str | None, float]:
     """The family (None: one no room has entered) of the least ``sum_i mult_i (value_i(f) -
@@ -484,6 +569,33 @@ def _consensus_rounds(problem: Problem, params: SolveParams, first: Result, dead
     subs = [room_subproblem(relaxed(problem, coherent=True), i) for i in range(n)]
     members = _identical_rooms(subs)
     g_sub = [evaluate(subs[i], Scene((rooms[i],))).g for i in range(n)]
+    priced: dict[int, PricedRoom] = {}
+
+    def room(i: int) -> PricedRoom:
+        if i not in priced:
+            ncat = sum(1 for rs in coupling.rooms.values() if i in rs)
+            priced[i] = PricedRoom(problem, i, coupling, rooms[i], ncat * (coupling.per_family * 1.05 + 1e-9))
+        return priced[i]
+
+    g_best = math.inf
+
+    def offer(house: Scene | None, until: float) -> None:
+        nonlocal g_best
+        polished = harmonise(problem, house, until) if house is not None else None
+        if polished is not None:
+            candidates.append(polished)
+            if polished[0] < g_best - 1e-15:
+                g_best = polished[0]
+                if on_incumbent is not None:
+                    notify(on_incumbent, Incumbent.of(g_best, min(bound, g_best), time.perf_counter() - t0, polished[1]))
+
+    bound = base
+    offer(first.scene, min(deadline, time.perf_counter() + HARMONISE_SHARE * (deadline - t0)))
+    # a house with (nearly) one family per category: the rooms in turn, largest first, each priced
+    # K on every family other than the one the rooms before it chose (its exact G4 increment)
+    offer(_sequential_house(problem, params, rooms, g_sub, members, coupling, room,
+                            time.perf_counter() + SEQUENTIAL_SHARE * (deadline - time.perf_counter()), stop_event),
+          min(deadline, time.perf_counter() + HARMONISE_SHARE * (deadline - t0)))
     reps = [i for i in range(n) if members[i][0] == i and any(i in rs for rs in coupling.rooms.values())
             and g_sub[i] - floors[i] <= PRICED_ROOM_GAP * max(base, 1e-12)]
     if not reps:
@@ -502,20 +614,8 @@ def _consensus_rounds(problem: Problem, params: SolveParams, first: Result, dead
                 tables.setdefault(c, {})[i] = t
     weights = best_weights(coupling.per_family, tables, mult, fl)
     bound = base + consensus_bound(coupling.per_family, tables, mult, fl, weights)
-    priced: dict[int, PricedRoom] = {}
-    polished = harmonise(problem, first.scene, min(deadline, time.perf_counter() + HARMONISE_SHARE * (deadline - time.perf_counter())))
-    if polished is not None:
-        candidates.append(polished)
-    g_best = min((c[0] for c in candidates), default=math.inf)
     steps = rounds = 0
     weight = {i: 25.0 + sum(len(s.instances) for s in problem.rooms[i].categories) for i in reps}
-
-    def room(i: int) -> PricedRoom:
-        if i not in priced:
-            ncat = sum(1 for by in tables.values() if i in by)
-            priced[i] = PricedRoom(problem, i, coupling, rooms[i], ncat * (coupling.per_family * 1.05 + 1e-9))
-        return priced[i]
-
     mixed: dict[int, tuple[tuple[str, str], ...]] = {}
     while time.perf_counter() < deadline and not (stop_event is not None and stop_event.is_set()):
         rel = gaps(g_best, bound)[1] if g_best < math.inf else None
@@ -594,14 +694,7 @@ def _consensus_rounds(problem: Problem, params: SolveParams, first: Result, dead
             if pick is not None:
                 for j in members[i]:
                     house[j] = dataclasses.replace(pick, room_id=problem.rooms[j].room_id)
-        polished = harmonise(problem, Scene(tuple(house)),
-                             min(deadline, time.perf_counter() + HARMONISE_SHARE * (deadline - t0)))
-        if polished is not None:
-            candidates.append(polished)
-            if polished[0] < g_best - 1e-15:
-                g_best = polished[0]
-                if on_incumbent is not None:
-                    notify(on_incumbent, Incumbent.of(g_best, min(bound, g_best), time.perf_counter() - t0, polished[1]))
+        offer(Scene(tuple(house)), min(deadline, time.perf_counter() + HARMONISE_SHARE * (deadline - t0)))
         logger.debug("consensus round %d (%d steps): bound %.6g, G = %.6g", rounds, steps, bound, g_best)
         if cut:
             break
