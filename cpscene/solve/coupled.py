@@ -32,7 +32,8 @@ within the time limit:
 1. every room on its own without G4 (``_solve_by_rooms`` on the relaxed problem, up to
    :data:`FIRST_SHARE` of the time; it returns early when the rooms are proven): its answer,
    and ``L(0)``;
-2. consensus rounds (for :data:`DUAL_SHARE` of the time left), a best-first search over the
+2. :func:`_sequential_house` (a house with one family per category where the rooms allow it),
+   then consensus rounds (for :data:`DUAL_SHARE` of the time left), a best-first search over the
    families: per category, the family f* of the least ``sum_r (v_rc(f) - B_r)`` (unweighted);
    if f* is one no room has entered, every room takes an *avoid* step, else every room that has
    not entered f* a *target* step. A category whose f* every room has entered is settled (the
