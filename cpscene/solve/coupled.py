@@ -523,15 +523,19 @@ def _sequential_house(problem: Problem, params: SolveParams, rooms: list[RoomSce
             break
         pr = room(i)
         prices = {key: k for key in pr.literals if key[0] in fixed and key[1] != fixed[key[0]]}
-        ans = pr.solve(prices, params, max(0.05, left / (len(order) - pos)), rooms[i], stop_event)
-        if ans.scene is None:
-            continue
+        if prices:
+            ans = pr.solve(prices, params, max(0.05, left / (len(order) - pos)), rooms[i], stop_event)
+            if ans.scene is None:
+                continue
+            scene = ans.scene
+        else:  # nothing fixed yet (the first room): its first-step answer is its unpriced optimum
+            scene = rooms[i]
         solved = True
-        for c, f in scene_families(ans.scene, problem, i).items():
+        for c, f in scene_families(scene, problem, i).items():
             if c in coupling.rooms:
                 fixed.setdefault(c, f)
         for j in members[i]:
-            house[j] = dataclasses.replace(ans.scene, room_id=problem.rooms[j].room_id)
+            house[j] = dataclasses.replace(scene, room_id=problem.rooms[j].room_id)
     return Scene(tuple(house)) if solved else None
 
 
