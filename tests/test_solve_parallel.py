@@ -36,3 +36,30 @@ def test_a_coarse_first_pass_then_the_tolerance(monkeypatch: pytest.MonkeyPatch)
     assert res.certified_lower_bound <= best.g + 1e-12 <= res.g_exact + 2e-12
     assert res.status == "proven_optimal" and res.gap_rel is not None and res.gap_rel <= 1e-4
     assert res.room_bounds is not None and set(res.room_bounds) == {r.room_id for r in p.rooms}
+
+
+def test_a_solved_room_hints_a_room_of_the_same_categories() -> None:
+    """The hint moved from one room's answer to another room of the same categories keeps its
+    finishes and counts where the other room allows them, and is a feasible answer there."""
+    import dataclasses
+
+    from cpscene.problem import Problem
+    from cpscene.solve.rooms import room_subproblem
+    from cpscene.solve.search import _transferred
+    from cpscene.verify import evaluate
+
+    p = random_problem(5, n_rooms=1, n_categories=3, n_instances=3, n_finishes=3)
+    a = p.rooms[0]
+    b = dataclasses.replace(a, room_id="other", polygon=tuple((1.05 * x + 7.0, 1.05 * y) for x, y in a.polygon),
+                            area=a.area * 1.05**2)
+    house = Problem(name="two", rooms=(a, b), formulation=p.formulation)
+    solved = solve_problem(room_subproblem(house, 0), SolveParams(mode="instances", time_limit_s=20, workers=1))
+    assert solved.scene is not None
+    donor = solved.scene.rooms[0]
+    moved = _transferred(room_subproblem(house, 1), donor)
+    assert moved is not None and moved.rooms[0].room_id == "other"
+    assert evaluate(room_subproblem(house, 1), moved).feasible
+    got = {q.category: q for q in moved.rooms[0].placements}
+    for q in donor.placements:
+        if q.theta >= 1:
+            assert got[q.category].theta == q.theta and dict(got[q.category].finishes) == dict(q.finishes)

@@ -15,7 +15,7 @@ from cpscene.problem import Problem
 from cpscene.scene import RoomScene, Scene
 from cpscene.solve.explain import explain_problem
 from cpscene.solve.result import Incumbent, Result, SolveParams, notify
-from cpscene.solve.search import _fallback, _greedy
+from cpscene.solve.search import _fallback, _greedy, _transferred
 from cpscene.solve.whole import _solve_whole
 from cpscene.verify import evaluate
 
@@ -53,13 +53,13 @@ COARSE_FIRST_PASS_S = 1.0
 FIRST_PASS_GAP = 2e-3
 #: the least CP-SAT budget a room is sent with while time is left: below it the presolve does not
 #: finish and the room would end with no CP-SAT answer at all.
-MIN_ROOM_BUDGET = 0.3
+MIN_ROOM_BUDGET = 0.8
 
 
 def _room_job(sub: Problem, params: SolveParams, budget: float, hint: Scene | None) -> Result:
     """One room's solve in a worker process (``SolveParams.jobs`` > 1 or a Dask cluster): the
     Result without its Problem (the caller has it)."""
-    res = _solve_whole(sub, params, budget, None, None, hint_scene=hint)
+    res = _solve_whole(sub, params, budget, None, None, hint_scene=hint, room_budget=True)
     return dataclasses.replace(res, problem=None)
 
 
@@ -195,7 +195,7 @@ def _solve_by_rooms(
         """Room i's solve; a failure is that room's ``unknown`` (logged), so the other rooms'
         answers and bounds are kept."""
         try:
-            return _solve_whole(subs[i], sub_params, budget, cb, stop, hint_scene=hint_scene)
+            return _solve_whole(subs[i], sub_params, budget, cb, stop, hint_scene=hint_scene, room_budget=True)
         except KeyboardInterrupt:  # Ctrl-C outside CP-SAT (building the room's model): stop here
             stop.set()
             return Result(status="unknown", explanation=("interrupted",))
@@ -210,6 +210,8 @@ def _solve_by_rooms(
         """Room i's result (of either pass): its answer, bound and the better of the statuses."""
         prev = results[i]
         with lock:
+            if res.scene is not None and res.status in ("proven_optimal", "optimal_within_gap"):
+                donors[kind[i]] = i
             if house.offer(i, res.scene, res.g_exact):
                 from_cpsat[i] = True
             elif res.scene is not None:
@@ -254,6 +256,16 @@ def _solve_by_rooms(
         overhead[0] = extra if overhead[1] == 0 else 0.7 * overhead[0] + 0.3 * extra
         overhead[1] += 1
 
+    # a solved room is the hint of the rooms of the same categories after it (a building's bedrooms
+    # differ in size, not in what they hold): the donor is the most recent CP-SAT answer of a room
+    # with the same slot categories; its finishes carry the group-pair choices the greedy misses
+    kind = [tuple(sorted(s.category for s in r.categories)) for r in problem.rooms]
+    donors: dict[tuple[str, ...], int] = {}
+
+    def donor_for(i: int) -> RoomScene | None:
+        j = donors.get(kind[i])
+        return house.current[j] if j is not None and j != i else None
+
     def run_pass(rooms: list[int], share_of: float, hints: bool, rel_gap: float | None = None) -> None:
         """Solve ``rooms`` (in this order), each with ``share_of`` of its proportional share of the
         time left, in this process or over the pool (``jobs`` rooms at a time); ``rel_gap``: the
@@ -282,6 +294,8 @@ def _solve_by_rooms(
                 hint = None
                 if params.hint and house.current[i] is not None:
                     hint = Scene((house.current[i],))  # type: ignore[arg-type]
+                if params.hint and not params.deterministic:
+                    hint = _better_hint(subs[i], hint, donor_for(i))
                 logger.debug("room %s: %.2f s of %.2f s left", problem.rooms[i].room_id, budget, left)
                 if pool is None:
                     started = time.perf_counter()
@@ -421,6 +435,18 @@ def _solve_by_rooms(
         room_bounds={problem.rooms[j].room_id: house.bounds[j] for j in range(n)},
         **common,
     )
+
+
+def _better_hint(sub: Problem, hint: Scene | None, donor: RoomScene | None) -> Scene | None:
+    """The better (by exact G) of ``hint`` and the hint transferred from ``donor``'s answer."""
+    if donor is None:
+        return hint
+    moved = _transferred(sub, donor)
+    if moved is None:
+        return hint
+    if hint is None:
+        return moved
+    return moved if evaluate(sub, moved).g < evaluate(sub, hint).g else hint
 
 
 def _outcome(future: Any) -> Any:

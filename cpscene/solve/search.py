@@ -225,3 +225,47 @@ def _errors(errors: Mapping[str, float], over: Mapping[str, float]) -> dict[str,
     out.update({f"{k}_over": float(v) for k, v in over.items()})
     out["lower_bound_slack"] = float(sum(over.values()))
     return out
+
+
+def _transferred(problem: Problem, donor: Any) -> Scene | None:
+    """A hint for the single room of ``problem`` from another room's answer ``donor`` (a room of
+    the same categories in the same building, solved before): per category the donor's count
+    (within the slot's bounds), its instance if usable here, else the usable instance of the same
+    part classes closest in footprint, and its finishes where this room offers them. A category
+    the donor leaves out stays out unless the slot requires it, which takes the slot's smallest
+    usable instance in its first finishes. None when the result is not a feasible answer."""
+    from cpscene.problem import usable_instances
+    from cpscene.scene import Placement
+    from cpscene.scene import RoomScene as _RoomScene
+    from cpscene.verify import evaluate
+
+    room = problem.rooms[0]
+    placements = []
+    for slot in room.categories:
+        usable = usable_instances(room, slot)
+        got = donor.placement(slot.category)
+        theta = min(max(got.theta if got is not None else 0, slot.theta_min), slot.theta_max)
+        if theta <= 0 or not usable:
+            if slot.theta_min > 0:
+                return None
+            placements.append(Placement(slot.category, 0, None, {}))
+            continue
+        ref = next((i for i in slot.instances if got is not None and i.id == got.instance_id), None)
+        if ref is not None and ref in usable:
+            inst = ref
+        else:
+            same = [i for i in usable if ref is None or set(i.classes) == set(ref.classes)] or usable
+            inst = min(same, key=lambda i: (abs(i.area - (ref.area if ref is not None else 0.0)), i.id))
+        finishes = {}
+        for k in inst.classes:
+            names = [f.name for f in room.finishes.get(k, ())]
+            want = got.finishes.get(k) if got is not None else None
+            finishes[k] = want if want in names else names[0]
+        placements.append(Placement(slot.category, theta, inst.id, finishes))
+    scene = Scene((_RoomScene(room.room_id, room.list_id, tuple(placements)),))
+    try:
+        ok = evaluate(problem, scene).feasible
+    except Exception:  # noqa: BLE001 - a failing hint must never fail the solve
+        logger.exception("transferred hint failed")
+        return None
+    return scene if ok else None

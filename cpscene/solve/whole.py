@@ -25,8 +25,13 @@ def _solve_whole(
     stop_event: threading.Event | None,
     hint_scene: Scene | None = None,
     cuts: Mapping[str, Sequence[Sequence[tuple[str, Sequence[str], int]]]] | None = None,
+    room_budget: bool = False,
 ) -> Result:
-    """``cuts``: per room id the layout stage's cores to cut off (``InstanceModel.add_layout_cut``)."""
+    """``cuts``: per room id the layout stage's cores to cut off (``InstanceModel.add_layout_cut``).
+    ``room_budget``: ``tl`` is one room's CP-SAT budget in the per-room time plan, which accounts
+    for the building of the model and the hint itself (``cpscene.solve.rooms``): the search gets all
+    of it, and a search without an answer returns none (the plan anneals the rooms left without
+    one at its end) instead of annealing here."""
     from cpscene.models.instances import build_instance_model
 
     def with_cuts(model: Any) -> Any:
@@ -57,7 +62,7 @@ def _solve_whole(
 
     # the limit is the wall clock of this call: building the model and the hint took some of it
     # (the search keeps at least half of its budget, so a small room still gets its answer)
-    tl_run = tl if params.deterministic else max(0.05, 0.5 * tl, tl - (time.perf_counter() - t0))
+    tl_run = tl if params.deterministic or room_budget else max(0.05, 0.5 * tl, tl - (time.perf_counter() - t0))
     out = _run(im.model, im.variables, im.scale, im.lower_bound_slack, score, _search_params(params), tl_run,
                on_incumbent, stop_event)
     if out.status == "INFEASIBLE":
@@ -81,7 +86,8 @@ def _solve_whole(
         out = dataclasses.replace(out2, bound=out.bound, status="FEASIBLE", incumbents=out.incumbents + out2.incumbents,
                                   det_time=out.det_time + out2.det_time)
     if (out.best.scene is None or out.best.evaluation is None) and out.status != "INFEASIBLE":
-        fb = _fallback(problem, params.seed, deterministic=params.deterministic) if hint is not None else None
+        fb = (_fallback(problem, params.seed, deterministic=params.deterministic)
+              if hint is not None and not room_budget else None)
         if fb is not None:  # CP-SAT found nothing in time: the annealing answer, its bound CP-SAT's (or 0)
             out.best.scene, out.best.evaluation, out.best.exact = fb[0], fb[1], fb[1].g
             res = _certified_result(out, fb[1].g, im, fp, t0, params, common,
