@@ -213,7 +213,7 @@ def test_fallback_gives_a_verified_sampled_layout_when_cpsat_gives_none(monkeypa
     rs = scene(r, {"bed": ("BED", 1), "side_table": ("ST", 1)})
     monkeypatch.setattr(arrange, "_cpsat_room", lambda *a, **k: RoomArrangement("r", "unknown", (), "gave up"))
     a = arrange.arrange_room(r, rs, LP, deterministic=True)
-    assert a.status == "sampled" and a.arrangement == "sampled: CP-SAT: unknown: gave up"
+    assert a.status == "sampled" and a.arrangement == "sampled: random sampling; CP-SAT: unknown: gave up"
     assert check_room(r, dataclasses.replace(rs, poses=a.poses)) == []
     from cpscene.scene import is_arranged
 
@@ -257,3 +257,57 @@ def test_the_time_limit_covers_the_layout_stage() -> None:
     assert _instance_share(SolveParams(layout=LayoutParams(time_share=0.25)), 20.0) == pytest.approx(15.0)
     assert _instance_share(SolveParams(layout=LayoutParams(enabled=False)), 20.0) == 20.0
     assert _instance_share(SolveParams(deterministic=True, layout=LayoutParams()), 20.0) == 20.0
+
+
+def test_a_room_without_layout_or_proof_gets_an_unproven_cut(monkeypatch: pytest.MonkeyPatch) -> None:
+    # the layout stage finds no layout for the big shelves and proves nothing (here: made to give
+    # up on them): the answer is cut all the same, the cut is labelled unproven, the room's answer
+    # becomes the small shelves, and the lower bound stays the one from before the cut (the cut
+    # may have removed placeable answers)
+    import cpscene.solve.arrange as arrange
+
+    real = arrange.arrange_room
+
+    def gives_up_on_big(room: RoomProblem, rs: RoomScene, *a: object, **k: object) -> arrange.RoomArrangement:
+        if any(p.instance_id == "BIG" for p in rs.placements):
+            return arrange.RoomArrangement(room.room_id, "unknown", (), "gave up")
+        return real(room, rs, *a, **k)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(arrange, "arrange_room", gives_up_on_big)
+    r = room(rect(3.0, 3.0), [("shelving_unit", "BIG", 1.9, 0.4, 1.0, 2, 2),
+                              ("shelving_unit", "SMALL", 0.9, 0.4, 1.0, 2, 2)])
+    p = Problem("unproven", (r,))
+    params = SolveParams(mode="instances", workers=1, deterministic=True, time_limit_s=10, layout=LP)
+    res = solve_problem(p, params)
+    assert res.layout is not None
+    (cut,) = res.layout["benders_cuts"]
+    assert cut["proven"] is False and cut["core"] == [["shelving_unit", ["BIG"], 2]]
+    assert str(cut["proof"]).startswith("none:")
+    assert res.scene is not None and res.scene.rooms[0].placement("shelving_unit").instance_id == "SMALL"
+    assert res.scene.rooms[0].arrangement == "solved"
+    assert any("unproven" in e for e in res.explanation)
+    plain = solve_problem(p, dataclasses.replace(params, layout=LayoutParams(enabled=False)))
+    assert plain.certified_lower_bound is not None and res.certified_lower_bound is not None
+    assert res.certified_lower_bound == pytest.approx(plain.certified_lower_bound)
+    assert res.g_exact is not None and res.g_exact > res.certified_lower_bound
+    # with unproven cuts off the room keeps the display packing and says why
+    off = solve_problem(p, dataclasses.replace(params, layout=dataclasses.replace(LP, unproven_cuts=False)))
+    assert off.scene is not None and off.scene.rooms[0].arrangement.startswith("unknown")
+
+
+def test_the_constructive_packing_fills_a_crowded_bedroom() -> None:
+    # a 3.5 x 3.5 m bedroom with a door: a double bed (0.6 m free on both long sides), two side
+    # tables and a dresser (0.6 m in front); every layout the packing returns passes the verifier
+    from cpscene.layout.pack import pack_layout
+
+    door = Opening("d", "door", ("r",), ((1.1, 0.0), (1.9, 0.0)), swing="r")
+    r = room(rect(3.5, 3.5), [BED, ("side_table", "ST", 0.45, 0.4, 0.55, 2, 2), ("dresser", "DR", 1.0, 0.5, 0.8, 1, 1)],
+             (door,))
+    rs = scene(r, {"bed": ("BED", 1), "side_table": ("ST", 2), "dresser": ("DR", 1)})
+    got = pack_layout(r, rs, 3600.0, max_attempts=20)
+    assert got.valid > 0 and len(got.poses) == 4 and len(got.placement) == 4
+    assert check_room(r, dataclasses.replace(rs, poses=got.poses)) == []
+    # a 2.3 x 2.3 m room holds no double bed with its clearances: nothing is returned
+    small = room(rect(2.3, 2.3), [BED])
+    none = pack_layout(small, scene(small, {"bed": ("BED", 1)}), 3600.0, max_attempts=5)
+    assert none.poses == () and none.complete == 0

@@ -45,6 +45,11 @@ class LayoutParams:
     #: shrink a proven-infeasible set of categories to a minimal one before cutting (a stronger
     #: cut, one more layout solve per category).
     minimise_cuts: bool = True
+    #: a room that gets no layout at all (neither CP-SAT, nor its infeasibility proof, nor the
+    #: heuristics' fallback within its budget) also gets a Benders cut, labelled *unproven*: its
+    #: floor placements and every instance as large or larger; the room's lower bound stays the
+    #: one from before the cut (a cut without a proof may remove placeable answers).
+    unproven_cuts: bool = True
 
     def __post_init__(self) -> None:
         if not self.polish_s > 0 or self.fallback_s < 0 or self.warm_s < 0 or not 0 < self.time_share < 1:

@@ -26,6 +26,10 @@ from cpscene.solve.result import Result, SolveParams
 
 if TYPE_CHECKING:
     from cpscene.baselines.layout_random import RandomLayoutResult
+    from cpscene.layout.pack import PackResult
+
+    #: a heuristic's verified layout (the warm start, the fallback)
+    Heuristic = PackResult | RandomLayoutResult
 
 #: a core entry: (slot category, instance ids, count): "one of these instances with at least this
 #: many copies"; a core: entries that cannot all hold in one placeable answer.
@@ -160,6 +164,15 @@ def find_core(room: RoomProblem, rs: RoomScene, params: LayoutParams, workers: i
     return core, solves, mode
 
 
+def unproven_core(room: RoomProblem, rs: RoomScene) -> Core:
+    """The cut of a room that got no layout and no proof (``LayoutParams.unproven_cuts``): all its
+    floor placements at once, each with every instance at least as large in both plan dimensions
+    and as tall (:func:`_dominating` on ``footprint``). A heuristic: larger furniture and more
+    copies make a room harder to pack but not provably so once reachability counts."""
+    return tuple(sorted((p.category, _dominating(room, p.category, str(p.instance_id), "footprint"), p.theta)
+                        for p in _floor_placements(room, rs)))
+
+
 #: a room whose bounding box holds more cells than this is laid out on a grid twice as coarse.
 MAX_CELLS = 12_000
 
@@ -190,24 +203,57 @@ def arrange_room(room: RoomProblem, rs: RoomScene, params: LayoutParams | None =
     t0 = time.perf_counter()
     budget = params.room_budget_s if budget_s is None else budget_s
     grid = grid_for(room, params)
-    warm = _sample(room, rs, grid, params.warm_s, 0.0, seed, deterministic, WARM_ATTEMPTS) if params.warm_s > 0 \
-        else None
-    a = _cpsat_room(room, rs, params, workers, seed, core, deterministic, t0, budget,
+    warm = _warm(room, rs, grid, params.warm_s, max(params.warm_s, WARM_PACK_SHARE * budget), seed, deterministic) \
+        if params.warm_s > 0 else None
+    # CP-SAT (and its proofs) get CPSAT_SHARE of the room's budget when a fallback follows
+    share = CPSAT_SHARE if params.fallback_s > 0 else 1.0
+    a = _cpsat_room(room, rs, params, workers, seed, core, deterministic, t0, budget * share,
                     warm.placement if warm is not None and warm.placement else None)
     if a.status in ("solved", "infeasible") or params.fallback_s <= 0:
         return a
-    # the grid rounds against a room that is infeasible on it while its relaxation is not: sample
+    # the grid rounds against a room that is infeasible on it while its relaxation is not: search
     # on a grid twice as fine
     fine = grid / (2 if a.cpsat_status == "INFEASIBLE" else 1)
     left = max(params.fallback_s, budget - (time.perf_counter() - t0))
+    found: list[Heuristic] = [b for b in (warm,) if b is not None and b.poses]
+    if not found:  # the constructive packing first (it finds crowded rooms' layouts), then random sampling
+        found += [b for b in (_pack(room, rs, fine, left / 2, min(left / 2, params.fallback_s), seed + 1,
+                                    deterministic, FALLBACK_PACK_ATTEMPTS),) if b.poses]
+    left = max(params.fallback_s / 2, budget - (time.perf_counter() - t0))
     got = _sample(room, rs, fine, left, min(left, params.fallback_s), seed + 1, deterministic, FALLBACK_ATTEMPTS)
-    best = min((b for b in (warm, got) if b is not None and b.poses), key=lambda b: b.cost or 0.0, default=None)
+    best = min((b for b in (*found, got) if b.poses), key=lambda b: b.cost or 0.0, default=None)
     if best is None:
-        return dataclasses.replace(a, reason=a.reason + f"; random sampling found no valid layout in {left:.1f} s",
+        return dataclasses.replace(a, reason=a.reason + "; neither the constructive packing nor random sampling "
+                                   f"found a valid layout in {time.perf_counter() - t0 - a.time_s:.1f} s",
                                    time_s=time.perf_counter() - t0)
+    from cpscene.layout.pack import PackResult
+
+    how = "constructive packing" if isinstance(best, PackResult) else "random sampling"
     return dataclasses.replace(a, status="sampled", poses=tuple(sorted(best.poses, key=lambda q: (q.category, q.copy))),
-                               reason=f"CP-SAT: {a.status}: {a.reason}", cost=best.cost,
+                               reason=f"{how}; CP-SAT: {a.status}: {a.reason}", cost=best.cost,
                                time_s=time.perf_counter() - t0)
+
+
+def _warm(room: RoomProblem, rs: RoomScene, grid: float, sample_s: float, pack_s: float, seed: int,
+          deterministic: bool) -> Heuristic:
+    """The warm start: random sampling's first valid layout within ``sample_s`` (quick in a room
+    with space to spare), else the constructive packing's within ``pack_s``."""
+    got: Heuristic = _sample(room, rs, grid, sample_s, 0.0, seed, deterministic, WARM_ATTEMPTS)
+    if not got.poses:
+        got = _pack(room, rs, grid, pack_s, 0.0, seed, deterministic, WARM_PACK_ATTEMPTS)
+    return got
+
+
+def _pack(room: RoomProblem, rs: RoomScene, grid: float, time_limit_s: float, settle_s: float, seed: int,
+          deterministic: bool, attempts: int) -> PackResult:
+    """The constructive packing (``cpscene.layout.pack``: every check of the verifier): the best
+    valid layout found within ``settle_s``, or the first one after it, within ``time_limit_s``.
+    Deterministic: ``attempts`` attempts instead of the time limits."""
+    from cpscene.layout.pack import pack_layout
+
+    return pack_layout(room, dataclasses.replace(rs, poses=()), 3600.0 if deterministic else time_limit_s, seed=seed,
+                       grid=grid, max_attempts=attempts if deterministic else None,
+                       settle_s=None if deterministic else settle_s)
 
 
 def _sample(room: RoomProblem, rs: RoomScene, grid: float, time_limit_s: float, settle_s: float, seed: int,
@@ -223,9 +269,17 @@ def _sample(room: RoomProblem, rs: RoomScene, grid: float, time_limit_s: float, 
                          settle_s=None if deterministic else settle_s)
 
 
-#: attempts of the random sampling in deterministic mode: the warm start's and the fallback's.
+#: attempts of the random sampling and of the constructive packing in deterministic mode: the
+#: warm start's and the fallback's.
 WARM_ATTEMPTS = 50
 FALLBACK_ATTEMPTS = 500
+WARM_PACK_ATTEMPTS = 4
+FALLBACK_PACK_ATTEMPTS = 40
+#: the constructive packing's share of a room's budget in the warm start (when random sampling
+#: found nothing in ``warm_s``: a crowded room, where a verified hint saves CP-SAT the most), and
+#: CP-SAT's share of the budget when the fallback follows it.
+WARM_PACK_SHARE = 0.2
+CPSAT_SHARE = 0.6
 
 
 def _cpsat_room(room: RoomProblem, rs: RoomScene, params: LayoutParams, workers: int, seed: int, core: bool,
@@ -254,11 +308,14 @@ def _cpsat_room(room: RoomProblem, rs: RoomScene, params: LayoutParams, workers:
         return lm
 
     grid = grid_for(room, params)
-    spec = build_spec(room, rs, grid, reach=params.corridors > 0, corridors=params.corridors)
+    # the walkway (a sufficient condition for reachability) makes the model much slower; with a
+    # verified layout as the hint the model without it finds a layout at once, and the
+    # reachability cuts repair what the relations' solve moves
+    squares = params.corridors > 0 and hint is None
+    spec = build_spec(room, rs, grid, reach=squares, corridors=params.corridors)
     lm = model(spec)
     out = None
     unreachable: list[str] = []
-    squares = params.corridors > 0
     fresh = True  # lm has no cuts yet
     for _ in range(params.reach_cuts + 2):
         if fresh and spec.relations:
@@ -340,7 +397,7 @@ def with_arrangements(scene: Scene, arrangements: dict[str, RoomArrangement]) ->
     return Scene(tuple(rooms))
 
 
-__all__ = ["Core", "RoomArrangement", "arrange_room", "find_core", "with_arrangements"]
+__all__ = ["Core", "RoomArrangement", "arrange_room", "find_core", "unproven_core", "with_arrangements"]
 
 
 # ------------------------------------------------------------------ the stage in the solve pipeline
@@ -408,6 +465,7 @@ def arrange_stage(problem: Problem, res: Result, params: SolveParams,
     scene = res.scene
     bounds = dict(res.room_bounds)
     cuts: dict[str, list[Core]] = {}
+    unproven: set[str] = set()  # rooms with a cut that no proof justifies
     log: list[dict[str, object]] = []
     arrangements: dict[str, RoomArrangement] = {}
     done: dict[str, tuple[RoomArrangement, tuple[float, float]]] = {}
@@ -449,10 +507,21 @@ def arrange_stage(problem: Problem, res: Result, params: SolveParams,
             done[key] = (a, at)
             if benders and a.status == "infeasible" and a.core and rounds < lp.benders_rounds:
                 cuts.setdefault(room.room_id, []).append(a.core)
-                log.append({"room_id": room.room_id, "round": rounds + 1,
+                log.append({"room_id": room.room_id, "round": rounds + 1, "proven": True,
                             "core": [[c, list(i), t] for c, i, t in a.core],
                             "proof": f"room {room.room_id}: {a.reason} ({a.core_solves} layout solves in the "
                                      "deletion filter)"})
+                again.append(i)
+            elif (benders and lp.unproven_cuts and a.status in ("unknown", "unreachable") and not a.poses
+                  and rounds < lp.benders_rounds and (guess := unproven_core(room, rs))):
+                # no layout and no proof: the answer is cut without one, said so, and the room's
+                # bound stays the one before the cut
+                cuts.setdefault(room.room_id, []).append(guess)
+                unproven.add(room.room_id)
+                log.append({"room_id": room.room_id, "round": rounds + 1, "proven": False,
+                            "core": [[c, list(i), t] for c, i, t in guess],
+                            "proof": f"none: room {room.room_id} got no layout ({a.status}: {a.reason}); the cut "
+                                     "(these placements or larger instances) is a heuristic, not a proof"})
                 again.append(i)
         if not again or (stop_event is not None and stop_event.is_set()):
             break
@@ -465,12 +534,12 @@ def arrange_stage(problem: Problem, res: Result, params: SolveParams,
                 if sub.scene is None:
                     arrangements[rid] = dataclasses.replace(
                         arrangements[rid], reason=arrangements[rid].reason + f"; after {len(cuts[rid])} cut(s) the "
-                        f"instance stage {'has no placeable answer' if sub.status == 'infeasible' else 'found none'}"
+                        f"instance stage {'found none' if sub.status != 'infeasible' else 'has no answer outside them' if rid in unproven else 'has no placeable answer'}"
                         f" ({sub.status})")
                     continue
                 sub_statuses.append(sub.status)
                 scene = Scene(tuple(sub.scene.rooms[0] if r.room_id == rid else r for r in scene.rooms))
-                if sub.certified_lower_bound is not None:
+                if sub.certified_lower_bound is not None and rid not in unproven:
                     bounds[rid] = max(0.0, sub.certified_lower_bound)
                 done = {k: v for k, v in done.items() if v[0].room_id != rid}
         else:
@@ -490,13 +559,18 @@ def arrange_stage(problem: Problem, res: Result, params: SolveParams,
         return dataclasses.replace(res, scene=arranged, layout=report, time_s=res.time_s + report["time_s"])  # type: ignore[operator]
     base = resolved if resolved is not None else res
     ev = evaluate(problem, arranged)
-    lb = min(sum(bounds.values()), ev.g) if per_room else (base.certified_lower_bound or 0.0)
+    # an unproven cut may remove placeable answers: the bound from before it stays (whole-house
+    # mode: the first instance stage's)
+    whole_lb = (res if unproven else base).certified_lower_bound or 0.0
+    lb = min(sum(bounds.values()), ev.g) if per_room else min(whole_lb, ev.g)
     gap, rel = gaps(ev.g, lb)
     # the certificate's rule (cpscene.certificate): proven by the house's relative gap; the search is
     # complete only when every re-solved room's is
     complete = all(st in ("proven_optimal", "optimal_within_gap") for st in (base.status, *sub_statuses))
     status = status_of(rel, complete, params.rel_gap)
-    notes = tuple(f"room {c['room_id']}: layout Benders cut {c['round']}: {c['core']}" for c in log)
+    notes = tuple(f"room {c['room_id']}: layout Benders cut {c['round']}"
+                  f"{'' if c['proven'] else ' (unproven: no layout was found, no infeasibility proof)'}: {c['core']}"
+                  for c in log)
     return dataclasses.replace(
         base, scene=arranged, evaluation=ev, g_exact=ev.g, terms=dict(ev.terms), certified_lower_bound=lb,
         gap_abs=gap, gap_rel=rel, status=status, room_bounds=bounds, layout=report,
