@@ -47,7 +47,9 @@ class PackResult:
 
 
 #: per rotation, this many random feasible positions join a copy's candidates.
-RANDOM_PICKS = 2
+RANDOM_PICKS = 6
+#: the reachability prune's grid is this many times finer than the layout grid.
+FINE = 2
 
 
 def _prefix(a: Any) -> Any:
@@ -114,16 +116,19 @@ class _Packer:
 
         spec, g = self.spec, self.spec.grid
         r = rules.PASSAGE_WIDTH / 2
-        self.radius = r / g
+        h = g / FINE  # the reachability grid: FINE x finer, the real footprints on it
+        self.radius = r / h
+        self.outside_fine = np.repeat(np.repeat(self.outside, FINE, 0), FINE, 1)
         self.entries: list[tuple[int, int]] = []
         for op in spec.openings:
             if op.kind != "door":
                 continue
             n = inward_normal(spec.polygon, op.segment)
             (x0, y0), (x1, y1) = op.segment
-            ex = (x0 + x1) / 2 + n[0] * (r + g) - spec.origin[0]
-            ey = (y0 + y1) / 2 + n[1] * (r + g) - spec.origin[1]
-            self.entries.append((min(spec.nx - 1, max(0, int(ex / g))), min(spec.ny - 1, max(0, int(ey / g)))))
+            ex = (x0 + x1) / 2 + n[0] * (r + h) - spec.origin[0]
+            ey = (y0 + y1) / 2 + n[1] * (r + h) - spec.origin[1]
+            self.entries.append((min(FINE * spec.nx - 1, max(0, int(ex / h))),
+                                 min(FINE * spec.ny - 1, max(0, int(ey / h)))))
         catalog = load_catalog()
         cats = set()
         for it in spec.items:
@@ -143,10 +148,10 @@ class _Packer:
             for sh in it.shapes:
                 out = []
                 for side in dict.fromkeys(sides):
-                    zx0, zy0, zx1, zy1 = rules.rotate_rect(rules.side_rect(side, it.width, it.depth, r + g),
+                    zx0, zy0, zx1, zy1 = rules.rotate_rect(rules.side_rect(side, it.width, it.depth, r + h),
                                                            sh.rotation)
-                    out.append((int(np.floor((sh.centre[0] + zx0) / g)), int(np.floor((sh.centre[1] + zy0) / g)),
-                                int(np.ceil((sh.centre[0] + zx1) / g)), int(np.ceil((sh.centre[1] + zy1) / g))))
+                    out.append((int(np.floor((sh.centre[0] + zx0) / h)), int(np.floor((sh.centre[1] + zy0) / h)),
+                                int(np.ceil((sh.centre[0] + zx1) / h)), int(np.ceil((sh.centre[1] + zy1) / h))))
                 per_shape.append(out)
             self.bands.append(per_shape)
 
@@ -156,11 +161,12 @@ class _Packer:
         from scipy import ndimage
 
         spec = self.spec
-        free = np.zeros((spec.nx + 2, spec.ny + 2), dtype=bool)
-        free[1:-1, 1:-1] = ~(self.outside | st.foot)
-        # a disc of radius r centred on a cell's centre stays in the free cells (to a cell)
-        centres = ndimage.distance_transform_edt(free)[1:-1, 1:-1] >= self.radius - 1e-9
-        labels, n = ndimage.label(centres, structure=np.ones((3, 3), dtype=bool))
+        fx, fy = FINE * spec.nx, FINE * spec.ny
+        free = np.zeros((fx + 2, fy + 2), dtype=bool)
+        free[1:-1, 1:-1] = ~(self.outside_fine | st.real)
+        # a disc of radius r centred on a cell's centre stays clear of the blocked cells
+        centres = ndimage.distance_transform_edt(free)[1:-1, 1:-1] >= self.radius + 0.5 - 1e-9
+        labels, n = ndimage.label(centres)
         if n == 0:
             return not st.at
         if self.entries:
@@ -182,8 +188,9 @@ class _Packer:
             bands = self.bands[i]
             if bands is None:
                 continue
-            if not any(mask[max(0, x + b[0]):max(0, min(spec.nx, x + b[2])),
-                            max(0, y + b[1]):max(0, min(spec.ny, y + b[3]))].any() for b in bands[si]):
+            x, y = FINE * x, FINE * y
+            if not any(mask[max(0, x + b[0]):max(0, min(fx, x + b[2])),
+                            max(0, y + b[1]):max(0, min(fy, y + b[3]))].any() for b in bands[si]):
                 return False
         return True
 
@@ -193,10 +200,11 @@ class _Packer:
         out[p:-p, p:-p] = grid
         return _prefix(out)
 
-    def candidates(self, st: _State, i: int, noise: float, rng: random.Random, k: int
+    def candidates(self, st: _State, i: int, noise: float, rng: random.Random
                    ) -> list[tuple[float, int, int, int, list[int]]]:
-        """Up to ``k`` positions (score, shape, x, y, chosen zone alternatives) of copy ``i`` in
-        state ``st``, best first, each at least half the copy's size from the better ones."""
+        """Positions (score, shape, x, y, chosen zone alternatives) of copy ``i`` in state ``st``,
+        best first: per rotation the best-scored one, the ones furthest in each corner and
+        RANDOM_PICKS random ones."""
         spec = self.spec
         it = spec.items[i]
         nx, ny = spec.nx, spec.ny
@@ -287,7 +295,7 @@ class _Packer:
                                        if _free(z, self.pad, 1, 1, x + r[0], y + r[1], r[2] - r[0], r[3] - r[1])[0, 0]))
                 found.append((float(score[x, y]), si, x, y, chosen))
         found.sort(key=lambda c: c[0])
-        return found[:k]
+        return found
 
     def place(self, st: _State, i: int, si: int, x: int, y: int, chosen: list[int]) -> _State:
         it = self.spec.items[i]
@@ -300,7 +308,13 @@ class _Packer:
             r = s.zones[q][a]
             g = zones.setdefault(it.exempt[q], np.zeros((nx, ny), dtype=bool))
             g[max(0, x + r[0]):max(0, x + r[2]), max(0, y + r[1]):max(0, y + r[3])] = True
-        return _State(foot, zones, (*st.cats, (it.category, (x, y, x + s.w, y + s.h))),
+        real = st.real.copy()
+        h = self.spec.grid / FINE
+        ex, ey = rules.extent(it.width, it.depth, s.rotation)
+        cx, cy = s.centre
+        real[FINE * x + int(np.floor((cx - ex / 2) / h + 1e-6)):FINE * x + int(np.ceil((cx + ex / 2) / h - 1e-6)),
+             FINE * y + int(np.floor((cy - ey / 2) / h + 1e-6)):FINE * y + int(np.ceil((cy + ey / 2) / h - 1e-6))] = True
+        return _State(foot, real, zones, (*st.cats, (it.category, (x, y, x + s.w, y + s.h))),
                       {**st.boxes, i: (x, y, x + s.w, y + s.h)}, {**st.at, i: (si, x, y)})
 
     def attempt(self, rng: random.Random, noise: float, accept: Callable[[list[tuple[int, int, int]]], bool],
@@ -313,7 +327,8 @@ class _Packer:
         order = _order(spec)
         left = [nodes]
         tried = [0]
-        empty = _State(np.zeros((spec.nx, spec.ny), dtype=bool), {}, (), {}, {})
+        empty = _State(np.zeros((spec.nx, spec.ny), dtype=bool),
+                       np.zeros((FINE * spec.nx, FINE * spec.ny), dtype=bool), {}, (), {}, {})
 
         def dfs(depth: int, st: _State) -> list[tuple[int, int, int]] | None:
             if depth == len(order):
@@ -321,14 +336,17 @@ class _Packer:
                 at = [st.at[i] for i in range(len(spec.items))]
                 return at if accept(at) else None
             i = order[depth]
-            # the large copies first, with more alternatives: their place decides the rest
-            for _, si, x, y, chosen in self.candidates(st, i, noise, rng, 2 * k if depth < 2 else k):
-                if left[0] <= 0 or (deadline is not None and time.perf_counter() >= deadline):
+            # the large copies first, with more alternatives: their place decides the rest; a
+            # position that leaves a placed copy or a door unreachable does not count
+            width = 2 * k if depth < 2 else k
+            for _, si, x, y, chosen in self.candidates(st, i, noise, rng):
+                if width <= 0 or left[0] <= 0 or (deadline is not None and time.perf_counter() >= deadline):
                     return None
                 left[0] -= 1
                 nxt = self.place(st, i, si, x, y, chosen)
                 if not self.reachable(nxt):
                     continue
+                width -= 1
                 got = dfs(depth + 1, nxt)
                 if got is not None:
                     return got
@@ -341,6 +359,8 @@ class _Packer:
 class _State:
     #: every placed footprint; per exempt set the chosen clearance zones; the placed boxes.
     foot: Any
+    #: the real footprints on the reachability grid (FINE x finer)
+    real: Any
     zones: dict[frozenset[str], Any]
     cats: tuple[tuple[str, tuple[int, int, int, int]], ...]
     boxes: dict[int, tuple[int, int, int, int]]

@@ -513,7 +513,8 @@ def arrange_stage(problem: Problem, res: Result, params: SolveParams,
                                      "deletion filter)"})
                 again.append(i)
             elif (benders and lp.unproven_cuts and a.status in ("unknown", "unreachable") and not a.poses
-                  and rounds < lp.benders_rounds and (guess := unproven_core(room, rs))):
+                  and rounds < lp.benders_rounds and (deadline is None or time.perf_counter() < deadline)
+                  and (guess := unproven_core(room, rs))):
                 # no layout and no proof: the answer is cut without one, said so, and the room's
                 # bound stays the one before the cut
                 cuts.setdefault(room.room_id, []).append(guess)
