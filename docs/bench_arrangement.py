@@ -66,7 +66,9 @@ def main(argv: list[str] | None = None) -> int:
                 vio[v.code] = vio.get(v.code, 0) + 1
         houses.append({"house": path.stem, "family": path.parent.name, "status": res.status, "time_s": wall, "layout_time_s": lay["time_s"],
                        "rooms": len(lay["rooms"]), "arranged": sum(1 for r in lay["rooms"].values() if r["status"] == "solved"),
-                       "benders_cuts": len(lay["benders_cuts"]), "violations": vio})
+                       "benders_cuts": len(lay["benders_cuts"]),
+                       "unproven_cuts": sum(1 for c in lay["benders_cuts"] if not c.get("proven", True)),
+                       "violations": vio})
         for rid, r in lay["rooms"].items():
             row = dict(r, house=path.stem, family=path.parent.name, copies=0)
             rs = res.scene.room(rid) if res.scene else None
@@ -96,6 +98,11 @@ def summary(houses: list[dict], rooms: list[dict]) -> None:  # type: ignore[type
     def q(xs: list[float]) -> str:
         return f"{statistics.median(xs):.2f} / {max(xs):.2f}" if xs else "-"
 
+    def unproven(hs: list[dict]) -> str:  # type: ignore[type-arg]
+        if not any("unproven_cuts" in h for h in hs):  # a run from before the unproven cuts
+            return ""
+        return f" ({sum(h.get('unproven_cuts', 0) for h in hs)} unproven)"
+
     families = sorted({h.get("family", "") for h in houses})
     print("| family | houses | rooms | " + " | ".join(STATUSES) + " | Benders cuts | layout violations "
           "| layout per room, median / max (s) | whole house, median / max (s) |")
@@ -106,7 +113,7 @@ def summary(houses: list[dict], rooms: list[dict]) -> None:  # type: ignore[type
         vio = sum(v for h in hs for v in h["violations"].values())
         counts = " | ".join(str(sum(1 for r in rs if r["status"] == k)) for k in STATUSES)
         print(f"| {fam if fam is not None else '**all**'} | {len(hs)} | {len(rs)} | {counts} | "
-              f"{sum(h['benders_cuts'] for h in hs)} | {vio} | {q([r['time_s'] for r in rs])} | "
+              f"{sum(h['benders_cuts'] for h in hs)}{unproven(hs)} | {vio} | {q([r['time_s'] for r in rs])} | "
               f"{q([h['time_s'] for h in hs])} |")
     base = [r for r in rooms if "baseline" in r and r["status"] in ("solved", "sampled")]
     if base:

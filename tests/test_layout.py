@@ -260,33 +260,34 @@ def test_the_time_limit_covers_the_layout_stage() -> None:
 
 
 def test_a_room_without_layout_or_proof_gets_an_unproven_cut(monkeypatch: pytest.MonkeyPatch) -> None:
-    # the layout stage finds no layout for the big shelves and proves nothing (here: made to give
-    # up on them): the answer is cut all the same, the cut is labelled unproven, the room's answer
-    # becomes the small shelves, and the lower bound stays the one from before the cut (the cut
-    # may have removed placeable answers)
+    # the layout stage finds no layout for two shelves and proves nothing (here: made to give up on
+    # two): the answer is cut all the same, the cut is labelled unproven and asks for one copy
+    # fewer of some category (any instance), the room's answer becomes a single shelf, and the
+    # lower bound stays the one from before the cut (the cut may have removed placeable answers)
     import cpscene.solve.arrange as arrange
 
     real = arrange.arrange_room
 
-    def gives_up_on_big(room: RoomProblem, rs: RoomScene, *a: object, **k: object) -> arrange.RoomArrangement:
-        if any(p.instance_id == "BIG" for p in rs.placements):
+    def gives_up_on_two(room: RoomProblem, rs: RoomScene, *a: object, **k: object) -> arrange.RoomArrangement:
+        if sum(p.theta for p in rs.placements) >= 2:
             return arrange.RoomArrangement(room.room_id, "unknown", (), "gave up")
         return real(room, rs, *a, **k)  # type: ignore[arg-type]
 
-    monkeypatch.setattr(arrange, "arrange_room", gives_up_on_big)
-    r = room(rect(3.0, 3.0), [("shelving_unit", "BIG", 1.9, 0.4, 1.0, 2, 2),
-                              ("shelving_unit", "SMALL", 0.9, 0.4, 1.0, 2, 2)])
+    monkeypatch.setattr(arrange, "arrange_room", gives_up_on_two)
+    r = room(rect(3.0, 3.0), [("shelving_unit", "BIG", 1.9, 0.4, 1.0, 1, 2),
+                              ("shelving_unit", "SMALL", 0.9, 0.4, 1.0, 1, 2)])
     p = Problem("unproven", (r,))
     params = SolveParams(mode="instances", workers=1, deterministic=True, time_limit_s=10, layout=LP)
+    plain = solve_problem(p, dataclasses.replace(params, layout=LayoutParams(enabled=False)))
+    assert plain.scene is not None and plain.scene.rooms[0].placements[0].theta == 2
     res = solve_problem(p, params)
     assert res.layout is not None
     (cut,) = res.layout["benders_cuts"]
-    assert cut["proven"] is False and cut["core"] == [["shelving_unit", ["BIG"], 2]]
+    assert cut["proven"] is False and cut["core"] == [["shelving_unit", ["BIG", "SMALL"], 2]]
     assert str(cut["proof"]).startswith("none:")
-    assert res.scene is not None and res.scene.rooms[0].placement("shelving_unit").instance_id == "SMALL"
+    assert res.scene is not None and res.scene.rooms[0].placements[0].theta == 1
     assert res.scene.rooms[0].arrangement == "solved"
     assert any("unproven" in e for e in res.explanation)
-    plain = solve_problem(p, dataclasses.replace(params, layout=LayoutParams(enabled=False)))
     assert plain.certified_lower_bound is not None and res.certified_lower_bound is not None
     assert res.certified_lower_bound == pytest.approx(plain.certified_lower_bound)
     assert res.g_exact is not None and res.g_exact > res.certified_lower_bound

@@ -48,8 +48,7 @@ class LayoutParams:
     #: a room that gets no layout at all (neither CP-SAT, nor its infeasibility proof, nor the
     #: heuristics' fallback within its budget) also gets a Benders cut, labelled *unproven*: its
     #: floor placements and every instance as large or larger; the room's lower bound stays the
-    #: one from before the cut (a cut without a proof may remove placeable answers). Only before
-    #: the solve's deadline (a proven cut is made after it too).
+    #: one from before the cut (a cut without a proof may remove placeable answers).
     unproven_cuts: bool = True
 
     def __post_init__(self) -> None:

@@ -159,17 +159,39 @@ def find_core(room: RoomProblem, rs: RoomScene, params: LayoutParams, workers: i
                     else:
                         keep[p.category] = dataclasses.replace(p, theta=t)
                     break
-    core = tuple(sorted((p.category, _dominating(room, p.category, str(p.instance_id), mode), p.theta)
-                        for p in keep.values() if p.theta > 0))
+    entries = {c: set(_dominating(room, c, str(p.instance_id), mode)) for c, p in keep.items() if p.theta > 0}
+    if len(entries) == 1:
+        # a core of one category: every other candidate of its slot that the relaxation also
+        # proves unplaceable (with the same count) joins the cut, each by its own proof; smallest
+        # first: a proven one brings every instance that dominates it, a placeable one clears
+        # every instance it dominates
+        ((c, cut),) = entries.items()
+        p = keep[c]
+        slot = next((sl for sl in room.categories if sl.category == c), None)
+        cleared: set[str] = set()
+        for inst in sorted(slot.instances if slot is not None else (), key=lambda i: (i.width * i.depth, i.id)):
+            if inst.id in cut or inst.id in cleared:
+                continue
+            if deadline is not None and time.perf_counter() >= deadline:
+                break
+            sub = dataclasses.replace(rs, placements=(dataclasses.replace(p, instance_id=inst.id),))
+            solves += 1
+            if _proof(room, sub, params, mode, workers, seed, deadline) == "INFEASIBLE":
+                cut |= set(_dominating(room, c, inst.id, mode))
+            else:
+                cleared |= {j.id for j in slot.instances if inst.id in _dominating(room, c, j.id, mode)}  # type: ignore[union-attr]
+    core = tuple(sorted((c, tuple(sorted(ids)), keep[c].theta) for c, ids in entries.items()))
     return core, solves, mode
 
 
 def unproven_core(room: RoomProblem, rs: RoomScene) -> Core:
     """The cut of a room that got no layout and no proof (``LayoutParams.unproven_cuts``): all its
-    floor placements at once, each with every instance at least as large in both plan dimensions
-    and as tall (:func:`_dominating` on ``footprint``). A heuristic: larger furniture and more
-    copies make a room harder to pack but not provably so once reachability counts."""
-    return tuple(sorted((p.category, _dominating(room, p.category, str(p.instance_id), "footprint"), p.theta)
+    floor placements at once, each category with any of its instances and at least its count, so
+    the next answer holds one copy fewer of some category (a heuristic: a room too crowded to walk
+    through gets emptier; nothing proves that the answer cut off has no layout)."""
+    slots = {s.category: s for s in room.categories}
+    return tuple(sorted((p.category, tuple(sorted(i.id for i in slots[p.category].instances))
+                         if p.category in slots else (str(p.instance_id),), p.theta)
                         for p in _floor_placements(room, rs)))
 
 
@@ -280,6 +302,8 @@ FALLBACK_PACK_ATTEMPTS = 40
 #: CP-SAT's share of the budget when the fallback follows it.
 WARM_PACK_SHARE = 0.2
 CPSAT_SHARE = 0.6
+#: the deletion filter of a proven-infeasible room runs at least this long (s).
+CORE_MIN_S = 3.0
 
 
 def _cpsat_room(room: RoomProblem, rs: RoomScene, params: LayoutParams, workers: int, seed: int, core: bool,
@@ -345,8 +369,10 @@ def _cpsat_room(room: RoomProblem, rs: RoomScene, params: LayoutParams, workers:
             found: Core = ()
             solves, mode = 0, ""
             if core:
+                # a small core is a strong cut (it saves Benders rounds): the deletion filter gets
+                # at least CORE_MIN_S even in a room with less budget
                 found, solves, mode = find_core(room, rs, params, workers, seed,
-                                                deadline=None if deterministic else t0 + budget)
+                                                deadline=None if deterministic else t0 + max(budget, CORE_MIN_S))
             if not found and mode:  # proven with no placement left: the room's fixtures alone
                 return RoomArrangement(rid, "infeasible", (), f"the room's fixtures ({fixture_names(room)}) cannot be "
                                        f"placed (CP-SAT proof on the {mode} relaxation)", cpsat_status=out.status,
@@ -513,8 +539,7 @@ def arrange_stage(problem: Problem, res: Result, params: SolveParams,
                                      "deletion filter)"})
                 again.append(i)
             elif (benders and lp.unproven_cuts and a.status in ("unknown", "unreachable") and not a.poses
-                  and rounds < lp.benders_rounds and (deadline is None or time.perf_counter() < deadline)
-                  and (guess := unproven_core(room, rs))):
+                  and rounds < lp.benders_rounds and (guess := unproven_core(room, rs))):
                 # no layout and no proof: the answer is cut without one, said so, and the room's
                 # bound stays the one before the cut
                 cuts.setdefault(room.room_id, []).append(guess)
