@@ -261,9 +261,9 @@ def test_the_time_limit_covers_the_layout_stage() -> None:
 
 def test_a_room_without_layout_or_proof_gets_an_unproven_cut(monkeypatch: pytest.MonkeyPatch) -> None:
     # the layout stage finds no layout for two shelves and proves nothing (here: made to give up on
-    # two): the answer is cut all the same, the cut is labelled unproven and asks for one copy
-    # fewer of some category (any instance), the room's answer becomes a single shelf, and the
-    # lower bound stays the one from before the cut (the cut may have removed placeable answers)
+    # two): the answer (two big shelves) is cut all the same, each cut is labelled unproven and
+    # names the instances at least as large, the room's answer becomes a single shelf, and the
+    # lower bound stays the one from before the cuts (they may have removed placeable answers)
     import cpscene.solve.arrange as arrange
 
     real = arrange.arrange_room
@@ -282,9 +282,9 @@ def test_a_room_without_layout_or_proof_gets_an_unproven_cut(monkeypatch: pytest
     assert plain.scene is not None and plain.scene.rooms[0].placements[0].theta == 2
     res = solve_problem(p, params)
     assert res.layout is not None
-    (cut,) = res.layout["benders_cuts"]
-    assert cut["proven"] is False and cut["core"] == [["shelving_unit", ["BIG", "SMALL"], 2]]
-    assert str(cut["proof"]).startswith("none:")
+    cuts = res.layout["benders_cuts"]
+    assert cuts and cuts[0]["core"] == [["shelving_unit", ["BIG"], 2]]
+    assert all(c["proven"] is False and str(c["proof"]).startswith("none:") for c in cuts)
     assert res.scene is not None and res.scene.rooms[0].placements[0].theta == 1
     assert res.scene.rooms[0].arrangement == "solved"
     assert any("unproven" in e for e in res.explanation)

@@ -186,12 +186,11 @@ def find_core(room: RoomProblem, rs: RoomScene, params: LayoutParams, workers: i
 
 def unproven_core(room: RoomProblem, rs: RoomScene) -> Core:
     """The cut of a room that got no layout and no proof (``LayoutParams.unproven_cuts``): all its
-    floor placements at once, each category with any of its instances and at least its count, so
-    the next answer holds one copy fewer of some category (a heuristic: a room too crowded to walk
-    through gets emptier; nothing proves that the answer cut off has no layout)."""
-    slots = {s.category: s for s in room.categories}
-    return tuple(sorted((p.category, tuple(sorted(i.id for i in slots[p.category].instances))
-                         if p.category in slots else (str(p.instance_id),), p.theta)
+    floor placements at once, each with every instance at least as large in both plan dimensions
+    and as tall (:func:`_dominating` on ``footprint``), so the next answer holds a smaller
+    instance or fewer copies of some category. A heuristic: larger furniture and more copies make
+    a room harder to pack, but nothing proves that the answer cut off has no layout."""
+    return tuple(sorted((p.category, _dominating(room, p.category, str(p.instance_id), "footprint"), p.theta)
                         for p in _floor_placements(room, rs)))
 
 
@@ -552,12 +551,14 @@ def arrange_stage(problem: Problem, res: Result, params: SolveParams,
         if not again or (stop_event is not None and stop_event.is_set()):
             break
         rounds += 1
+        pending_again = set(again)
         if per_room:
             for i in again:
                 rid = problem.rooms[i].room_id
                 sub = _solve_whole(room_subproblem(problem, i), params, instance_time(), None, stop_event,
                                    cuts={rid: cuts[rid]})
-                if sub.scene is None:
+                if sub.scene is None:  # the room keeps its arrangement and says why
+                    pending_again.discard(i)
                     arrangements[rid] = dataclasses.replace(
                         arrangements[rid], reason=arrangements[rid].reason + f"; after {len(cuts[rid])} cut(s) the "
                         f"instance stage {'found none' if sub.status != 'infeasible' else 'has no answer outside them' if rid in unproven else 'has no placeable answer'}"
@@ -575,7 +576,7 @@ def arrange_stage(problem: Problem, res: Result, params: SolveParams,
             resolved, scene = whole, whole.scene
             sub_statuses = [whole.status]
             done = {}
-        pending = again
+        pending = [i for i in again if i in pending_again]
     arranged = with_arrangements(scene, arrangements)
     report = {"rooms": {rid: a.to_json_dict() for rid, a in sorted(arrangements.items())},
               "benders_cuts": log, "time_s": time.perf_counter() - t0,
