@@ -41,7 +41,9 @@ def _solve_whole(
     hint = (hint_scene if hint_scene is not None else _greedy(problem)) if params.hint or params.refine else None
     # with a known answer the first model is already the finer surrogate around it (as fast to
     # solve, and its bound is valid); the refinement rounds below re-centre it on better answers
-    refine = _refinement_around(problem, hint) if params.refine and hint is not None else None
+    # (not with the layout stage's cuts: the greedy answer may be one they cut off, and a cap at its
+    # G would cut off every placeable answer)
+    refine = _refinement_around(problem, hint) if params.refine and hint is not None and not cuts else None
     im = with_cuts(build_instance_model(problem, refine=refine))
     fp = im.fingerprint()
     if params.hint and hint is not None:
