@@ -359,8 +359,15 @@ def _solve_by_rooms(
             for i, fb in zip(late, found, strict=True):
                 if fb is not None:
                     house.offer(i, fb[0], fb[1].g)
+                # the answer of a solved room of the same categories, moved here, when it is better
+                # than the annealing's (a building's late rooms have solved twins of other sizes)
+                donor = donor_for(i)
+                moved = _transferred(subs[i], donor) if donor is not None and not params.deterministic else None
+                used = "the annealing baseline's answer"
+                if moved is not None and house.offer(i, moved, evaluate(subs[i], moved).g):
+                    used = "a solved room's answer moved here (better than the annealing baseline's)"
                 results[i] = dataclasses.replace(results[i], explanation=(
-                    *results[i].explanation, "no CP-SAT answer within its time: the annealing baseline's answer"))
+                    *results[i].explanation, f"no CP-SAT answer within its time: {used}"))
     finally:
         _close(pool)
     if stop.is_set():  # Ctrl-C or a stop request: the rooms not reached keep their greedy answer
