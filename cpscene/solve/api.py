@@ -147,7 +147,10 @@ def solve(
                                 deadline=max(t0 + params.time_limit_s,
                                              time.perf_counter() + remaining - _instance_share(params, remaining)))
         return dataclasses.replace(res, time_s=time.perf_counter() - t0)
-    list_time = params.time_limit_s if params.mode == "lists" else max(0.1, min(10.0, params.time_limit_s / 4))
+    # the list stage's share: a quarter of a short limit, at most 2 s + a twelfth of a long one and
+    # 10 s (at building scale its gap on H is within 0.5 % after 4 s, docs/recommendation.md)
+    list_time = (params.time_limit_s if params.mode == "lists"
+                 else max(0.1, min(10.0, params.time_limit_s / 4, 2.0 + params.time_limit_s / 12)))
     try:
         ls = solve_lists(lp, time_limit=list_time, workers=1 if params.deterministic else params.workers,
                          seed=params.seed, log=params.log)

@@ -368,6 +368,18 @@ def _solve_by_rooms(
                     used = "a solved room's answer moved here (better than the annealing baseline's)"
                 results[i] = dataclasses.replace(results[i], explanation=(
                     *results[i].explanation, f"no CP-SAT answer within its time: {used}"))
+        # every open room: the answer of a solved room of the same categories, moved here, when it
+        # beats the room's own (a short search's incumbent can be far from a twin's optimum)
+        if not params.deterministic and not stop.is_set():
+            for i in reps:
+                donor = donor_for(i)
+                if donor is None or (house.current[i] is not None
+                                     and house.g[i] - house.bounds[i] <= params.rel_gap * house.g[i]):
+                    continue
+                moved = _transferred(subs[i], donor)
+                if moved is not None and house.offer(i, moved, evaluate(subs[i], moved).g):
+                    results[i] = dataclasses.replace(results[i], explanation=(
+                        *results[i].explanation, "a solved room's answer moved here beat this room's own"))
     finally:
         _close(pool)
     if stop.is_set():  # Ctrl-C or a stop request: the rooms not reached keep their greedy answer
