@@ -104,7 +104,7 @@ def _solve_whole(
     res = _certified_result(out, out.best.evaluation.g, im, fp, t0, params, common)
     if params.refine and res.status == "optimal_within_gap":
         centre = evaluate(problem, hint).g if refine is not None and hint is not None else None
-        res = _refine(problem, im, out, res, params, t0 + tl, on_incumbent, stop_event, fp, t0, common, centre,
+        res = _refine(problem, out, res, params, t0 + tl, on_incumbent, stop_event, fp, t0, common, centre,
                       cuts)
     if res.status != "proven_optimal" and res.gap_rel is not None:
         res = dataclasses.replace(res, explanation=(*res.explanation, _what_limits(res, params)))
@@ -142,7 +142,7 @@ def _refinement_around(problem: Problem, scene: Scene) -> Any:
     return Refinement(g_cap=ev.g, anchors={rid: r.palette_distance for rid, r in ev.rooms.items()})
 
 
-def _refine(problem: Problem, im: Any, out: _Outcome, res: Result, params: SolveParams, deadline: float,
+def _refine(problem: Problem, out: _Outcome, res: Result, params: SolveParams, deadline: float,
             on_incumbent: Callable[[Incumbent], None] | None, stop_event: threading.Event | None, fp: str,
             t0: float, common: dict[str, Any], centre: float | None,
             cuts: Mapping[str, Sequence[Sequence[tuple[str, Sequence[str], int]]]] | None = None) -> Result:
