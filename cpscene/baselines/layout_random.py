@@ -18,23 +18,15 @@ import time
 from dataclasses import dataclass
 
 from cpscene.layout.check import check_room, relation_cost
+from cpscene.layout.result import HeuristicLayout
 from cpscene.layout.spec import RoomSpec, build_spec
 from cpscene.problem import RoomProblem
 from cpscene.scene import Pose, RoomScene
 
 
 @dataclass(frozen=True)
-class RandomLayoutResult:
-    poses: tuple[Pose, ...]
-    #: relation cost (m) of the best valid layout, None when none was valid.
-    cost: float | None
-    attempts: int
-    complete: int
-    valid: int
-    time_s: float
-    #: the best valid layout on the grid: (shape, x, y) of every copy of the spec (as
-    #: ``cpscene.models.layout.LayoutModel.placement``), to hint the CP-SAT model with; () if none.
-    placement: tuple[tuple[int, int, int], ...] = ()
+class RandomLayoutResult(HeuristicLayout):
+    """A layout found by random sampling."""
 
 
 Rect = tuple[int, int, int, int]

@@ -28,22 +28,15 @@ from typing import Any
 import numpy as np
 
 from cpscene.layout import rules
+from cpscene.layout.result import HeuristicLayout
 from cpscene.layout.spec import RoomSpec, build_spec
 from cpscene.problem import RoomProblem
 from cpscene.scene import Pose, RoomScene
 
 
 @dataclass(frozen=True)
-class PackResult:
-    poses: tuple[Pose, ...]
-    #: relation cost (m) of the best valid layout, None when none was valid.
-    cost: float | None
-    attempts: int
-    complete: int
-    valid: int
-    time_s: float
-    #: the best valid layout on the grid: (shape, x, y) of every copy of the spec, () if none.
-    placement: tuple[tuple[int, int, int], ...] = ()
+class PackResult(HeuristicLayout):
+    """A layout found by the constructive packing."""
 
 
 #: per rotation, this many random feasible positions join a copy's candidates.

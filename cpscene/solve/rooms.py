@@ -359,17 +359,11 @@ def _solve_by_rooms(
             for i, fb in zip(late, found, strict=True):
                 if fb is not None:
                     house.offer(i, fb[0], fb[1].g)
-                # the answer of a solved room of the same categories, moved here, when it is better
-                # than the annealing's (a building's late rooms have solved twins of other sizes)
-                donor = donor_for(i)
-                moved = _transferred(subs[i], donor) if donor is not None and not params.deterministic else None
-                used = "the annealing baseline's answer"
-                if moved is not None and house.offer(i, moved, evaluate(subs[i], moved).g):
-                    used = "a solved room's answer moved here (better than the annealing baseline's)"
                 results[i] = dataclasses.replace(results[i], explanation=(
-                    *results[i].explanation, f"no CP-SAT answer within its time: {used}"))
-        # every open room: the answer of a solved room of the same categories, moved here, when it
-        # beats the room's own (a short search's incumbent can be far from a twin's optimum)
+                    *results[i].explanation, "no CP-SAT answer within its time: the annealing baseline's answer"))
+        # every open room (and every room the annealing answered): the answer of a solved room of the
+        # same categories, moved here, when it beats the room's own (a short search's incumbent, or a
+        # late room's annealing answer, can be far from a twin's optimum)
         if not params.deterministic and not stop.is_set():
             for i in reps:
                 donor = donor_for(i)
