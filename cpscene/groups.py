@@ -34,6 +34,7 @@ its area equals the document's floor area (at least :data:`WINDOW_MARGIN`).
 from __future__ import annotations
 
 import math
+import threading
 from collections import Counter, defaultdict
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -201,16 +202,19 @@ def _resolve(corpus: Corpus | None) -> Corpus:
 
 
 _CACHE: dict[tuple[Any, ...], tuple[Any, ...]] = {}
+_CACHE_LOCK = threading.Lock()  # rooms are built in threads (cpscene.solve.rooms)
 
 
 def _cached(key: tuple[Any, ...], refs: tuple[Any, ...], make: Any) -> Any:
     """A small cache keyed by object identity (the referenced objects are kept alive)."""
-    hit = _CACHE.get(key)
+    with _CACHE_LOCK:
+        hit = _CACHE.get(key)
     if hit is None:
-        if len(_CACHE) >= 16:
-            _CACHE.pop(next(iter(_CACHE)))
         hit = (refs, make())
-        _CACHE[key] = hit
+        with _CACHE_LOCK:
+            if len(_CACHE) >= 16:
+                _CACHE.pop(next(iter(_CACHE)))
+            _CACHE[key] = hit
     return hit[1]
 
 

@@ -5,7 +5,7 @@ Run from the repository root::
     python docs/bench_certificates.py [--families s m multilabel tight] [--det-time 10]
         [--problems DIR] [-o results.csv]
         [--workers 2 --time-limit 10] [--fidelity F] [--fidelity-encoding product|finish|cut]
-        [--g2-encoding classes|transport] [--instances m01 ml05] [--no-complete-hints]
+        [--g2-encoding classes|transport] [--instances m01 ml05] [--no-complete-hints] [--no-room-threads]
 
 Per instance of the families: the house's list stage (10 s, seed 0, or the Problem a
 ``cpscene bench`` folder stored under ``--problems DIR/problems/NAME.json``), then
@@ -15,7 +15,8 @@ per instance the status, the exact G, the certified bound, the honest relative g
 the deterministic time used and the wall time; and a Markdown table.
 
 ``--workers 2 --time-limit 10``: the acceptance run instead, ``SolveParams(mode="instances",
-workers=2, time_limit_s=10)`` on the wall clock (depends on the machine's load).
+workers=2, time_limit_s=10)`` on the wall clock (depends on the machine's load);
+``--no-room-threads`` solves the rooms one at a time with both workers instead of side by side.
 ``--fidelity F`` overrides ``g3.fidelity`` (0: the coverage-only G3, for a side-by-side run),
 ``--fidelity-encoding`` the palette fidelity's CP-SAT encoding
 (``cpscene.models.instances.FIDELITY_ENCODING``) and ``--g2-encoding`` ``g2.encoding``; none of
@@ -54,6 +55,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--instances", nargs="*", default=None, help="only these instance names")
     ap.add_argument("--no-complete-hints", action="store_true",
                     help="give CP-SAT the partial hints as they are (cpscene.models.cpsat.COMPLETE_HINTS)")
+    ap.add_argument("--no-room-threads", action="store_true",
+                    help="solve the rooms one at a time with all the workers (SolveParams.room_threads = False)")
     args = ap.parse_args(argv)
     if args.no_complete_hints:
         from cpscene.models import cpsat
@@ -69,7 +72,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.g2_encoding:
         overrides["g2.encoding"] = args.g2_encoding
     if args.workers > 1:
-        params = SolveParams(mode="instances", workers=args.workers, time_limit_s=args.time_limit)
+        params = SolveParams(mode="instances", workers=args.workers, time_limit_s=args.time_limit,
+                             room_threads=not args.no_room_threads)
     else:
         params = SolveParams(mode="instances", deterministic=True, time_limit_s=args.det_time, workers=1)
     rows = []

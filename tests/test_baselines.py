@@ -16,6 +16,7 @@ from cpscene.baselines.greedy import solve_greedy, usable_instances
 from cpscene.baselines.milp import solve_milp
 from cpscene.formulation import Formulation
 from cpscene.problem import Problem
+from cpscene.scene import Scene
 from cpscene.synthetic import random_problem
 from cpscene.verify import evaluate
 
@@ -150,3 +151,69 @@ def test_real_house_greedy_and_anneal(real_problem: Problem) -> None:
     assert g.feasible and time.perf_counter() - t < 5.0
     a = solve_anneal(real_problem, time_limit_s=1.0, seed=0)
     assert a.feasible and a.g_exact <= g.g_exact + 1e-12 and a.iterations > 1000
+
+
+@pytest.mark.parametrize("variant", ["corrected", "paper"])
+def test_descent_from_the_greedy_is_feasible_never_worse_and_a_local_optimum(variant: str) -> None:
+    """``descend`` (the CP-SAT hint's polish) keeps the answer feasible, never raises the exact G,
+    is deterministic, and ends where none of its moves improves (a second descent changes nothing)."""
+    from cpscene.baselines.greedy import descend, greedy_states
+
+    form = Formulation().replace(**{"g3.variant": variant})
+    improved = 0
+    for seed in range(6):
+        p = random_problem(seed, n_rooms=2, n_categories=4, n_instances=4, n_finishes=4, formulation=form)
+        fp = FastProblem(p)
+        start = greedy_states(fp)[0]
+        g0 = evaluate(p, fp.scene(start)).g
+        out = descend(fp, start)
+        ev = evaluate(p, fp.scene(out))
+        assert ev.feasible and ev.g <= g0 + 1e-12
+        assert fp.scene(descend(fp, start)) == fp.scene(out)
+        again = descend(fp, out)
+        assert evaluate(p, fp.scene(again)).g == pytest.approx(ev.g, abs=1e-12)
+        improved += ev.g < g0 - 1e-12
+    assert improved >= 1  # the greedy's one-at-a-time choices leave something on these fixtures
+
+
+def test_descent_moves_every_part_of_a_class_to_one_finish() -> None:
+    """Two required one-part objects of one class, a group-pair table that costs 10 for mismatched
+    finishes and 0 for matched ones, and a target palette of finish 1's colour: from both parts in
+    finish 0 no single part's change lowers G (a mismatch costs far more than the palette gains),
+    but moving both at once does, and the descent takes it."""
+    import dataclasses
+
+    from cpscene.baselines.greedy import descend
+    from cpscene.problem import CategorySlot, GroupPair
+
+    p = random_problem(3, n_rooms=1, n_categories=2, n_instances=1, n_finishes=2, n_classes=1)
+    room = p.rooms[0]
+    (k,) = room.finishes
+    f0, f1 = room.finishes[k]
+    slots = tuple(CategorySlot(s.category, 1, 1, tuple(dataclasses.replace(i, classes=(k,)) for i in s.instances))
+                  for s in room.categories)
+    a, b = slots[0].category, slots[1].category
+    table = {(x.name, y.name): (0.0 if x.name == y.name else 10.0) for x in (f0, f1) for y in (f0, f1)}
+    room = dataclasses.replace(room, categories=slots, required=(a, b), group_pairs=(GroupPair(a, b, 1.0, {(k, k): table}),),
+                               target_palette=tuple(dataclasses.replace(f1.colour, weight=c.weight)
+                                                    for c in room.target_palette))
+    q = Problem(p.name, (room,), p.formulation)
+    fp = FastProblem(q)
+    both0 = fp.states_from_scene(_scene_with(q, {a: f0.name, b: f0.name}))
+    assert both0 is not None
+    g_both0 = evaluate(q, fp.scene(both0)).g
+    for cat in (a, b):  # a single part's move alone makes G worse
+        one = fp.states_from_scene(_scene_with(q, {a: f0.name, b: f0.name, cat: f1.name}))
+        assert one is not None and evaluate(q, fp.scene(one)).g > g_both0
+    out = fp.scene(descend(fp, both0))
+    assert {pl.finishes[k] for pl in out.rooms[0].placements} == {f1.name}
+    assert evaluate(q, out).g < g_both0
+
+
+def _scene_with(problem: Problem, finish_of: dict[str, str]) -> Scene:
+    from cpscene.scene import Placement, RoomScene
+
+    room = problem.rooms[0]
+    (k,) = room.finishes
+    pls = tuple(Placement(s.category, 1, s.instances[0].id, {k: finish_of[s.category]}) for s in room.categories)
+    return Scene((RoomScene(room.room_id, room.list_id, pls),))

@@ -143,6 +143,37 @@ def test_stop_event_stops_the_search_and_keeps_the_incumbent() -> None:
     assert res.time_s < 30
 
 
+@pytest.mark.parametrize("deterministic", [True, False])
+def test_a_search_far_below_its_centre_is_recentred_and_still_certified(
+        monkeypatch: pytest.MonkeyPatch, deterministic: bool) -> None:
+    """A search stops at its first answer below 0.9 of its centre's G (RECENTRE_RATIO = 0.9; the
+    greedy centre, unpolished) and the model is rebuilt around it: the answer is still the exhaustive optimum, the bound
+    valid, the room proven, and in deterministic mode two runs are identical."""
+    import cpscene.solve.whole as whole
+    from cpscene.solve.search import _run
+
+    calls: list[bool] = []
+
+    def spy(*a: object, **k: object):  # type: ignore[no-untyped-def]
+        out = _run(*a, **k)  # type: ignore[arg-type]
+        calls.append(out.recentred)
+        return out
+
+    monkeypatch.setattr(whole, "RECENTRE_RATIO", 0.9)
+    monkeypatch.setattr(whole, "_run", spy)
+    monkeypatch.setattr(whole, "_polished", lambda problem, scene: scene)  # keep the greedy's (worse) centre
+    p = random_problem(3, n_rooms=2, n_categories=3, n_instances=3, n_finishes=3)
+    _, best = solve_exhaustive(p)
+    params = SolveParams(mode="instances", time_limit_s=20, workers=1, deterministic=deterministic)
+    res = solve_problem(p, params)
+    assert any(calls), "some search was stopped to be re-centred"
+    assert res.status == "proven_optimal" and res.g_exact is not None and res.certified_lower_bound is not None
+    assert res.certified_lower_bound <= best.g + 1e-12 and res.g_exact <= best.g * (1 + 1e-4) + 1e-12
+    if deterministic:
+        again = solve_problem(p, params)
+        assert again.to_json_dict() | {"time_s": 0} == res.to_json_dict() | {"time_s": 0}
+
+
 def test_solver_is_not_worse_than_its_greedy_hint() -> None:
     p = tiny(6)
     _, ev = solve_greedy(p)

@@ -8,17 +8,23 @@ from cpscene.solve import SolveParams, solve_problem
 from cpscene.synthetic import random_problem
 
 
-@pytest.mark.parametrize("extra", [{"jobs": 2}, {"jobs": 2, "dask": "local"}], ids=["pool", "dask"])
+@pytest.mark.parametrize("extra", [{"jobs": 2, "workers": 1}, {"jobs": 2, "workers": 1, "dask": "local"},
+                                   {"workers": 2}, {"workers": 3}], ids=["pool", "dask", "threads", "threads-3"])
 def test_rooms_over_workers_give_the_in_process_answer(extra: dict[str, object]) -> None:
+    """Over a process pool, a Dask cluster, or in threads of this process (``room_threads``, the
+    default with ``workers`` > 1: the rooms search side by side, sharing the workers)."""
     from cpscene.baselines.exhaustive import solve_exhaustive
 
     p = random_problem(3, n_rooms=3, n_categories=3, n_instances=3, n_finishes=3)
     _, best = solve_exhaustive(p)
-    spread = solve_problem(p, SolveParams(mode="instances", time_limit_s=30, workers=1, **extra))  # type: ignore[arg-type]
+    seen: list[float] = []
+    spread = solve_problem(p, SolveParams(mode="instances", time_limit_s=30, **extra),  # type: ignore[arg-type]
+                           on_incumbent=lambda inc: seen.append(inc.g_exact))
     assert spread.status == "proven_optimal" and spread.g_exact is not None
     assert best.g <= spread.g_exact <= best.g * (1 + 1e-4)
     assert spread.certified_lower_bound is not None and spread.certified_lower_bound <= best.g + 1e-12
     assert spread.scene is not None and [r.room_id for r in spread.scene.rooms] == [r.room_id for r in p.rooms]
+    assert seen == sorted(seen, reverse=True) and seen[-1] == pytest.approx(spread.g_exact, abs=1e-12)
 
 
 def test_a_coarse_first_pass_then_the_tolerance(monkeypatch: pytest.MonkeyPatch) -> None:

@@ -204,10 +204,66 @@ def solve_greedy(
     )
 
 
+#: rounds of :func:`descend` at most (each a pass of its three moves over every room)
+DESCENT_ROUNDS = 6
+
+
+def _uniform_class(ctx: _Ctx, r: int, st: RoomState) -> RoomState:
+    """The best of the moves "every part of class k in room r takes finish f" (and st itself):
+    a group-pair table prices the *pair* of finishes, so one part's finish alone often cannot
+    move off a mismatched pair that the greedy's one-at-a-time choices left."""
+    fr = ctx.fp.rooms[r]
+    best_v, best = ctx.total_with(r, st), st
+    for k in range(len(fr.fnames)):
+        for f in range(len(fr.fnames[k])):
+            trial = st.copy()
+            changed = False
+            for i, (t, j, fs) in enumerate(st.items):
+                cls = fr.slots[i].cls[j] if t > 0 else ()
+                if k in cls:
+                    trial.items[i] = (t, j, tuple(f if c == k else x for c, x in zip(cls, fs, strict=True)))
+                    changed = True
+            if changed:
+                v = ctx.total_with(r, trial)
+                if v < best_v - 1e-15:
+                    best_v, best = v, trial
+    return best
+
+
+def descend(fp: FastProblem, states: list[RoomState], rounds: int = DESCENT_ROUNDS) -> list[RoomState]:
+    """A local descent from ``states`` under the exact G (``_fast``), room by room: per round the
+    best uniform-finish move of :func:`_uniform_class`, then per slot with copies its best
+    instance at its count (``_place``, within the ceiling) and its best finishes; rounds repeat
+    while one improves, at most ``rounds``. Deterministic. Not part of the paper's greedy
+    (:func:`solve_greedy` does not call it): it makes the CP-SAT hint (``cpscene.solve.search``),
+    whose G sets the instance model's cap and scale (``cpscene.models.scale``)."""
+    ctx = _Ctx(fp, [st.copy() for st in states])
+    for r, fr in enumerate(fp.rooms):
+        st = ctx.states[r]
+        for _ in range(rounds):
+            before = ctx.total()
+            st = _uniform_class(ctx, r, st)
+            ctx.commit(r, st)
+            for i in range(len(fr.slots)):
+                if st.items[i][0] <= 0:
+                    continue
+                cand = _place(ctx, r, st, i, st.items[i][0], fr.limit)
+                if cand is not None and fr.fits(cand) and ctx.total_with(r, cand) < ctx.total() - 1e-15:
+                    st = cand
+                    ctx.commit(r, st)
+                cand = _best_finishes(ctx, r, st, i)
+                if ctx.total_with(r, cand) < ctx.total() - 1e-15:
+                    st = cand
+                    ctx.commit(r, st)
+            if not ctx.total() < before - 1e-15:
+                break
+    return ctx.states
+
+
 def greedy_scene(problem: Problem) -> Scene:
     """Only the greedy scene (for solution hints)."""
     fp = FastProblem(problem)
     return fp.scene(greedy_states(fp)[0])
 
 
-__all__ = ["greedy_scene", "greedy_states", "solve_greedy", "usable_instances"]
+__all__ = ["descend", "greedy_scene", "greedy_states", "solve_greedy", "usable_instances"]

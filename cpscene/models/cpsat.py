@@ -66,6 +66,10 @@ class SolverSetup:
     #: CP-SAT ``linearization_level``; 2 (CP-SAT's default is 1) puts every constraint's linear
     #: relaxation into the LP and proves the example rooms about twice as fast (docs/solver.md).
     linearization_level: int = 2
+    #: CP-SAT ``cp_model_probing_level`` (its default 2). The instance stage sets 1: on the suite's
+    #: room models the level-2 probing took most of each presolve, and level 1 proved the S, M and
+    #: multi-label houses in 30-60 % less deterministic time (docs/solver.md, "CP-SAT parameters").
+    probing_level: int = 2
 
 
 def make_solver(setup: SolverSetup) -> cp_model.CpSolver:
@@ -100,6 +104,7 @@ def make_solver(setup: SolverSetup) -> cp_model.CpSolver:
     # a decomposed solve would stop one room's search and carry on with the next rooms)
     p.catch_sigint_signal = False
     p.linearization_level = int(setup.linearization_level)
+    p.cp_model_probing_level = int(setup.probing_level)
     return solver
 
 
@@ -117,13 +122,18 @@ def stream_log_to_stderr(solver: cp_model.CpSolver) -> None:
 
 
 class QueueCallback(cp_model.CpSolverSolutionCallback):
-    """Copies (objective, bound, wall time, values of ``variables``) into a queue; nothing else."""
+    """Copies (objective, bound, wall time, values of ``variables``) into a queue; and, with
+    ``stop_below``, stops the search at the first solution whose objective is below it
+    (``stopped_early``). The stop is taken inside the callback, so with one worker it happens at
+    the same point of the search in every run (deterministic mode stays reproducible)."""
 
-    def __init__(self, variables: Sequence[Any], out: queue.Queue[Any]) -> None:
+    def __init__(self, variables: Sequence[Any], out: queue.Queue[Any], stop_below: float | None = None) -> None:
         super().__init__()
         self._vars = list(variables)
         self._out = out
+        self._stop_below = stop_below
         self.count = 0
+        self.stopped_early = False
 
     def on_solution_callback(self) -> None:
         self.count += 1
@@ -131,6 +141,9 @@ class QueueCallback(cp_model.CpSolverSolutionCallback):
             (float(self.objective_value), float(self.best_objective_bound), float(self.wall_time),
              [int(self.value(v)) for v in self._vars])
         )
+        if self._stop_below is not None and not self.stopped_early and self.objective_value < self._stop_below:
+            self.stopped_early = True
+            self.stop_search()
 
 
 def stop_when_set(solver: cp_model.CpSolver, event: threading.Event, done: threading.Event) -> threading.Thread:

@@ -51,6 +51,11 @@ class SolveParams:
     #: rooms solved at once under the per-room decomposition: 1 in this process; more in a pool of
     #: processes (each room's CP-SAT with ``workers`` workers). Ignored in deterministic mode.
     jobs: int = 1
+    #: under the per-room decomposition in this process (``jobs`` = 1, not deterministic), solve up
+    #: to ``workers`` rooms at a time in threads, the ``workers`` CP-SAT workers shared among them,
+    #: instead of one room at a time with all of them: a small room's proof comes from CP-SAT's LP
+    #: worker alone, and one room's Python model building overlaps another's search.
+    room_threads: bool = True
     #: spread the rooms over a Dask cluster: a scheduler address, or "local" for a LocalCluster of
     #: ``jobs`` workers ("" = no Dask).
     dask: str = ""

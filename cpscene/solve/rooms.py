@@ -245,7 +245,16 @@ def _solve_by_rooms(
     det_total = params.det_time_limit if params.det_time_limit is not None else params.time_limit_s
     det_share = {i: det_total * weight[i] / sum(weight[k] for k in reps) for i in reps}
     order = sorted(reps, key=lambda k: (weight[k], k))  # small rooms first: leftovers go to big ones
-    jobs = max(1, params.jobs) if pool is not None else 1
+    # rooms solved at once: over the pool, ``jobs``; in this process, one, or (``room_threads``) up to
+    # ``workers`` in threads, each room's CP-SAT with its share of the workers (its search runs
+    # outside the GIL, so one room's model building overlaps another's search)
+    threads = None
+    if (pool is None and params.room_threads and not params.deterministic and params.workers > 1
+            and len(reps) > 1):
+        from concurrent.futures import ThreadPoolExecutor
+
+        threads = ThreadPoolExecutor(max_workers=params.workers, thread_name_prefix="cpscene-room")
+    jobs = max(1, params.jobs) if pool is not None else (params.workers if threads is not None else 1)
     # what a room's solve costs beyond its CP-SAT budget (its hint, building the model, the
     # presolve, the transfer to a worker), measured as the rooms finish: the rooms still to
     # come keep that much each, so the last of hundreds of rooms still gets its CP-SAT search
@@ -291,13 +300,18 @@ def _solve_by_rooms(
                 sub_params = params if rel_gap is None else dataclasses.replace(params, rel_gap=rel_gap)
                 if params.deterministic:
                     sub_params = dataclasses.replace(sub_params, det_time_limit=det_share[i])
+                if threads is not None:  # the lanes share the workers; a last room alone gets them all
+                    sub_params = dataclasses.replace(sub_params, workers=max(1, params.workers // lanes))
                 hint = None
                 if params.hint and house.current[i] is not None:
                     hint = Scene((house.current[i],))  # type: ignore[arg-type]
                 if params.hint and not params.deterministic:
                     hint = _better_hint(subs[i], hint, donor_for(i))
                 logger.debug("room %s: %.2f s of %.2f s left", problem.rooms[i].room_id, budget, left)
-                if pool is None:
+                if threads is not None:
+                    flight[threads.submit(attempt, i, sub_params, budget, room_callback(i), hint)] = i
+                    budgets[i] = (budget, time.perf_counter())
+                elif pool is None:
                     started = time.perf_counter()
                     record(i, attempt(i, sub_params, budget, room_callback(i), hint))
                     measured(time.perf_counter() - started, budget)
@@ -307,7 +321,11 @@ def _solve_by_rooms(
             if stop.is_set() and not flight:
                 return
             if flight:
-                finished, _ = wait(list(flight), return_when=FIRST_COMPLETED)
+                try:
+                    finished, _ = wait(list(flight), return_when=FIRST_COMPLETED)
+                except KeyboardInterrupt:  # Ctrl-C while rooms search in threads: stop them, keep their answers
+                    stop.set()
+                    continue
                 for fut in finished:
                     i = flight.pop(fut)
                     measured(time.perf_counter() - budgets[i][1], budgets[i][0])
@@ -374,7 +392,10 @@ def _solve_by_rooms(
                 if moved is not None and house.offer(i, moved, evaluate(subs[i], moved).g):
                     results[i] = dataclasses.replace(results[i], explanation=(
                         *results[i].explanation, "a solved room's answer moved here beat this room's own"))
+        emit()  # the answers the end of the plan found (annealed, moved) reach the callback too
     finally:
+        if threads is not None:
+            threads.shutdown(wait=True)
         _close(pool)
     if stop.is_set():  # Ctrl-C or a stop request: the rooms not reached keep their greedy answer
         for i in reps:

@@ -15,7 +15,10 @@ from cpscene.log import logger
 from cpscene.problem import Problem
 from cpscene.scene import Scene
 from cpscene.solve.result import Incumbent, Result, SolveParams, notify
-from cpscene.verify import Evaluation
+from cpscene.verify import Evaluation, evaluate
+
+#: CP-SAT's probing level for the instance models (``SolverSetup.probing_level``)
+INSTANCE_PROBING_LEVEL = 1
 
 
 def _setup(params: SolveParams, time_limit: float | None = None) -> Any:
@@ -31,6 +34,7 @@ def _setup(params: SolveParams, time_limit: float | None = None) -> Any:
         deterministic=params.deterministic,
         presolve=params.presolve,
         log=params.log,
+        probing_level=INSTANCE_PROBING_LEVEL,
     )
 
 
@@ -51,6 +55,9 @@ class _Outcome:
     incumbents: int
     wall: float
     det_time: float
+    #: the search was stopped at an answer far below the model's centre (``stop_below``), to be
+    #: re-solved around it (``cpscene.solve.whole``); its bound is valid as for any stopped search
+    recentred: bool = False
 
 
 def _run(
@@ -63,7 +70,10 @@ def _run(
     time_limit: float,
     on_incumbent: Callable[[Incumbent], None] | None,
     stop_event: threading.Event | None,
+    stop_below: float | None = None,
 ) -> _Outcome:
+    """One CP-SAT run of ``model``; ``stop_below`` (objective units): stop at the first solution
+    below it (:class:`~cpscene.models.cpsat.QueueCallback`), an answer to re-centre on."""
     from cpscene.models.cpsat import (
         QueueCallback,
         make_solver,
@@ -74,7 +84,7 @@ def _run(
 
     solver = make_solver(_setup(params, time_limit))
     q: queue.Queue[Any] = queue.Queue()
-    cb = QueueCallback(variables, q)
+    cb = QueueCallback(variables, q, stop_below)
     best = _Best()
     lock = threading.Lock()
     t0 = time.perf_counter()
@@ -134,6 +144,7 @@ def _run(
         incumbents=cb.count,
         wall=wall,
         det_time=float(solver.deterministic_time),
+        recentred=cb.stopped_early and st == "FEASIBLE",
     )
 
 
@@ -187,6 +198,28 @@ def _greedy(problem: Problem) -> Scene | None:
     if res.scene is None or res.evaluation is None or not res.evaluation.feasible:
         return None
     return res.scene
+
+
+def _polished(problem: Problem, scene: Scene) -> Scene:
+    """``scene`` after the local descent of ``cpscene.baselines.greedy.descend`` (deterministic),
+    when it is feasible and better by the exact G; else ``scene``. A better hint gives the instance
+    model a lower cap, hence a finer scale and narrower windows (``cpscene.models.scale``): on the
+    multi-label rooms the greedy answer's G was 10-800 times the optimum's, and CP-SAT spent its
+    budget finding what the descent finds in a tenth of a second."""
+    from cpscene.baselines._fast import FastProblem
+    from cpscene.baselines.greedy import descend
+
+    try:
+        fp = FastProblem(problem)
+        states = fp.states_from_scene(scene)
+        if states is None:
+            return scene
+        better = fp.scene(descend(fp, states))
+        ev, old = evaluate(problem, better), evaluate(problem, scene)
+    except Exception:  # noqa: BLE001 - a failing hint must never fail the solve
+        logger.exception("polishing the hint failed; keeping it as it is")
+        return scene
+    return better if ev.feasible and ev.g < old.g - 1e-15 else scene
 
 
 #: an answer CP-SAT did not improve on in time is the annealing baseline's (from the greedy

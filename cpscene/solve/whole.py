@@ -13,7 +13,15 @@ from cpscene.problem import Problem
 from cpscene.scene import Scene
 from cpscene.solve.explain import _explain_by_rooms, explain_problem
 from cpscene.solve.result import Incumbent, Result, SolveParams
-from cpscene.solve.search import _certified_result, _errors, _fallback, _greedy, _Outcome, _run
+from cpscene.solve.search import (
+    _certified_result,
+    _errors,
+    _fallback,
+    _greedy,
+    _Outcome,
+    _polished,
+    _run,
+)
 from cpscene.verify import Evaluation, evaluate
 
 
@@ -44,6 +52,8 @@ def _solve_whole(
     if reasons:
         return Result(status="infeasible", explanation=tuple(reasons), time_s=time.perf_counter() - t0, **common)
     hint = (hint_scene if hint_scene is not None else _greedy(problem)) if params.hint or params.refine else None
+    if hint is not None and params.hint and not cuts and _polish_budget(params, tl, room_budget) >= POLISH_MIN_S:
+        hint = _polished(problem, hint)
     # with a known answer the first model is already the finer surrogate around it (as fast to
     # solve, and its bound is valid); the refinement rounds below re-centre it on better answers
     # (not with the layout stage's cuts: the greedy answer may be one they cut off, and a cap at its
@@ -66,7 +76,7 @@ def _solve_whole(
     # (the search keeps at least half of its budget, so a small room still gets its answer)
     tl_run = tl if params.deterministic or room_budget else max(0.05, 0.5 * tl, tl - (time.perf_counter() - t0))
     out = _run(im.model, im.variables, im.scale, im.lower_bound_slack, score, _search_params(params), tl_run,
-               on_incumbent, stop_event)
+               on_incumbent, stop_event, stop_below=_recentre_below(params, refine, im.scale))
     if out.status == "INFEASIBLE":
         return Result(status="infeasible", explanation=tuple(_explain_by_rooms(problem, params)),
                       cpsat_status=out.status, time_s=time.perf_counter() - t0, model_fingerprint=fp,
@@ -102,7 +112,7 @@ def _solve_whole(
                       discretisation_error=_errors(im.errors, im.over), scale=im.scale,
                       explanation=(f"no answer found within the time limit ({out.status})",), **common)
     res = _certified_result(out, out.best.evaluation.g, im, fp, t0, params, common)
-    if params.refine and res.status == "optimal_within_gap":
+    if params.refine and (res.status == "optimal_within_gap" or out.recentred):
         centre = evaluate(problem, hint).g if refine is not None and hint is not None else None
         res = _refine(problem, out, res, params, t0 + tl, on_incumbent, stop_event, fp, t0, common, centre,
                       cuts)
@@ -111,8 +121,37 @@ def _solve_whole(
     return res
 
 
+#: the hint is polished (``search._polished``) only for a search of at least this many seconds: a
+#: building's rooms of under a second each get their hints from solved rooms of the same kind
+#: (``cpscene.solve.rooms``), and the descent's tenth of a second would be a tenth of their budget.
+POLISH_MIN_S = 1.0
+
+
+def _polish_budget(params: SolveParams, tl: float, room_budget: bool) -> float:
+    """The search time the polish is weighed against: the deterministic limit in deterministic
+    mode (a clock-dependent choice would make two runs differ), else the budget."""
+    if params.deterministic:
+        return params.det_time_limit if params.det_time_limit is not None else params.time_limit_s
+    return tl
+
+
 #: refinement rounds after the first proof of the surrogate (each exact at the answer it starts from).
 REFINE_ROUNDS = 3
+#: a search around an answer of exact G g stops at its first answer whose surrogate is below
+#: RECENTRE_RATIO * g, and the model is rebuilt around that answer (at most RECENTRE_ROUNDS times
+#: per solve): the cap, the windows and the scale come from g, and a model around a much better
+#: answer is smaller and proves much faster (on the multi-label rooms the proof of the first model
+#: took 3-10 times the deterministic time of the re-centred one).
+RECENTRE_RATIO = 0.5
+RECENTRE_ROUNDS = 4
+
+
+def _recentre_below(params: SolveParams, refine: Any, scale: int) -> float | None:
+    """The objective (in model units) below which a search around ``refine``'s answer stops to be
+    re-centred; None when the model is not centred on an answer."""
+    if not params.refine or refine is None or refine.g_cap is None or refine.g_cap <= 0:
+        return None
+    return RECENTRE_RATIO * refine.g_cap * scale
 
 
 def _search_params(params: SolveParams) -> SolveParams:
@@ -159,14 +198,18 @@ def _refine(problem: Problem, out: _Outcome, res: Result, params: SolveParams, d
     lb = res.certified_lower_bound
     det = out.det_time
     incumbents = out.incumbents
-    for _ in range(REFINE_ROUNDS):
+    rounds = recentres = 0
+    while rounds < REFINE_ROUNDS:
         # deterministic mode reads no clock: only the deterministic limit below bounds the rounds
         left = params.time_limit_s if params.deterministic else deadline - time.perf_counter()
         if left < 0.05 or (stop_event is not None and stop_event.is_set()) or res.status == "proven_optimal":
             break
         assert out.best.scene is not None
-        if centre is not None and abs(out.best.exact - centre) <= 1e-15:
+        moved = centre is None or abs(out.best.exact - centre) > 1e-15
+        if not moved and not out.recentred:
             break  # the model is already centred on this answer: a new round would be the same model
+        # a search stopped to re-centre on an answer no better than its centre runs once more, to the end
+        may_recentre = moved and recentres < RECENTRE_ROUNDS
         centre = out.best.exact
         refine = _refinement_around(problem, out.best.scene)
         # its own scale, from its own (lower) cap: the roundings shrink with the answer
@@ -185,7 +228,8 @@ def _refine(problem: Problem, out: _Outcome, res: Result, params: SolveParams, d
                 break
             run_params = dataclasses.replace(tight, det_time_limit=det_left)
         out_r = _run(rim.model, rim.variables, rim.scale, rim.lower_bound_slack, score, run_params,
-                     left if not params.deterministic else params.time_limit_s, on_incumbent, stop_event)
+                     left if not params.deterministic else params.time_limit_s, on_incumbent, stop_event,
+                     stop_below=_recentre_below(params, refine, rim.scale) if may_recentre else None)
         det += out_r.det_time
         incumbents += out_r.incumbents
         if out_r.bound is not None:
@@ -195,6 +239,10 @@ def _refine(problem: Problem, out: _Outcome, res: Result, params: SolveParams, d
         # the refined model's run decides whether the search is complete
         out = dataclasses.replace(out_r, best=best, incumbents=incumbents, det_time=det)
         res = _certified_result(out, best.exact, rim, fp, t0, params, common, lower_bound=lb)
+        if out_r.recentred:
+            recentres += 1
+            continue
+        rounds += 1
         if out_r.status != "OPTIMAL":
             break
     return res
