@@ -56,10 +56,11 @@ FIRST_PASS_GAP = 2e-3
 MIN_ROOM_BUDGET = 0.8
 
 
-def _room_job(sub: Problem, params: SolveParams, budget: float, hint: Scene | None) -> Result:
+def _room_job(sub: Problem, params: SolveParams, budget: float, hint: Scene | None,
+              polish: bool | None = None) -> Result:
     """One room's solve in a worker process (``SolveParams.jobs`` > 1 or a Dask cluster): the
     Result without its Problem (the caller has it)."""
-    res = _solve_whole(sub, params, budget, None, None, hint_scene=hint, room_budget=True)
+    res = _solve_whole(sub, params, budget, None, None, hint_scene=hint, room_budget=True, polish=polish)
     return dataclasses.replace(res, problem=None)
 
 
@@ -191,11 +192,12 @@ def _solve_by_rooms(
         emit()
 
     def attempt(i: int, sub_params: SolveParams, budget: float, cb: Callable[[Incumbent], None] | None,
-                hint_scene: Scene | None = None) -> Result:
+                hint_scene: Scene | None = None, polish: bool | None = None) -> Result:
         """Room i's solve; a failure is that room's ``unknown`` (logged), so the other rooms'
         answers and bounds are kept."""
         try:
-            return _solve_whole(subs[i], sub_params, budget, cb, stop, hint_scene=hint_scene, room_budget=True)
+            return _solve_whole(subs[i], sub_params, budget, cb, stop, hint_scene=hint_scene, room_budget=True,
+                                polish=polish)
         except KeyboardInterrupt:  # Ctrl-C outside CP-SAT (building the room's model): stop here
             stop.set()
             return Result(status="unknown", explanation=("interrupted",))
@@ -302,21 +304,24 @@ def _solve_by_rooms(
                     sub_params = dataclasses.replace(sub_params, det_time_limit=det_share[i])
                 if threads is not None:  # the lanes share the workers; a last room alone gets them all
                     sub_params = dataclasses.replace(sub_params, workers=max(1, params.workers // lanes))
-                hint = None
+                hint = own = None
                 if params.hint and house.current[i] is not None:
-                    hint = Scene((house.current[i],))  # type: ignore[arg-type]
+                    hint = own = Scene((house.current[i],))  # type: ignore[arg-type]
                 if params.hint and not params.deterministic:
                     hint = _better_hint(subs[i], hint, donor_for(i))
+                # a room whose hint is still the greedy answer (no solved room of its kind to move
+                # from) polishes it whatever its budget; otherwise _solve_whole decides by the budget
+                polish = True if not params.deterministic and not from_cpsat[i] and hint is own else None
                 logger.debug("room %s: %.2f s of %.2f s left", problem.rooms[i].room_id, budget, left)
                 if threads is not None:
-                    flight[threads.submit(attempt, i, sub_params, budget, room_callback(i), hint)] = i
+                    flight[threads.submit(attempt, i, sub_params, budget, room_callback(i), hint, polish)] = i
                     budgets[i] = (budget, time.perf_counter())
                 elif pool is None:
                     started = time.perf_counter()
-                    record(i, attempt(i, sub_params, budget, room_callback(i), hint))
+                    record(i, attempt(i, sub_params, budget, room_callback(i), hint, polish))
                     measured(time.perf_counter() - started, budget)
                 else:
-                    flight[pool.submit(_room_job, subs[i], sub_params, budget, hint)] = i
+                    flight[pool.submit(_room_job, subs[i], sub_params, budget, hint, polish)] = i
                     budgets[i] = (budget, time.perf_counter())
             if stop.is_set() and not flight:
                 return

@@ -34,12 +34,14 @@ def _solve_whole(
     hint_scene: Scene | None = None,
     cuts: Mapping[str, Sequence[Sequence[tuple[str, Sequence[str], int]]]] | None = None,
     room_budget: bool = False,
+    polish: bool | None = None,
 ) -> Result:
     """``cuts``: per room id the layout stage's cores to cut off (``InstanceModel.add_layout_cut``).
     ``room_budget``: ``tl`` is one room's CP-SAT budget in the per-room time plan, which accounts
     for the building of the model and the hint itself (``cpscene.solve.rooms``): the search gets all
     of it, and a search without an answer returns none (the plan anneals the rooms left without
-    one at its end) instead of annealing here."""
+    one at its end) instead of annealing here. ``polish``: polish the hint (``search._polished``);
+    None: when the search gets at least ``POLISH_MIN_S``."""
     from cpscene.models.instances import build_instance_model
 
     def with_cuts(model: Any) -> Any:
@@ -52,7 +54,9 @@ def _solve_whole(
     if reasons:
         return Result(status="infeasible", explanation=tuple(reasons), time_s=time.perf_counter() - t0, **common)
     hint = (hint_scene if hint_scene is not None else _greedy(problem)) if params.hint or params.refine else None
-    if hint is not None and params.hint and not cuts and _polish_budget(params, tl, room_budget) >= POLISH_MIN_S:
+    if polish is None:
+        polish = _polish_budget(params, tl, room_budget) >= POLISH_MIN_S
+    if hint is not None and params.hint and not cuts and polish:
         hint = _polished(problem, hint)
     # with a known answer the first model is already the finer surrogate around it (as fast to
     # solve, and its bound is valid); the refinement rounds below re-centre it on better answers
@@ -121,9 +125,10 @@ def _solve_whole(
     return res
 
 
-#: the hint is polished (``search._polished``) only for a search of at least this many seconds: a
-#: building's rooms of under a second each get their hints from solved rooms of the same kind
-#: (``cpscene.solve.rooms``), and the descent's tenth of a second would be a tenth of their budget.
+#: the hint is polished (``search._polished``) only for a search of at least this many seconds,
+#: unless the caller says otherwise: a building's rooms of under a second each get their hints from
+#: solved rooms of the same kind, and only the first room of a kind, whose hint is the greedy
+#: answer, is polished whatever its budget (``cpscene.solve.rooms``).
 POLISH_MIN_S = 1.0
 
 
