@@ -233,14 +233,20 @@ ANNEAL_FALLBACK_MOVES = 20_000
 
 def _fallback(problem: Problem, seed: int, time_limit_s: float = ANNEAL_FALLBACK_S,
               deterministic: bool = False) -> tuple[Scene, Evaluation] | None:
-    """The annealing baseline's answer (it starts from the greedy one), when it has one."""
+    """The annealing baseline's answer, when it has one. It starts from the greedy answer polished
+    by the descent (``_polished``): with little time left the annealing makes few moves, and the
+    greedy answer alone kept mismatched group pairs (G2 up to 8.8 at 200 rooms)."""
     from cpscene.baselines.anneal import solve_anneal
 
     try:
+        g = _greedy(problem)
+        start = _polished(problem, g) if g is not None else None
         if deterministic:
-            b = solve_anneal(problem, time_limit_s=3600.0, seed=seed, max_iterations=ANNEAL_FALLBACK_MOVES)
+            b = solve_anneal(problem, time_limit_s=3600.0, seed=seed, max_iterations=ANNEAL_FALLBACK_MOVES,
+                             start=start)
         else:
-            b = solve_anneal(problem, time_limit_s=max(0.02, min(ANNEAL_FALLBACK_S, time_limit_s)), seed=seed)
+            b = solve_anneal(problem, time_limit_s=max(0.02, min(ANNEAL_FALLBACK_S, time_limit_s)), seed=seed,
+                             start=start)
     except Exception:  # noqa: BLE001 - a failing fallback must never fail the solve
         logger.exception("annealing fallback failed")
         return None
