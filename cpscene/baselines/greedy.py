@@ -230,9 +230,55 @@ def _uniform_class(ctx: _Ctx, r: int, st: RoomState) -> RoomState:
     return best
 
 
+#: per group-pair table, the cheapest finish pairs :func:`_pair_moves` tries (of those cheaper than now)
+PAIR_MOVE_CANDIDATES = 64
+
+
+def _pair_moves(ctx: _Ctx, r: int, st: RoomState) -> RoomState:
+    """The best of the moves "the two parts of a priced group pair take finishes (f_a, f_b)" (and
+    st itself), over every group pair of room r whose current finish pair costs more than 0 and
+    its PAIR_MOVE_CANDIDATES cheapest pairs: a study's chair in grey plastic and desk in cherry
+    wood cost 2.56 of G2 where some plastic and wood finishes cost 0 together, yet changing either
+    part alone kept a priced pair."""
+    fr = ctx.fp.rooms[r]
+    slot_of = {sd.slot.category: i for i, sd in enumerate(fr.slots)}
+    cidx = {name: k for k, name in enumerate(fr.classes)}
+    findex = [{n: f for f, n in enumerate(names)} for names in fr.fnames]
+    best_v, best = ctx.total_with(r, st), st
+    for gp in fr.room.group_pairs:
+        ia, ib = slot_of.get(gp.cat_a), slot_of.get(gp.cat_b)
+        if ia is None or ib is None or ia == ib:
+            continue
+        (ta, ja, fa), (tb, jb, fb) = st.items[ia], st.items[ib]
+        if ta <= 0 or tb <= 0:
+            continue
+        ca, cb = fr.slots[ia].cls[ja], fr.slots[ib].cls[jb]
+        for (ka, kb), tab in sorted(gp.cost.items()):
+            xa, xb = cidx.get(ka), cidx.get(kb)
+            if xa is None or xb is None or xa not in ca or xb not in cb:
+                continue
+            pa, pb = ca.index(xa), cb.index(xb)
+            now = tab.get((fr.fnames[xa][fa[pa]], fr.fnames[xb][fb[pb]]), 0.0)
+            if now <= 0:
+                continue
+            cheaper = sorted((v, na, nb) for (na, nb), v in tab.items()
+                             if v < now and na in findex[xa] and nb in findex[xb])
+            for _, na, nb in cheaper[:PAIR_MOVE_CANDIDATES]:
+                trial = st.copy()
+                nfa = tuple(findex[xa][na] if q == pa else f for q, f in enumerate(fa))
+                nfb = tuple(findex[xb][nb] if q == pb else f for q, f in enumerate(fb))
+                trial.items[ia] = (ta, ja, nfa)
+                trial.items[ib] = (tb, jb, nfb)
+                v = ctx.total_with(r, trial)
+                if v < best_v - 1e-15:
+                    best_v, best = v, trial
+    return best
+
+
 def descend(fp: FastProblem, states: list[RoomState], rounds: int = DESCENT_ROUNDS) -> list[RoomState]:
     """A local descent from ``states`` under the exact G (``_fast``), room by room: per round the
-    best uniform-finish move of :func:`_uniform_class`, then per slot with copies its best
+    best uniform-finish move of :func:`_uniform_class`, the best group-pair move of
+    :func:`_pair_moves`, then per slot with copies its best
     instance at its count (``_place``, within the ceiling) and its best finishes; rounds repeat
     while one improves, at most ``rounds``. Deterministic. Not part of the paper's greedy
     (:func:`solve_greedy` does not call it): it makes the CP-SAT hint (``cpscene.solve.search``),
@@ -243,6 +289,8 @@ def descend(fp: FastProblem, states: list[RoomState], rounds: int = DESCENT_ROUN
         for _ in range(rounds):
             before = ctx.total()
             st = _uniform_class(ctx, r, st)
+            ctx.commit(r, st)
+            st = _pair_moves(ctx, r, st)
             ctx.commit(r, st)
             for i in range(len(fr.slots)):
                 if st.items[i][0] <= 0:

@@ -272,6 +272,15 @@ def _solve_by_rooms(
     # with the same slot categories; its finishes carry the group-pair choices the greedy misses
     kind = [tuple(sorted(s.category for s in r.categories)) for r in problem.rooms]
     donors: dict[tuple[str, ...], int] = {}
+    if not params.deterministic:
+        # one room of every kind first (the smallest), then the others, each group small rooms first:
+        # a building's largest rooms (its living rooms, last by size) would otherwise start when the
+        # time is nearly gone and with no solved room of their kind to take a hint from
+        firsts: dict[tuple[str, ...], int] = {}
+        for q in order:
+            firsts.setdefault(kind[q], q)
+        head = set(firsts.values())
+        order = [q for q in order if q in head] + [q for q in order if q not in head]
 
     def donor_for(i: int) -> RoomScene | None:
         j = donors.get(kind[i])
@@ -304,14 +313,17 @@ def _solve_by_rooms(
                     sub_params = dataclasses.replace(sub_params, det_time_limit=det_share[i])
                 if threads is not None:  # the lanes share the workers; a last room alone gets them all
                     sub_params = dataclasses.replace(sub_params, workers=max(1, params.workers // lanes))
-                hint = own = None
+                hint = None
                 if params.hint and house.current[i] is not None:
-                    hint = own = Scene((house.current[i],))  # type: ignore[arg-type]
+                    hint = Scene((house.current[i],))  # type: ignore[arg-type]
                 if params.hint and not params.deterministic:
                     hint = _better_hint(subs[i], hint, donor_for(i))
-                # a room whose hint is still the greedy answer (no solved room of its kind to move
-                # from) polishes it whatever its budget; otherwise _solve_whole decides by the budget
-                polish = True if not params.deterministic and not from_cpsat[i] and hint is own else None
+                # a room without a CP-SAT answer yet polishes its hint (the greedy answer, or one
+                # moved from a solved room, whose substitutions can mismatch group pairs) whatever
+                # its budget: at 100 rooms in 60 s six rooms kept hints with G2 of 0.05-2.6 that
+                # their 0.35 s of search did not improve. A room's second pass starts from its
+                # CP-SAT answer and decides by its budget (_solve_whole)
+                polish = True if not params.deterministic and not from_cpsat[i] else None
                 logger.debug("room %s: %.2f s of %.2f s left", problem.rooms[i].room_id, budget, left)
                 if threads is not None:
                     flight[threads.submit(attempt, i, sub_params, budget, room_callback(i), hint, polish)] = i

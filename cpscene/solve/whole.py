@@ -126,9 +126,8 @@ def _solve_whole(
 
 
 #: the hint is polished (``search._polished``) only for a search of at least this many seconds,
-#: unless the caller says otherwise: a building's rooms of under a second each get their hints from
-#: solved rooms of the same kind, and only the first room of a kind, whose hint is the greedy
-#: answer, is polished whatever its budget (``cpscene.solve.rooms``).
+#: unless the caller says otherwise (the per-room plan polishes every room's first hint whatever
+#: its budget, ``cpscene.solve.rooms``).
 POLISH_MIN_S = 1.0
 
 
