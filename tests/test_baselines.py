@@ -217,3 +217,53 @@ def _scene_with(problem: Problem, finish_of: dict[str, str]) -> Scene:
     (k,) = room.finishes
     pls = tuple(Placement(s.category, 1, s.instances[0].id, {k: finish_of[s.category]}) for s in room.categories)
     return Scene((RoomScene(room.room_id, room.list_id, pls),))
+
+
+def test_descent_moves_both_parts_of_a_priced_group_pair() -> None:
+    """Two required objects with parts of two different classes and a group-pair table that is 0
+    only for one finish pair and 10 for the three others, the zero pair chosen so that its opposite
+    corner is a local minimum of single-part changes (each of them keeps a priced pair and moves G3
+    the wrong way): from there neither part's change alone nor a uniform class move lowers G; the
+    pair move does, and the descent ends with G2 = 0."""
+    import dataclasses
+
+    from cpscene.baselines.greedy import descend
+    from cpscene.problem import CategorySlot, GroupPair
+    from cpscene.scene import Placement, RoomScene
+
+    p = random_problem(5, n_rooms=1, n_categories=2, n_instances=1, n_finishes=2, n_classes=2)
+    base = p.rooms[0]
+    ka, kb = sorted(base.finishes)
+    fas, fbs = [f.name for f in base.finishes[ka]], [f.name for f in base.finishes[kb]]
+    sa, sb = base.categories
+    slots = (CategorySlot(sa.category, 1, 1, tuple(dataclasses.replace(i, classes=(ka,)) for i in sa.instances)),
+             CategorySlot(sb.category, 1, 1, tuple(dataclasses.replace(i, classes=(kb,)) for i in sb.instances)))
+
+    def house(zero: tuple[str, str]) -> Problem:
+        table = {(x, y): (0.0 if (x, y) == zero else 10.0) for x in fas for y in fbs}
+        room = dataclasses.replace(base, categories=slots, required=(sa.category, sb.category),
+                                   group_pairs=(GroupPair(sa.category, sb.category, 1.0, {(ka, kb): table}),))
+        return Problem(p.name, (room,), p.formulation)
+
+    def scene(fa: str, fb: str) -> Scene:
+        pls = (Placement(sa.category, 1, sa.instances[0].id, {ka: fa}), Placement(sb.category, 1, sb.instances[0].id, {kb: fb}))
+        return Scene((RoomScene(base.room_id, base.list_id, pls),))
+
+    chosen = None
+    for za in (0, 1):
+        for zb in (0, 1):
+            q = house((fas[za], fbs[zb]))
+            corner = (fas[1 - za], fbs[1 - zb])
+            g0 = evaluate(q, scene(*corner)).g
+            singles = [evaluate(q, scene(fas[za], corner[1])).g, evaluate(q, scene(corner[0], fbs[zb])).g]
+            if all(g > g0 for g in singles):
+                chosen = (q, corner, (fas[za], fbs[zb]))
+    assert chosen is not None, "some corner is a local minimum of single-part changes"
+    q, corner, zero = chosen
+    fp = FastProblem(q)
+    start = fp.states_from_scene(scene(*corner))
+    assert start is not None
+    out = fp.scene(descend(fp, start))
+    got = {pl.category: pl.finishes for pl in out.rooms[0].placements}
+    assert (got[sa.category][ka], got[sb.category][kb]) == zero
+    assert evaluate(q, out).terms["G2"] == pytest.approx(0.0, abs=1e-12)
