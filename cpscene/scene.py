@@ -71,6 +71,9 @@ class RoomScene:
     #: ``"solved"`` when ``poses`` come from the layout model, ``"sampled: <why>"`` when they come
     #: from the layout stage's random-sampling fallback, else ``"none"`` or the reason.
     arrangement: str = ARRANGEMENT_NONE
+    #: the room's fixture set (``cpscene.layout.fixtures.fixture_ladder``): 0 the full one; the
+    #: layout stage steps down when the larger set is proven not to fit (docs/arrangement.md).
+    fixture_step: int = 0
 
     def placement(self, category: str) -> Placement | None:
         for p in self.placements:
@@ -131,6 +134,7 @@ class Scene:
                         if r.poses or r.arrangement != ARRANGEMENT_NONE
                         else {}
                     ),
+                    **({"fixture_step": r.fixture_step} if r.fixture_step else {}),
                 }
                 for r in self.rooms
             ],
@@ -176,6 +180,9 @@ class Scene:
             if not isinstance(arrangement, str):
                 raise InputError(f"arrangement must be a string, got {_kind(arrangement)}", f"{at}.arrangement")
             poses = tuple(_pose(q, f"{at}.poses[{k}]") for k, q in enumerate(r.get("poses") or []))
+            step = r.get("fixture_step", 0)
+            if isinstance(step, bool) or not isinstance(step, int) or step < 0:
+                raise InputError(f"fixture_step must be a non-negative integer, got {step!r}", f"{at}.fixture_step")
             rooms.append(
                 RoomScene(
                     room_id=_str(r, "room_id", at),
@@ -183,6 +190,7 @@ class Scene:
                     placements=tuple(placements),
                     poses=poses,
                     arrangement=arrangement,
+                    fixture_step=step,
                 )
             )
         return cls(rooms=tuple(rooms))

@@ -11,7 +11,7 @@ from cpscene.catalog import load_catalog
 from cpscene.house import Opening, parse_house
 from cpscene.layout import rules
 from cpscene.layout.check import check_room, footprints
-from cpscene.layout.fixtures import fixture_data, fixture_instance, fixtures_for
+from cpscene.layout.fixtures import fixture_data, fixture_instance, fixture_ladder, fixtures_for
 from cpscene.layout.params import LayoutParams
 from cpscene.problem import CategorySlot, InstanceOption, Problem, RoomProblem
 from cpscene.scene import Placement, RoomScene, Scene
@@ -177,3 +177,41 @@ def test_fixtures_are_drawn_and_exported() -> None:
     assert [c["assetId"] for c in vanity["children"]] == [next(q.instance_id for q in scene.rooms[1].poses
                                                                if q.category == "sink")]
     assert "Shower_Head_1" in ids and ids["Shower_Head_1"]["cpscene"]["zone"]["instance_id"] == "zone:shower"
+
+
+def test_the_fixture_ladder_only_shrinks() -> None:
+    # every step is a strict reduction: the same or fewer fixtures, none larger than the one before
+    # (a shower stall takes a bathtub's place)
+    for label, w, h in (("bathroom", 1.05, 4.5), ("bathroom", 3.6, 2.8), ("kitchen", 3.0, 3.0)):
+        room, _ = _room("r", label, w, h, [])
+        ladder = fixture_ladder(room)
+        assert ladder[0] == fixtures_for(room) and len(set(ladder)) == len(ladder) >= 2
+        for big, small in zip(ladder, ladder[1:], strict=False):
+            size = {"shower" if f.name == "bathtub" else f.name: f.width * f.depth for f in big}
+            assert {f.name for f in small} <= set(size)
+            assert all(f.width * f.depth <= size[f.name] + 1e-9 for f in small)
+    bath, _ = _room("b", "bathroom", 1.05, 4.5, [])
+    assert "shower" not in {f.name for f in fixture_ladder(bath)[-1]}  # the last step: a half bath
+
+
+def test_a_narrow_bathroom_steps_down_to_a_shorter_vanity() -> None:
+    # a 1.05 x 4.5 m bathroom (the suite's s03): the rule's 1.22 m vanity fits no 1.05 m end wall and
+    # along a long wall its 0.61 m depth and 0.76 m clearance need 1.37 m: proven infeasible; the
+    # stage's next fixture set (the 0.61 m vanity at one end, the 0.91 m stall at the other) fits
+    from cpscene.solve.arrange import arrange_stage
+    from cpscene.solve.result import Result, SolveParams
+
+    room, rs = _room("b", "bathroom", 1.05, 4.5, [], door_x=0.1)
+    room = dataclasses.replace(room, openings=(Opening("b-d", "door", ("b",), ((1.05, 2.0), (1.05, 2.8)), swing="b"),))
+    a = arrange_room(room, rs, LP)
+    assert a.status == "infeasible" and a.core == () and a.proof
+    res = Result(status="proven_optimal", scene=Scene((rs,)), certified_lower_bound=0.0)
+    out = arrange_stage(Problem("fx", (room,)), res, SolveParams(layout=LP, time_limit_s=30.0, decompose=False))
+    got = out.scene.room("b")  # type: ignore[union-attr]
+    assert got is not None and got.fixture_step == 1 and got.arrangement == "solved"
+    assert out.layout["fixture_steps"][0]["proof"].startswith("room b: the room's fixtures")  # type: ignore[index]
+    assert {q.category for q in got.poses} == {"counter", "sink", "shower"}
+    assert check_room(room, got) == []
+    assert any("fixture step 1" in line for line in out.explanation)
+    back = Scene.from_json_dict(Scene((got,)).to_json_dict())  # the step survives the round trip
+    assert back.rooms[0].fixture_step == 1

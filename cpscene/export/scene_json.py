@@ -120,6 +120,7 @@ def _room_json(room: RoomProblem, rv: ResultView, layout: RoomLayout) -> dict[st
             "poses": [{"category": q.category, "copy": q.copy, "instance_id": q.instance_id, "x": q.x, "y": q.y,
                        "rotation": q.rotation, "support": q.support, "elevation": q.elevation} for q in rs.poses]}
            if rs is not None and (rs.poses or rs.arrangement != "none") else {}),
+        **({"fixture_step": rs.fixture_step} if rs is not None and rs.fixture_step else {}),
         "target_palette": [colour_json(c, weight=True) for c in room.target_palette],
         "target_source": dict(room.palette_source),
         "achieved_palette": achieved,

@@ -125,7 +125,7 @@ def check_room(room: RoomProblem, rs: RoomScene) -> list[LayoutViolation]:
         out.append(LayoutViolation(rid, code, objs, float(amount), f"room {rid}: {msg}"))
 
     want = {(p.category, k): p.instance_id for p in rs.placements if p.theta > 0 and p.instance_id for k in range(p.theta)}
-    want.update(expected_fixtures(room))  # the room's counters, sinks and showers (cpscene.layout.fixtures)
+    want.update(expected_fixtures(room, rs.fixture_step))  # the room's counters, sinks and showers (cpscene.layout.fixtures)
     have = {(q.category, q.copy): q for q in rs.poses}
     for key, inst in sorted(want.items()):
         if key not in have:

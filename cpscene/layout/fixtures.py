@@ -123,28 +123,56 @@ def bathtub_min_area() -> float:
     return float(fixture_data()["corpus"]["bathroom"]["bathtub_min_area"])
 
 
-def fixtures_for(room: RoomProblem) -> tuple[Fixture, ...]:
-    """The fixtures of ``room`` (see the module docstring); () for other room types."""
+def fixtures_for(room: RoomProblem, step: int = 0) -> tuple[Fixture, ...]:
+    """The fixtures of ``room`` at fixture ``step`` (see the module docstring and
+    :func:`fixture_ladder`; a step past the last is the last); () for other room types."""
+    ladder = fixture_ladder(room)
+    return ladder[min(max(step, 0), len(ladder) - 1)]
+
+
+def fixture_ladder(room: RoomProblem) -> tuple[tuple[Fixture, ...], ...]:
+    """The room's fixture sets, from the full one (step 0) to the smallest, each a strict
+    reduction of the one before (duplicates dropped). The layout stage steps down only when the
+    room's fixtures alone are proven not to fit, or when no placeable answer is left under the
+    cuts proven with the larger set (docs/arrangement.md, "Fixture steps"). A kitchen: the rule's
+    counter run, then the shortest counter that still holds the sink. A bathroom: the rule's
+    vanity and shower (or bathtub), then the shortest counter with its basin and a shower stall
+    (never a tub), then that vanity alone (a half bath: a basin and the room's toilet, no shower)."""
     kind = room_type(room)
-    return _fixtures(kind, longest_wall(room.polygon), kind == "bathroom" and room.area >= bathtub_min_area())
+    wall = longest_wall(room.polygon)
+    tub = kind == "bathroom" and room.area >= bathtub_min_area()
+    out: list[tuple[Fixture, ...]] = []
+    for step in range(FIXTURE_STEPS.get(kind or "", 1)):
+        f = _fixtures(kind, wall, tub, step)
+        if not out or f != out[-1]:
+            out.append(f)
+    return tuple(out)
+
+
+#: the number of fixture steps of each room type (:func:`fixture_ladder`).
+FIXTURE_STEPS = {"kitchen": 2, "bathroom": 3}
 
 
 @lru_cache(maxsize=256)
-def _fixtures(kind: str | None, wall: float, tub: bool = False) -> tuple[Fixture, ...]:
+def _fixtures(kind: str | None, wall: float, tub: bool = False, step: int = 0) -> tuple[Fixture, ...]:
     if kind is None:
         return ()
     if kind == "kitchen":
         sw, sd = _measure(kind, "sink", "length"), _measure(kind, "sink", "depth")
-        c = _counter(min(_measure(kind, "counter", "length"), wall), sw + 2 * BASIN_MARGIN)
+        # step 1: the shortest counter run that holds the sink
+        c = _counter(min(_measure(kind, "counter", "length"), wall) if step == 0 else 0.0, sw + 2 * BASIN_MARGIN)
         sink = Fixture("sink", 0, f"{ZONE_PREFIX}sink", sw, min(sd, c["depth"] - BASIN_MARGIN), SINK_ZONE_HEIGHT,
                        "counter#0")
         return (Fixture("counter", 0, c["assetId"], c["width"], c["depth"], c["height"]), sink)
-    c = _counter(min(_measure(kind, "counter", "length"), wall / 2))
+    # steps 1 and 2: the shortest counter (the smallest vanity)
+    c = _counter(min(_measure(kind, "counter", "length"), wall / 2) if step == 0 else 0.0)
     out = [Fixture("counter", 0, c["assetId"], c["width"], c["depth"], c["height"])]
     b = _basin(c, _measure(kind, "sink", "length"))
     if b is not None:
         out.append(Fixture("sink", 0, b["assetId"], b["width"], b["depth"], b["height"], "counter#0"))
-    if tub:  # the corpus's smallest bathtub, as tall as its median one; the shower is over it
+    if step >= 2:  # a half bath: no shower
+        return tuple(out)
+    if tub and step == 0:  # the corpus's smallest bathtub, as tall as its median one; the shower is over it
         length, depth = fixture_data()["corpus"][kind]["fixtures"]["bathtub"]["smallest"]
         out.append(Fixture("bathtub", 0, f"{ZONE_PREFIX}bathtub", length, depth, _measure(kind, "bathtub", "top")))
     else:
@@ -153,19 +181,20 @@ def _fixtures(kind: str | None, wall: float, tub: bool = False) -> tuple[Fixture
     return tuple(out)
 
 
-def floor_fixtures(room: RoomProblem) -> tuple[Fixture, ...]:
+def floor_fixtures(room: RoomProblem, step: int = 0) -> tuple[Fixture, ...]:
     """The fixtures of ``room`` that stand on the floor (the layout model's items)."""
-    return tuple(f for f in fixtures_for(room) if f.support == "floor")
+    return tuple(f for f in fixtures_for(room, step) if f.support == "floor")
 
 
-def fixture_names(room: RoomProblem) -> str:
+def fixture_names(room: RoomProblem, step: int = 0) -> str:
     """The room's fixtures for a message: ``counter Countertop_I_6x2, sink zone:sink``."""
-    return ", ".join(f"{f.name} {f.instance_id}" for f in fixtures_for(room)) or "none"
+    return ", ".join(f"{f.name} {f.instance_id}" for f in fixtures_for(room, step)) or "none"
 
 
-def expected(room: RoomProblem) -> dict[tuple[str, int], str]:
-    """(name, copy) -> instance id of every fixture of ``room`` (what the verifier expects posed)."""
-    return {(f.name, f.copy): f.instance_id for f in fixtures_for(room)}
+def expected(room: RoomProblem, step: int = 0) -> dict[tuple[str, int], str]:
+    """(name, copy) -> instance id of every fixture of ``room`` at fixture ``step`` (what the
+    verifier expects posed; ``RoomScene.fixture_step``)."""
+    return {(f.name, f.copy): f.instance_id for f in fixtures_for(room, step)}
 
 
 @lru_cache(maxsize=512)
@@ -223,4 +252,4 @@ def shower_head() -> dict[str, Any]:
 
 
 __all__ = ["FIXTURE_MATERIALS", "SINK_ZONE_HEIGHT", "bathtub_min_area", "fixture_finish", "ZONE_PREFIX", "Fixture", "expected", "fixture_data", "fixture_instance",
-           "fixture_names", "fixtures_for", "floor_fixtures", "longest_wall", "room_type", "shower_head", "with_fixture_assets"]
+           "fixture_ladder", "fixture_names", "fixtures_for", "FIXTURE_STEPS", "floor_fixtures", "longest_wall", "room_type", "shower_head", "with_fixture_assets"]

@@ -418,7 +418,7 @@ def build_spec(room: RoomProblem, scene: RoomScene, grid: float = GRID_M, reach:
                 objects.append((p.category, p.category, p.theta, p.instance_id, opt.floor,
                                 (opt.width, opt.depth, opt.height)))
     objects.extend((f.name, f.name, 1, f.instance_id, f.support == "floor", (f.width, f.depth, f.height))
-                   for f in fixtures_for(room))
+                   for f in fixtures_for(room, scene.fixture_step))
     for token, category, theta, instance_id, floor, wdh in objects:
         if not floor or category in NON_FLOOR_CATEGORIES:
             others.extend((token, k, instance_id, *wdh) for k in range(theta))

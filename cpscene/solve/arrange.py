@@ -56,6 +56,8 @@ class RoomArrangement:
     core: Core = ()
     #: layout solves spent on the deletion filter.
     core_solves: int = 0
+    #: infeasible: the relaxation CP-SAT proved infeasible (``footprint`` or ``relaxed``).
+    proof: str = ""
 
     @property
     def arrangement(self) -> str:
@@ -67,7 +69,7 @@ class RoomArrangement:
         return {"room_id": self.room_id, "status": self.status, "reason": self.reason, "cost": self.cost,
                 "bound": self.bound, "cpsat_status": self.cpsat_status, "time_s": self.time_s,
                 "reach_cuts": self.reach_cuts, "core": [[c, list(i), t] for c, i, t in self.core],
-                "core_solves": self.core_solves}
+                "core_solves": self.core_solves, "proof": self.proof}
 
 
 def _floor_placements(room: RoomProblem, rs: RoomScene) -> list[Placement]:
@@ -373,9 +375,10 @@ def _cpsat_room(room: RoomProblem, rs: RoomScene, params: LayoutParams, workers:
                 found, solves, mode = find_core(room, rs, params, workers, seed,
                                                 deadline=None if deterministic else t0 + max(budget, CORE_MIN_S))
             if not found and mode:  # proven with no placement left: the room's fixtures alone
-                return RoomArrangement(rid, "infeasible", (), f"the room's fixtures ({fixture_names(room)}) cannot be "
-                                       f"placed (CP-SAT proof on the {mode} relaxation)", cpsat_status=out.status,
-                                       time_s=elapsed(), reach_cuts=lm.cuts, core_solves=solves)
+                return RoomArrangement(rid, "infeasible", (), f"the room's fixtures ({fixture_names(room, rs.fixture_step)}) "
+                                       f"cannot be placed (CP-SAT proof on the {mode} relaxation)",
+                                       cpsat_status=out.status, time_s=elapsed(), reach_cuts=lm.cuts,
+                                       core_solves=solves, proof=mode)
             if not found:
                 return RoomArrangement(rid, "unknown", (), "the grid model is infeasible but its relaxation is not "
                                        "proven so (the layout may need a finer grid)", cpsat_status=out.status,
@@ -383,7 +386,7 @@ def _cpsat_room(room: RoomProblem, rs: RoomScene, params: LayoutParams, workers:
             names = ", ".join(f"{t} x {c} ({'/'.join(i[:3])}{'...' if len(i) > 3 else ''})" for c, i, t in found)
             return RoomArrangement(rid, "infeasible", (), f"{names} cannot be placed together (CP-SAT proof on the "
                                    f"{mode} relaxation)", cpsat_status=out.status, time_s=elapsed(),
-                                   reach_cuts=lm.cuts, core=found, core_solves=solves)
+                                   reach_cuts=lm.cuts, core=found, core_solves=solves, proof=mode)
         if not out.poses and spec.items:
             return RoomArrangement(rid, "unknown", (), f"no layout within {elapsed():.1f} s ({out.status})",
                                    cpsat_status=out.status, time_s=elapsed(), reach_cuts=lm.cuts)
@@ -441,7 +444,7 @@ def _twin_key(room: RoomProblem, rs: RoomScene) -> tuple[str, tuple[float, float
     key = {"polygon": rel(room.polygon),
            "openings": [[o.kind, rel(o.segment), o.swing == room.room_id, o.sill] for o in room.openings],
            "placements": [[p.category, p.theta, p.instance_id] for p in rs.placements],
-           "fixtures": [f.instance_id for f in fixtures_for(room)]}
+           "fixtures": [f.instance_id for f in fixtures_for(room, rs.fixture_step)]}
     return json.dumps(key, sort_keys=True), (x0, y0)
 
 
@@ -508,8 +511,37 @@ def arrange_stage(problem: Problem, res: Result, params: SolveParams,
             return params.time_limit_s
         return min(params.time_limit_s, max(MIN_ROOM_S, (deadline - time.perf_counter()) / 2))
 
+    from cpscene.layout.fixtures import fixture_ladder, fixture_names
+
+    bounds0 = dict(bounds)  # the rooms' bounds before any cut (a fixture step restores them)
+    steps: list[dict[str, object]] = []  # the fixture steps, each with its proof
+
+    def late() -> bool:  # no new round after the deadline (the solve's wall clock)
+        return deadline is not None and time.perf_counter() >= deadline
+
+    def step_down(i: int, why: str) -> bool:
+        """Room ``i`` to its next fixture set (``fixture_ladder``), when it has one: its answer
+        is the instance stage's first one again (its cuts held for the larger set only)."""
+        nonlocal scene
+        room = problem.rooms[i]
+        rs = scene.room(room.room_id)
+        ladder = fixture_ladder(room)
+        if rs is None or rs.fixture_step + 1 >= len(ladder):
+            return False
+        step = rs.fixture_step + 1
+        first = res.scene.room(room.room_id) if res.scene is not None and cuts.get(room.room_id) else rs
+        new = dataclasses.replace(first or rs, fixture_step=step, poses=())
+        if cuts.pop(room.room_id, None) is not None and room.room_id in bounds0:
+            bounds[room.room_id] = bounds0[room.room_id]
+        unproven.discard(room.room_id)
+        scene = Scene(tuple(new if r.room_id == room.room_id else r for r in scene.rooms))
+        steps.append({"room_id": room.room_id, "step": step, "from": fixture_names(room, step - 1),
+                      "to": fixture_names(room, step), "proof": why})
+        return True
+
     while pending:
         again: list[int] = []
+        refit: list[int] = []  # rooms laid out again at their next fixture step, not solved again
         keys = {i: _twin_key(problem.rooms[i], rs) for i in pending
                 if (rs := scene.room(problem.rooms[i].room_id)) is not None}
         for pos, i in enumerate(pending):
@@ -518,18 +550,31 @@ def arrange_stage(problem: Problem, res: Result, params: SolveParams,
             if rs is None:
                 continue
             key, at = keys[i]
-            if key in done:
-                a, at0 = done[key]
-                arrangements[room.room_id] = _moved(a, room.room_id, at[0] - at0[0], at[1] - at0[1])
-                continue
-            budget = lp.room_budget_s
-            if deadline is not None:  # the rooms still to lay out (twins once) share the time left
-                todo = len({keys[k][0] for k in pending[pos:] if k in keys} - set(done))
-                budget = min(budget, max(MIN_ROOM_S, (deadline - time.perf_counter()) / max(1, todo)))
-            a = arrange_room(room, rs, lp, workers=workers, seed=params.seed, core=benders and lp.benders_rounds > 0,
-                             deterministic=params.deterministic, budget_s=budget)
+            if key in done:  # a twin: the same layout, moved, and the same cut or step
+                a0, at0 = done[key]
+                a = _moved(a0, room.room_id, at[0] - at0[0], at[1] - at0[1])
+            else:
+                budget = lp.room_budget_s
+                if deadline is not None:  # the rooms still to lay out (twins once) share the time left
+                    todo = len({keys[k][0] for k in pending[pos:] if k in keys} - set(done))
+                    budget = min(budget, max(MIN_ROOM_S, (deadline - time.perf_counter()) / max(1, todo)))
+                a = arrange_room(room, rs, lp, workers=workers, seed=params.seed,
+                                 core=benders and lp.benders_rounds > 0, deterministic=params.deterministic,
+                                 budget_s=budget)
+                done[key] = (a, at)
             arrangements[room.room_id] = a
-            done[key] = (a, at)
+            if a.status in ("solved", "sampled") or a.poses:
+                continue
+            if late():
+                arrangements[room.room_id] = dataclasses.replace(
+                    a, reason=a.reason + f"; the solve's time limit ({params.time_limit_s:g} s) passed before a "
+                    "further round")
+                continue
+            if a.status == "infeasible" and not a.core and a.proof:
+                # the room's fixtures alone are proven not to fit: the next, smaller fixture set
+                if step_down(i, f"room {room.room_id}: {a.reason}"):
+                    refit.append(i)
+                continue
             if benders and a.status == "infeasible" and a.core and rounds < lp.benders_rounds:
                 cuts.setdefault(room.room_id, []).append(a.core)
                 log.append({"room_id": room.room_id, "round": rounds + 1, "proven": True,
@@ -537,7 +582,7 @@ def arrange_stage(problem: Problem, res: Result, params: SolveParams,
                             "proof": f"room {room.room_id}: {a.reason} ({a.core_solves} layout solves in the "
                                      "deletion filter)"})
                 again.append(i)
-            elif (benders and lp.unproven_cuts and a.status in ("unknown", "unreachable") and not a.poses
+            elif (benders and lp.unproven_cuts and a.status in ("unknown", "unreachable")
                   and rounds < lp.benders_rounds and (guess := unproven_core(room, rs))):
                 # no layout and no proof: the answer is cut without one, said so, and the room's
                 # bound stays the one before the cut
@@ -548,15 +593,20 @@ def arrange_stage(problem: Problem, res: Result, params: SolveParams,
                             "proof": f"none: room {room.room_id} got no layout ({a.status}: {a.reason}); the cut "
                                      "(these placements or larger instances) is a heuristic, not a proof"})
                 again.append(i)
-        if not again or (stop_event is not None and stop_event.is_set()):
+        if (not again and not refit) or (stop_event is not None and stop_event.is_set()):
             break
-        rounds += 1
+        if again:
+            rounds += 1
         pending_again = set(again)
         if per_room:
             for i in again:
                 rid = problem.rooms[i].room_id
                 sub = _solve_whole(room_subproblem(problem, i), params, instance_time(), None, stop_event,
                                    cuts={rid: cuts[rid]})
+                if sub.scene is None and sub.status == "infeasible" and rid not in unproven and step_down(
+                        i, f"room {rid}: no placeable answer of its instance stage is left under "
+                           f"{len(cuts.get(rid, ()))} proven cut(s) with its fixtures ({fixture_names(problem.rooms[i], scene.room(rid).fixture_step)})"):  # type: ignore[union-attr]
+                    continue  # laid out again at its next fixture step
                 if sub.scene is None:  # the room keeps its arrangement and says why
                     pending_again.discard(i)
                     arrangements[rid] = dataclasses.replace(
@@ -565,30 +615,35 @@ def arrange_stage(problem: Problem, res: Result, params: SolveParams,
                         f" ({sub.status})")
                     continue
                 sub_statuses.append(sub.status)
-                scene = Scene(tuple(sub.scene.rooms[0] if r.room_id == rid else r for r in scene.rooms))
+                step = scene.room(rid).fixture_step  # type: ignore[union-attr]
+                scene = Scene(tuple(dataclasses.replace(sub.scene.rooms[0], fixture_step=step) if r.room_id == rid
+                                    else r for r in scene.rooms))
                 if sub.certified_lower_bound is not None and rid not in unproven:
                     bounds[rid] = max(0.0, sub.certified_lower_bound)
                 done = {k: v for k, v in done.items() if v[0].room_id != rid}
-        else:
+        elif again:
             whole = _solve_whole(problem, params, instance_time(), None, stop_event, cuts=cuts)
             if whole.scene is None:
                 break
-            resolved, scene = whole, whole.scene
+            resolved = whole
+            scene = Scene(tuple(dataclasses.replace(r, fixture_step=old.fixture_step)
+                                if (old := scene.room(r.room_id)) is not None else r for r in whole.scene.rooms))
             sub_statuses = [whole.status]
             done = {}
-        pending = [i for i in again if i in pending_again]
+        pending = sorted({i for i in again if i in pending_again} | set(refit))
     arranged = with_arrangements(scene, arrangements)
     report = {"rooms": {rid: a.to_json_dict() for rid, a in sorted(arrangements.items())},
-              "benders_cuts": log, "time_s": time.perf_counter() - t0,
+              "benders_cuts": log, "fixture_steps": steps, "time_s": time.perf_counter() - t0,
               "arranged": sum(1 for a in arrangements.values() if a.status == "solved"),
               "params": lp.to_dict()}
-    if not log:
+    if not log and not steps:
         return dataclasses.replace(res, scene=arranged, layout=report, time_s=res.time_s + report["time_s"])  # type: ignore[operator]
     base = resolved if resolved is not None else res
     ev = evaluate(problem, arranged)
     # an unproven cut may remove placeable answers: the bound from before it stays (whole-house
     # mode: the first instance stage's)
-    whole_lb = (res if unproven else base).certified_lower_bound or 0.0
+    # a fixture step drops the cuts proven with the larger set: the first bound again
+    whole_lb = (res if unproven or steps else base).certified_lower_bound or 0.0
     lb = min(sum(bounds.values()), ev.g) if per_room else min(whole_lb, ev.g)
     gap, rel = gaps(ev.g, lb)
     # the certificate's rule (cpscene.certificate): proven by the house's relative gap; the search is
@@ -597,7 +652,8 @@ def arrange_stage(problem: Problem, res: Result, params: SolveParams,
     status = status_of(rel, complete, params.rel_gap)
     notes = tuple(f"room {c['room_id']}: layout Benders cut {c['round']}"
                   f"{'' if c['proven'] else ' (unproven: no layout was found, no infeasibility proof)'}: {c['core']}"
-                  for c in log)
+                  for c in log) + tuple(f"room {st['room_id']}: fixture step {st['step']} ({st['from']} -> "
+                                        f"{st['to']}): {st['proof']}" for st in steps)
     return dataclasses.replace(
         base, scene=arranged, evaluation=ev, g_exact=ev.g, terms=dict(ev.terms), certified_lower_bound=lb,
         gap_abs=gap, gap_rel=rel, status=status, room_bounds=bounds, layout=report,
