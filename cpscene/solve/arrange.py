@@ -12,6 +12,7 @@ solve pipeline turns a core into a cut of the instance stage (logic-based Bender
 from __future__ import annotations
 
 import dataclasses
+import math
 import threading
 import time
 from collections.abc import Sequence
@@ -80,17 +81,37 @@ def _floor_placements(room: RoomProblem, rs: RoomScene) -> list[Placement]:
 
 
 def _proof(room: RoomProblem, rs: RoomScene, params: LayoutParams, mode: str, workers: int, seed: int,
-           deadline: float | None = None) -> str:
-    """CP-SAT's status on the ``mode`` relaxation (``cpscene.layout.spec.build_spec``), within
-    ``params.time_limit_s`` and the ``deadline`` (a ``time.perf_counter`` value)."""
+           deadline: float | None = None, grid: float | None = None) -> str:
+    """CP-SAT's status on the ``mode`` relaxation (``cpscene.layout.spec.build_spec``) on ``grid``
+    (default: twice as fine as the layout's, so that the relaxation's rounding slack, a cell at
+    each end, halves), within ``params.time_limit_s`` and the ``deadline`` (a ``time.perf_counter``
+    value)."""
     from cpscene.layout.spec import build_spec
     from cpscene.models.layout import build_layout_model, solve_layout
 
     limit = params.time_limit_s if deadline is None else max(0.2, min(params.time_limit_s,
                                                                       deadline - time.perf_counter()))
-    # on a grid twice as fine as the layout's: the relaxation's rounding slack (a cell at each end) halves
-    return solve_layout(build_layout_model(build_spec(room, rs, grid_for(room, params) / 2, mode=mode)), limit,
-                        workers, seed).status
+    g = grid_for(room, params) / 2 if grid is None else grid
+    return solve_layout(build_layout_model(build_spec(room, rs, g, mode=mode)), limit, workers, seed).status
+
+
+#: the finest grid (m) of a proof, and the most cells of the room's bounding box on it: when the
+#: relaxation on the layout's half grid is not proven infeasible, it is tried again on this finer
+#: grid (the rounding slack shrinks with the cell; the model's intervals do not grow with it: a
+#: 1.35 x 3.8 m bathroom whose vanity and its clearance need 1.37 m across is proven on 5 mm
+#: in 0.2 s, not on 2.5 cm).
+PROOF_FINE_M = 0.005
+PROOF_FINE_CELLS = 400_000
+
+
+def proof_grids(room: RoomProblem, params: LayoutParams) -> tuple[float, ...]:
+    """The grids a proof of infeasibility tries, coarsest first: half the layout's, then the
+    finest with at most PROOF_FINE_CELLS cells (at least PROOF_FINE_M)."""
+    xs = [p[0] for p in room.polygon]
+    ys = [p[1] for p in room.polygon]
+    half = grid_for(room, params) / 2
+    fine = max(PROOF_FINE_M, math.sqrt((max(xs) - min(xs)) * (max(ys) - min(ys)) / PROOF_FINE_CELLS))
+    return (half,) if fine >= half * 0.75 else (half, fine)
 
 
 def _dominating(room: RoomProblem, token: str, instance_id: str, mode: str) -> tuple[str, ...]:
@@ -129,24 +150,28 @@ def _dominating(room: RoomProblem, token: str, instance_id: str, mode: str) -> t
 
 
 def find_core(room: RoomProblem, rs: RoomScene, params: LayoutParams, workers: int = 1, seed: int = 0,
-              deadline: float | None = None) -> tuple[Core, int, str]:
+              deadline: float | None = None) -> tuple[Core, int, str, float]:
     """A combination of the room's floor placements that no continuous layout holds, with its
     proof: the relaxation (``footprint`` first, then ``relaxed``) on which CP-SAT proves it
     infeasible; each entry names the placed instance and every instance that dominates it on that
     relaxation (:func:`_dominating`). A deletion filter drops a category, or lowers its count,
     only when the relaxation without it is proven infeasible again; it stops at the ``deadline``
     (a ``time.perf_counter`` value; the core is then larger, still proven). Returns the core
-    (empty when no relaxation is proven infeasible), the number of solves and the mode."""
+    (empty when no relaxation is proven infeasible), the number of solves, the mode and the grid
+    of the proofs (:func:`proof_grids`: the layout's half grid, else a finer one)."""
     keep = {p.category: p for p in _floor_placements(room, rs)}
     solves = 0
     mode = ""
-    for m in ("footprint", "relaxed"):
-        solves += 1
-        if _proof(room, rs, params, m, workers, seed, deadline) == "INFEASIBLE":
-            mode = m
-            break
+    grid = 0.0
+    for g in proof_grids(room, params):
+        for m in ("footprint", "relaxed"):
+            if mode or (deadline is not None and solves and time.perf_counter() >= deadline):
+                break
+            solves += 1
+            if _proof(room, rs, params, m, workers, seed, deadline, g) == "INFEASIBLE":
+                mode, grid = m, g
     if not mode:
-        return (), solves, ""
+        return (), solves, "", 0.0
     if params.minimise_cuts:
         for p in sorted(keep.values(), key=lambda p: (p.theta, p.category)):
             for t in range(0, p.theta):  # fewest copies first: drop the category, then one copy, ...
@@ -155,7 +180,7 @@ def find_core(room: RoomProblem, rs: RoomScene, params: LayoutParams, workers: i
                 trial = {**keep, p.category: dataclasses.replace(p, theta=t)}
                 sub = dataclasses.replace(rs, placements=tuple(trial.values()))
                 solves += 1
-                if _proof(room, sub, params, mode, workers, seed, deadline) == "INFEASIBLE":
+                if _proof(room, sub, params, mode, workers, seed, deadline, grid) == "INFEASIBLE":
                     if t == 0:
                         del keep[p.category]
                     else:
@@ -178,12 +203,12 @@ def find_core(room: RoomProblem, rs: RoomScene, params: LayoutParams, workers: i
                 break
             sub = dataclasses.replace(rs, placements=(dataclasses.replace(p, instance_id=inst.id),))
             solves += 1
-            if _proof(room, sub, params, mode, workers, seed, deadline) == "INFEASIBLE":
+            if _proof(room, sub, params, mode, workers, seed, deadline, grid) == "INFEASIBLE":
                 cut |= set(_dominating(room, c, inst.id, mode))
             else:
                 cleared |= {j.id for j in slot.instances if inst.id in _dominating(room, c, j.id, mode)}  # type: ignore[union-attr]
     core = tuple(sorted((c, tuple(sorted(ids)), keep[c].theta) for c, ids in entries.items()))
-    return core, solves, mode
+    return core, solves, mode, grid
 
 
 def unproven_core(room: RoomProblem, rs: RoomScene) -> Core:
@@ -368,15 +393,15 @@ def _cpsat_room(room: RoomProblem, rs: RoomScene, params: LayoutParams, workers:
             continue
         if out.status == "INFEASIBLE":
             found: Core = ()
-            solves, mode = 0, ""
+            solves, mode, pg = 0, "", 0.0
             if core:
                 # a small core is a strong cut (it saves Benders rounds): the deletion filter gets
                 # at least CORE_MIN_S even in a room with less budget
-                found, solves, mode = find_core(room, rs, params, workers, seed,
+                found, solves, mode, pg = find_core(room, rs, params, workers, seed,
                                                 deadline=None if deterministic else t0 + max(budget, CORE_MIN_S))
             if not found and mode:  # proven with no placement left: the room's fixtures alone
                 return RoomArrangement(rid, "infeasible", (), f"the room's fixtures ({fixture_names(room, rs.fixture_step)}) "
-                                       f"cannot be placed (CP-SAT proof on the {mode} relaxation)",
+                                       f"cannot be placed (CP-SAT proof on the {mode} relaxation, {pg * 100:g} cm grid)",
                                        cpsat_status=out.status, time_s=elapsed(), reach_cuts=lm.cuts,
                                        core_solves=solves, proof=mode)
             if not found:
@@ -385,7 +410,7 @@ def _cpsat_room(room: RoomProblem, rs: RoomScene, params: LayoutParams, workers:
                                        time_s=elapsed(), reach_cuts=lm.cuts, core_solves=solves)
             names = ", ".join(f"{t} x {c} ({'/'.join(i[:3])}{'...' if len(i) > 3 else ''})" for c, i, t in found)
             return RoomArrangement(rid, "infeasible", (), f"{names} cannot be placed together (CP-SAT proof on the "
-                                   f"{mode} relaxation)", cpsat_status=out.status, time_s=elapsed(),
+                                   f"{mode} relaxation, {pg * 100:g} cm grid)", cpsat_status=out.status, time_s=elapsed(),
                                    reach_cuts=lm.cuts, core=found, core_solves=solves, proof=mode)
         if not out.poses and spec.items:
             return RoomArrangement(rid, "unknown", (), f"no layout within {elapsed():.1f} s ({out.status})",
