@@ -564,89 +564,105 @@ def arrange_stage(problem: Problem, res: Result, params: SolveParams,
                       "to": fixture_names(room, step), "proof": why})
         return True
 
+    def resolve_room(i: int) -> bool:
+        """Room ``i``'s instance stage again with its cuts (per-room decomposition); whether it is
+        to be laid out again (a new answer, or the next fixture step)."""
+        nonlocal scene
+        rid = problem.rooms[i].room_id
+        sub = _solve_whole(room_subproblem(problem, i), params, instance_time(), None, stop_event,
+                           cuts={rid: cuts[rid]})
+        if sub.scene is None and sub.status == "infeasible" and rid not in unproven and step_down(
+                i, f"room {rid}: no placeable answer of its instance stage is left under {len(cuts.get(rid, ()))} "
+                   f"proven cut(s) with its fixtures ({fixture_names(problem.rooms[i], scene.room(rid).fixture_step)})"):  # type: ignore[union-attr]
+            return True  # laid out again at its next fixture step
+        if sub.scene is None:  # the room keeps its arrangement and says why
+            arrangements[rid] = dataclasses.replace(
+                arrangements[rid], reason=arrangements[rid].reason + f"; after {len(cuts[rid])} cut(s) the "
+                f"instance stage {'found none' if sub.status != 'infeasible' else 'has no answer outside them' if rid in unproven else 'has no placeable answer'}"
+                f" ({sub.status})")
+            return False
+        sub_statuses.append(sub.status)
+        step = scene.room(rid).fixture_step  # type: ignore[union-attr]
+        scene = Scene(tuple(dataclasses.replace(sub.scene.rooms[0], fixture_step=step) if r.room_id == rid
+                            else r for r in scene.rooms))
+        if sub.certified_lower_bound is not None and rid not in unproven:
+            bounds[rid] = max(0.0, sub.certified_lower_bound)
+        return True
+
+    rounds_of: dict[str, int] = {}  # Benders rounds per room (per-room decomposition)
     while pending:
+        # per-room decomposition: a room's rounds come at once, depth first, so that they run
+        # within the time left rather than after the other rooms' first layouts
         again: list[int] = []
         refit: list[int] = []  # rooms laid out again at their next fixture step, not solved again
-        keys = {i: _twin_key(problem.rooms[i], rs) for i in pending
-                if (rs := scene.room(problem.rooms[i].room_id)) is not None}
-        for pos, i in enumerate(pending):
+        queue = list(pending)
+        while queue:
+            i = queue.pop(0)
             room = problem.rooms[i]
             rs = scene.room(room.room_id)
             if rs is None:
                 continue
-            key, at = keys[i]
+            key, at = _twin_key(room, rs)
             if key in done:  # a twin: the same layout, moved, and the same cut or step
                 a0, at0 = done[key]
                 a = _moved(a0, room.room_id, at[0] - at0[0], at[1] - at0[1])
             else:
                 budget = lp.room_budget_s
                 if deadline is not None:  # the rooms still to lay out (twins once) share the time left
-                    todo = len({keys[k][0] for k in pending[pos:] if k in keys} - set(done))
+                    todo = len({_twin_key(problem.rooms[k], r)[0] for k in [i, *queue]
+                                if (r := scene.room(problem.rooms[k].room_id)) is not None} - set(done))
                     budget = min(budget, max(MIN_ROOM_S, (deadline - time.perf_counter()) / max(1, todo)))
                 a = arrange_room(room, rs, lp, workers=workers, seed=params.seed,
                                  core=benders and lp.benders_rounds > 0, deterministic=params.deterministic,
                                  budget_s=budget)
                 done[key] = (a, at)
             arrangements[room.room_id] = a
-            if a.status in ("solved", "sampled") or a.poses:
+            if a.status in ("solved", "sampled") or a.poses or (stop_event is not None and stop_event.is_set()):
                 continue
             if late():
                 arrangements[room.room_id] = dataclasses.replace(
                     a, reason=a.reason + f"; the solve's time limit ({params.time_limit_s:g} s) passed before a "
                     "further round")
                 continue
+            nr = rounds_of.get(room.room_id, 0) if per_room else rounds
+            action = ""
             if a.status == "infeasible" and not a.core and a.proof:
                 # the room's fixtures alone are proven not to fit: the next, smaller fixture set
-                if step_down(i, f"room {room.room_id}: {a.reason}"):
-                    refit.append(i)
-                continue
-            if benders and a.status == "infeasible" and a.core and rounds < lp.benders_rounds:
+                action = "refit" if step_down(i, f"room {room.room_id}: {a.reason}") else ""
+            elif benders and a.status == "infeasible" and a.core and nr < lp.benders_rounds:
                 cuts.setdefault(room.room_id, []).append(a.core)
-                log.append({"room_id": room.room_id, "round": rounds + 1, "proven": True,
+                log.append({"room_id": room.room_id, "round": nr + 1, "proven": True,
                             "core": [[c, list(i), t] for c, i, t in a.core],
                             "proof": f"room {room.room_id}: {a.reason} ({a.core_solves} layout solves in the "
                                      "deletion filter)"})
-                again.append(i)
+                action = "again"
             elif (benders and lp.unproven_cuts and a.status in ("unknown", "unreachable")
-                  and rounds < lp.benders_rounds and (guess := unproven_core(room, rs))):
+                  and nr < lp.benders_rounds and (guess := unproven_core(room, rs))):
                 # no layout and no proof: the answer is cut without one, said so, and the room's
                 # bound stays the one before the cut
                 cuts.setdefault(room.room_id, []).append(guess)
                 unproven.add(room.room_id)
-                log.append({"room_id": room.room_id, "round": rounds + 1, "proven": False,
+                log.append({"room_id": room.room_id, "round": nr + 1, "proven": False,
                             "core": [[c, list(i), t] for c, i, t in guess],
                             "proof": f"none: room {room.room_id} got no layout ({a.status}: {a.reason}); the cut "
                                      "(these placements or larger instances) is a heuristic, not a proof"})
-                again.append(i)
+                action = "again"
+            if action == "refit":
+                if per_room:
+                    queue.insert(0, i)
+                else:
+                    refit.append(i)
+            elif action == "again":
+                if per_room:
+                    rounds_of[room.room_id] = nr + 1
+                    if resolve_room(i):
+                        queue.insert(0, i)
+                else:
+                    again.append(i)
         if (not again and not refit) or (stop_event is not None and stop_event.is_set()):
             break
-        if again:
+        if again:  # the whole house's instance stage again, with every cut
             rounds += 1
-        pending_again = set(again)
-        if per_room:
-            for i in again:
-                rid = problem.rooms[i].room_id
-                sub = _solve_whole(room_subproblem(problem, i), params, instance_time(), None, stop_event,
-                                   cuts={rid: cuts[rid]})
-                if sub.scene is None and sub.status == "infeasible" and rid not in unproven and step_down(
-                        i, f"room {rid}: no placeable answer of its instance stage is left under "
-                           f"{len(cuts.get(rid, ()))} proven cut(s) with its fixtures ({fixture_names(problem.rooms[i], scene.room(rid).fixture_step)})"):  # type: ignore[union-attr]
-                    continue  # laid out again at its next fixture step
-                if sub.scene is None:  # the room keeps its arrangement and says why
-                    pending_again.discard(i)
-                    arrangements[rid] = dataclasses.replace(
-                        arrangements[rid], reason=arrangements[rid].reason + f"; after {len(cuts[rid])} cut(s) the "
-                        f"instance stage {'found none' if sub.status != 'infeasible' else 'has no answer outside them' if rid in unproven else 'has no placeable answer'}"
-                        f" ({sub.status})")
-                    continue
-                sub_statuses.append(sub.status)
-                step = scene.room(rid).fixture_step  # type: ignore[union-attr]
-                scene = Scene(tuple(dataclasses.replace(sub.scene.rooms[0], fixture_step=step) if r.room_id == rid
-                                    else r for r in scene.rooms))
-                if sub.certified_lower_bound is not None and rid not in unproven:
-                    bounds[rid] = max(0.0, sub.certified_lower_bound)
-                done = {k: v for k, v in done.items() if v[0].room_id != rid}
-        elif again:
             whole = _solve_whole(problem, params, instance_time(), None, stop_event, cuts=cuts)
             if whole.scene is None:
                 break
@@ -655,7 +671,7 @@ def arrange_stage(problem: Problem, res: Result, params: SolveParams,
                                 if (old := scene.room(r.room_id)) is not None else r for r in whole.scene.rooms))
             sub_statuses = [whole.status]
             done = {}
-        pending = sorted({i for i in again if i in pending_again} | set(refit))
+        pending = sorted(set(again) | set(refit))
     arranged = with_arrangements(scene, arrangements)
     report = {"rooms": {rid: a.to_json_dict() for rid, a in sorted(arrangements.items())},
               "benders_cuts": log, "fixture_steps": steps, "time_s": time.perf_counter() - t0,
