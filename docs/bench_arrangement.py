@@ -68,6 +68,7 @@ def main(argv: list[str] | None = None) -> int:
                        "rooms": len(lay["rooms"]), "arranged": sum(1 for r in lay["rooms"].values() if r["status"] == "solved"),
                        "benders_cuts": len(lay["benders_cuts"]),
                        "unproven_cuts": sum(1 for c in lay["benders_cuts"] if not c.get("proven", True)),
+                       "fixture_steps": len(lay.get("fixture_steps", [])),
                        "violations": vio})
         for rid, r in lay["rooms"].items():
             row = dict(r, house=path.stem, family=path.parent.name, copies=0)
@@ -104,16 +105,18 @@ def summary(houses: list[dict], rooms: list[dict]) -> None:  # type: ignore[type
         return f" ({sum(h.get('unproven_cuts', 0) for h in hs)} unproven)"
 
     families = sorted({h.get("family", "") for h in houses})
-    print("| family | houses | rooms | " + " | ".join(STATUSES) + " | Benders cuts | layout violations "
-          "| layout per room, median / max (s) | whole house, median / max (s) |")
-    print("|---|---|---|" + "---|" * len(STATUSES) + "---|---|---|---|")
+    print("| family | houses | rooms | " + " | ".join(STATUSES) + " | of which proven for the room | Benders cuts "
+          "| fixture steps | layout violations | layout per room, median / max (s) | whole house, median / max (s) |")
+    print("|---|---|---|" + "---|" * len(STATUSES) + "---|---|---|---|---|---|")
     for fam in [*families, None] if len(families) > 1 else families:
         hs = [h for h in houses if fam is None or h.get("family", "") == fam]
         rs = [r for r in rooms if fam is None or r.get("family", "") == fam]
         vio = sum(v for h in hs for v in h["violations"].values())
         counts = " | ".join(str(sum(1 for r in rs if r["status"] == k)) for k in STATUSES)
-        print(f"| {fam if fam is not None else '**all**'} | {len(hs)} | {len(rs)} | {counts} | "
-              f"{sum(h['benders_cuts'] for h in hs)}{unproven(hs)} | {vio} | {q([r['time_s'] for r in rs])} | "
+        final = sum(1 for r in rs if r["status"] == "infeasible" and r.get("final"))
+        print(f"| {fam if fam is not None else '**all**'} | {len(hs)} | {len(rs)} | {counts} | {final} | "
+              f"{sum(h['benders_cuts'] for h in hs)}{unproven(hs)} | {sum(h.get('fixture_steps', 0) for h in hs)} | "
+              f"{vio} | {q([r['time_s'] for r in rs])} | "
               f"{q([h['time_s'] for h in hs])} |")
     base = [r for r in rooms if "baseline" in r and r["status"] in ("solved", "sampled")]
     if base:

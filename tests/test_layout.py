@@ -249,6 +249,22 @@ def test_room_label_stays_inside_a_narrow_room() -> None:
 
 
 
+def test_twin_rooms_both_get_the_benders_cut() -> None:
+    # two identical rooms (the same layout problem, the second moved 5 m east) under the per-room
+    # decomposition: the second reuses the first's proof and gets the same cut, so both end with
+    # the placeable answer, each solved again by its own instance stage
+    a = room(rect(2.0, 1.1), [("shelving_unit", "BIG", 1.9, 0.4, 1.0, 2, 2),
+                              ("shelving_unit", "SMALL", 0.9, 0.4, 1.0, 2, 2)])
+    b = dataclasses.replace(a, room_id="r2", polygon=tuple((x + 5.0, y) for x, y in a.polygon))
+    res = solve_problem(Problem("twins", (a, b)), SolveParams(mode="instances", workers=1, deterministic=True,
+                                                              time_limit_s=10, layout=LP))
+    assert res.layout is not None and res.scene is not None
+    assert sorted(c["room_id"] for c in res.layout["benders_cuts"]) == sorted([a.room_id, "r2"])
+    for r in res.scene.rooms:
+        assert r.placement("shelving_unit").instance_id == "SMALL" and r.arrangement == "solved"  # type: ignore[union-attr]
+    assert res.evaluation is not None and res.evaluation.feasible
+
+
 def test_the_time_limit_covers_the_layout_stage() -> None:
     # the instance stage gets 1 - time_share of the wall clock when a layout stage follows it, all
     # of it without one, and in deterministic mode (whose limits are per search)

@@ -59,6 +59,10 @@ class RoomArrangement:
     core_solves: int = 0
     #: infeasible: the relaxation CP-SAT proved infeasible (``footprint`` or ``relaxed``).
     proof: str = ""
+    #: infeasible, and proven for the room, not only for this answer: its fixtures alone do not fit
+    #: at its last fixture step, or its instance stage has no placeable answer left under proven
+    #: cuts at its last fixture step (set by the stage).
+    final: bool = False
 
     @property
     def arrangement(self) -> str:
@@ -70,7 +74,7 @@ class RoomArrangement:
         return {"room_id": self.room_id, "status": self.status, "reason": self.reason, "cost": self.cost,
                 "bound": self.bound, "cpsat_status": self.cpsat_status, "time_s": self.time_s,
                 "reach_cuts": self.reach_cuts, "core": [[c, list(i), t] for c, i, t in self.core],
-                "core_solves": self.core_solves, "proof": self.proof}
+                "core_solves": self.core_solves, "proof": self.proof, "final": self.final}
 
 
 def _floor_placements(room: RoomProblem, rs: RoomScene) -> list[Placement]:
@@ -577,7 +581,7 @@ def arrange_stage(problem: Problem, res: Result, params: SolveParams,
             return True  # laid out again at its next fixture step
         if sub.scene is None:  # the room keeps its arrangement and says why
             arrangements[rid] = dataclasses.replace(
-                arrangements[rid], reason=arrangements[rid].reason + f"; after {len(cuts[rid])} cut(s) the "
+                arrangements[rid], final=sub.status == "infeasible" and rid not in unproven, reason=arrangements[rid].reason + f"; after {len(cuts[rid])} cut(s) the "
                 f"instance stage {'found none' if sub.status != 'infeasible' else 'has no answer outside them' if rid in unproven else 'has no placeable answer'}"
                 f" ({sub.status})")
             return False
@@ -629,6 +633,8 @@ def arrange_stage(problem: Problem, res: Result, params: SolveParams,
             if a.status == "infeasible" and not a.core and a.proof:
                 # the room's fixtures alone are proven not to fit: the next, smaller fixture set
                 action = "refit" if step_down(i, f"room {room.room_id}: {a.reason}") else ""
+                if not action:  # at its last fixture step: proven for the room
+                    arrangements[room.room_id] = dataclasses.replace(a, final=True)
             elif benders and a.status == "infeasible" and a.core and nr < lp.benders_rounds:
                 cuts.setdefault(room.room_id, []).append(a.core)
                 log.append({"room_id": room.room_id, "round": nr + 1, "proven": True,
