@@ -595,14 +595,25 @@ def arrange_stage(problem: Problem, res: Result, params: SolveParams,
 
     rounds_of: dict[str, int] = {}  # Benders rounds per room (per-room decomposition)
     while pending:
-        # per-room decomposition: a room's rounds come at once, depth first, so that they run
-        # within the time left rather than after the other rooms' first layouts
+        # per-room decomposition: a room's proven rounds and fixture steps come at once, depth
+        # first, so that they run within the time left rather than after the other rooms' first
+        # layouts; an unproven round waits behind the rooms in the queue
         again: list[int] = []
         refit: list[int] = []  # rooms laid out again at their next fixture step, not solved again
         queue = list(pending)
+        deferred: set[int] = set()  # unproven rounds: re-solved when their turn comes, at the back
         while queue:
             i = queue.pop(0)
             room = problem.rooms[i]
+            if i in deferred:
+                deferred.discard(i)
+                if late():
+                    arrangements[room.room_id] = dataclasses.replace(
+                        arrangements[room.room_id], reason=arrangements[room.room_id].reason + "; the solve's time "
+                        f"limit ({params.time_limit_s:g} s) passed before its instance stage was solved again")
+                    continue
+                if not resolve_room(i):
+                    continue
             rs = scene.room(room.room_id)
             if rs is None:
                 continue
@@ -652,19 +663,22 @@ def arrange_stage(problem: Problem, res: Result, params: SolveParams,
                             "core": [[c, list(i), t] for c, i, t in guess],
                             "proof": f"none: room {room.room_id} got no layout ({a.status}: {a.reason}); the cut "
                                      "(these placements or larger instances) is a heuristic, not a proof"})
-                action = "again"
+                action = "unproven"
             if action == "refit":
                 if per_room:
                     queue.insert(0, i)
                 else:
                     refit.append(i)
-            elif action == "again":
-                if per_room:
-                    rounds_of[room.room_id] = nr + 1
-                    if resolve_room(i):
-                        queue.insert(0, i)
-                else:
-                    again.append(i)
+            elif action == "again" and per_room:  # a proven cut: its round at once
+                rounds_of[room.room_id] = nr + 1
+                if resolve_room(i):
+                    queue.insert(0, i)
+            elif action == "unproven" and per_room:  # a heuristic cut: after the rooms waiting
+                rounds_of[room.room_id] = nr + 1
+                deferred.add(i)
+                queue.append(i)
+            elif action:
+                again.append(i)
         if (not again and not refit) or (stop_event is not None and stop_event.is_set()):
             break
         if again:  # the whole house's instance stage again, with every cut
