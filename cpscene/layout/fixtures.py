@@ -22,6 +22,10 @@ geometry, before the arrangement, from the packaged measurements and assets (``t
   corpus's smallest bathtub instead, with the shower over it (its ``ShowerHead`` on the tub's back
   wall): no bathtub asset exists.
 
+A room whose fixtures are proven not to fit steps down :func:`fixture_ladder` (the shortest counter
+that holds the sink; the shortest vanity and a stall instead of a tub; a half bath without a shower);
+``RoomScene.fixture_step`` records the step and :func:`fixtures_for` takes it.
+
 The counters and the shower zone are floor items of the layout model (against a wall, a clearance in
 front, kept off doors and windows, reachable); the sink stands on its counter (``support``
 ``counter#0``). Each fixture is an :class:`~cpscene.catalog.Instance` (:func:`fixture_instance`)
