@@ -215,3 +215,34 @@ def test_a_narrow_bathroom_steps_down_to_a_shorter_vanity() -> None:
     assert any("fixture step 1" in line for line in out.explanation)
     back = Scene.from_json_dict(Scene((got,)).to_json_dict())  # the step survives the round trip
     assert back.rooms[0].fixture_step == 1
+
+
+def test_fixture_steps_by_proof_and_when_no_placeable_answer_is_left() -> None:
+    # two 1.35 x 3.8 m bathrooms with a required toilet. "b" (a door in its east wall) cannot hold the
+    # rule's 1.22 m vanity and the shower, nor the 0.61 m vanity and the shower, with the door's
+    # zone: two proven steps, to a half bath. "c" (no door) holds the fixtures, but not with the
+    # toilet (a proven core); its instance stage then has no placeable answer (the toilet is
+    # required), so it steps down once and holds the 0.61 m vanity, the shower and the toilet
+    from cpscene.solve import SolveParams, solve_problem
+    from cpscene.verify import evaluate
+
+    b, _ = _room("b", "bathroom", 1.35, 3.8, ["Toilet_2"])
+    b = dataclasses.replace(b, openings=(Opening("b-d", "door", ("b",), ((1.35, 0.1), (1.35, 0.9)), swing="b"),))
+    c = dataclasses.replace(b, room_id="c", polygon=tuple((x + 5.0, y) for x, y in b.polygon), openings=())
+    problem = Problem("steps", (b, c))
+    res = solve_problem(problem, SolveParams(mode="instances", workers=1, deterministic=True, time_limit_s=10,
+                                             layout=LP))
+    assert res.layout is not None and res.scene is not None
+    steps = [(s["room_id"], s["step"]) for s in res.layout["fixture_steps"]]
+    assert steps == [("b", 1), ("b", 2), ("c", 1)]
+    why = {(s["room_id"], s["step"]): s["proof"] for s in res.layout["fixture_steps"]}
+    assert "fixtures" in why[("b", 1)] and "CP-SAT proof" in why[("b", 2)]
+    assert "no placeable answer" in why[("c", 1)]
+    assert [c["core"] for c in res.layout["benders_cuts"]] == [[["toilet", ["Toilet_2"], 1]]]
+    rb, rc = res.scene.room("b"), res.scene.room("c")
+    assert rb is not None and rc is not None
+    assert rb.fixture_step == 2 and sorted(q.category for q in rb.poses) == ["counter", "sink", "toilet"]
+    assert rc.fixture_step == 1 and sorted(q.category for q in rc.poses) == ["counter", "shower", "sink", "toilet"]
+    assert rb.arrangement == rc.arrangement == "solved"
+    ev = evaluate(problem, res.scene)
+    assert ev.feasible and not [v for v in ev.violations if v.code.startswith("layout")]
