@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING
 
 from cpscene.layout.params import LayoutParams
 from cpscene.log import logger
-from cpscene.problem import Problem, RoomProblem
+from cpscene.problem import InstanceOption, Problem, RoomProblem
 from cpscene.scene import ARRANGEMENT_SOLVED, Placement, Pose, RoomScene, Scene
 from cpscene.solve.result import Result, SolveParams
 
@@ -191,26 +191,32 @@ def find_core(room: RoomProblem, rs: RoomScene, params: LayoutParams, workers: i
                         keep[p.category] = dataclasses.replace(p, theta=t)
                     break
     entries = {c: set(_dominating(room, c, str(p.instance_id), mode)) for c, p in keep.items() if p.theta > 0}
-    if len(entries) == 1:
-        # a core of one category: every other candidate of its slot that the relaxation also
-        # proves unplaceable (with the same count) joins the cut, each by its own proof; smallest
-        # first: a proven one brings every instance that dominates it, a placeable one clears
-        # every instance it dominates
-        ((c, cut),) = entries.items()
-        p = keep[c]
-        slot = next((sl for sl in room.categories if sl.category == c), None)
+    def slot_of(c: str) -> tuple[InstanceOption, ...]:
+        return next((sl.instances for sl in room.categories if sl.category == c), ())
+
+    if entries:
+        # one entry of the core (the one with the most candidates left out of it) takes in every
+        # other candidate of its slot that the relaxation also proves unplaceable together with
+        # the other entries' placed instances (with the same counts), each by its own proof;
+        # smallest first: a proven one brings every instance that dominates it, a placeable one
+        # clears every instance it dominates. Valid for the whole cut: the other entries hold only
+        # their placed instance and those dominating it, and every rule only gets harder for a
+        # larger footprint, entry by entry
+        c = max(sorted(entries), key=lambda k: sum(1 for i in slot_of(k) if i.id not in entries[k]))
+        cut = entries[c]
         cleared: set[str] = set()
-        for inst in sorted(slot.instances if slot is not None else (), key=lambda i: (i.width * i.depth, i.id)):
+        for inst in sorted(slot_of(c), key=lambda i: (i.width * i.depth, i.id)):
             if inst.id in cut or inst.id in cleared:
                 continue
             if deadline is not None and time.perf_counter() >= deadline:
                 break
-            sub = dataclasses.replace(rs, placements=(dataclasses.replace(p, instance_id=inst.id),))
+            sub = dataclasses.replace(rs, placements=tuple(dataclasses.replace(q, instance_id=inst.id) if k == c else q
+                                                           for k, q in keep.items()))
             solves += 1
             if _proof(room, sub, params, mode, workers, seed, deadline, grid) == "INFEASIBLE":
                 cut |= set(_dominating(room, c, inst.id, mode))
             else:
-                cleared |= {j.id for j in slot.instances if inst.id in _dominating(room, c, j.id, mode)}  # type: ignore[union-attr]
+                cleared |= {j.id for j in slot_of(c) if inst.id in _dominating(room, c, j.id, mode)}
     core = tuple(sorted((c, tuple(sorted(ids)), keep[c].theta) for c, ids in entries.items()))
     return core, solves, mode, grid
 
