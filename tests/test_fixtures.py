@@ -11,7 +11,7 @@ from cpscene.catalog import load_catalog
 from cpscene.house import Opening, parse_house
 from cpscene.layout import rules
 from cpscene.layout.check import check_room, footprints
-from cpscene.layout.fixtures import fixture_data, fixture_instance, fixtures_for
+from cpscene.layout.fixtures import fixture_data, fixture_instance, fixture_ladder, fixtures_for
 from cpscene.layout.params import LayoutParams
 from cpscene.problem import CategorySlot, InstanceOption, Problem, RoomProblem
 from cpscene.scene import Placement, RoomScene, Scene
@@ -177,3 +177,72 @@ def test_fixtures_are_drawn_and_exported() -> None:
     assert [c["assetId"] for c in vanity["children"]] == [next(q.instance_id for q in scene.rooms[1].poses
                                                                if q.category == "sink")]
     assert "Shower_Head_1" in ids and ids["Shower_Head_1"]["cpscene"]["zone"]["instance_id"] == "zone:shower"
+
+
+def test_the_fixture_ladder_only_shrinks() -> None:
+    # every step is a strict reduction: the same or fewer fixtures, none larger than the one before
+    # (a shower stall takes a bathtub's place)
+    for label, w, h in (("bathroom", 1.05, 4.5), ("bathroom", 3.6, 2.8), ("kitchen", 3.0, 3.0)):
+        room, _ = _room("r", label, w, h, [])
+        ladder = fixture_ladder(room)
+        assert ladder[0] == fixtures_for(room) and len(set(ladder)) == len(ladder) >= 2
+        for big, small in zip(ladder, ladder[1:], strict=False):
+            size = {"shower" if f.name == "bathtub" else f.name: f.width * f.depth for f in big}
+            assert {f.name for f in small} <= set(size)
+            assert all(f.width * f.depth <= size[f.name] + 1e-9 for f in small)
+    bath, _ = _room("b", "bathroom", 1.05, 4.5, [])
+    assert "shower" not in {f.name for f in fixture_ladder(bath)[-1]}  # the last step: a half bath
+
+
+def test_a_narrow_bathroom_steps_down_to_a_shorter_vanity() -> None:
+    # a 1.05 x 4.5 m bathroom (the suite's s03): the rule's 1.22 m vanity fits no 1.05 m end wall and
+    # along a long wall its 0.61 m depth and 0.76 m clearance need 1.37 m: proven infeasible; the
+    # stage's next fixture set (the 0.61 m vanity at one end, the 0.91 m stall at the other) fits
+    from cpscene.solve.arrange import arrange_stage
+    from cpscene.solve.result import Result, SolveParams
+
+    room, rs = _room("b", "bathroom", 1.05, 4.5, [], door_x=0.1)
+    room = dataclasses.replace(room, openings=(Opening("b-d", "door", ("b",), ((1.05, 2.0), (1.05, 2.8)), swing="b"),))
+    a = arrange_room(room, rs, LP)
+    assert a.status == "infeasible" and a.core == () and a.proof
+    res = Result(status="proven_optimal", scene=Scene((rs,)), certified_lower_bound=0.0)
+    out = arrange_stage(Problem("fx", (room,)), res, SolveParams(layout=LP, time_limit_s=30.0, decompose=False))
+    got = out.scene.room("b")  # type: ignore[union-attr]
+    assert got is not None and got.fixture_step == 1 and got.arrangement == "solved"
+    assert out.layout["fixture_steps"][0]["proof"].startswith("room b: the room's fixtures")  # type: ignore[index]
+    assert {q.category for q in got.poses} == {"counter", "sink", "shower"}
+    assert check_room(room, got) == []
+    assert any("fixture step 1" in line for line in out.explanation)
+    back = Scene.from_json_dict(Scene((got,)).to_json_dict())  # the step survives the round trip
+    assert back.rooms[0].fixture_step == 1
+
+
+def test_fixture_steps_by_proof_and_when_no_placeable_answer_is_left() -> None:
+    # two 1.35 x 3.8 m bathrooms with a required toilet. "b" (a door in its east wall) cannot hold the
+    # rule's 1.22 m vanity and the shower, nor the 0.61 m vanity and the shower, with the door's
+    # zone: two proven steps, to a half bath. "c" (no door) holds the fixtures, but not with the
+    # toilet (a proven core); its instance stage then has no placeable answer (the toilet is
+    # required), so it steps down once and holds the 0.61 m vanity, the shower and the toilet
+    from cpscene.solve import SolveParams, solve_problem
+    from cpscene.verify import evaluate
+
+    b, _ = _room("b", "bathroom", 1.35, 3.8, ["Toilet_2"])
+    b = dataclasses.replace(b, openings=(Opening("b-d", "door", ("b",), ((1.35, 0.1), (1.35, 0.9)), swing="b"),))
+    c = dataclasses.replace(b, room_id="c", polygon=tuple((x + 5.0, y) for x, y in b.polygon), openings=())
+    problem = Problem("steps", (b, c))
+    res = solve_problem(problem, SolveParams(mode="instances", workers=1, deterministic=True, time_limit_s=10,
+                                             layout=LP))
+    assert res.layout is not None and res.scene is not None
+    steps = [(s["room_id"], s["step"]) for s in res.layout["fixture_steps"]]
+    assert steps == [("b", 1), ("b", 2), ("c", 1)]
+    why = {(s["room_id"], s["step"]): s["proof"] for s in res.layout["fixture_steps"]}
+    assert "fixtures" in why[("b", 1)] and "CP-SAT proof" in why[("b", 2)]
+    assert "no placeable answer" in why[("c", 1)]
+    assert [c["core"] for c in res.layout["benders_cuts"]] == [[["toilet", ["Toilet_2"], 1]]]
+    rb, rc = res.scene.room("b"), res.scene.room("c")
+    assert rb is not None and rc is not None
+    assert rb.fixture_step == 2 and sorted(q.category for q in rb.poses) == ["counter", "sink", "toilet"]
+    assert rc.fixture_step == 1 and sorted(q.category for q in rc.poses) == ["counter", "shower", "sink", "toilet"]
+    assert rb.arrangement == rc.arrangement == "solved"
+    ev = evaluate(problem, res.scene)
+    assert ev.feasible and not [v for v in ev.violations if v.code.startswith("layout")]

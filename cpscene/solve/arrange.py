@@ -12,6 +12,7 @@ solve pipeline turns a core into a cut of the instance stage (logic-based Bender
 from __future__ import annotations
 
 import dataclasses
+import math
 import threading
 import time
 from collections.abc import Sequence
@@ -20,7 +21,7 @@ from typing import TYPE_CHECKING
 
 from cpscene.layout.params import LayoutParams
 from cpscene.log import logger
-from cpscene.problem import Problem, RoomProblem
+from cpscene.problem import InstanceOption, Problem, RoomProblem
 from cpscene.scene import ARRANGEMENT_SOLVED, Placement, Pose, RoomScene, Scene
 from cpscene.solve.result import Result, SolveParams
 
@@ -56,6 +57,12 @@ class RoomArrangement:
     core: Core = ()
     #: layout solves spent on the deletion filter.
     core_solves: int = 0
+    #: infeasible: the relaxation CP-SAT proved infeasible (``footprint`` or ``relaxed``).
+    proof: str = ""
+    #: infeasible, and proven for the room, not only for this answer: its fixtures alone do not fit
+    #: at its last fixture step, or its instance stage has no placeable answer left under proven
+    #: cuts at its last fixture step (set by the stage).
+    final: bool = False
 
     @property
     def arrangement(self) -> str:
@@ -67,7 +74,7 @@ class RoomArrangement:
         return {"room_id": self.room_id, "status": self.status, "reason": self.reason, "cost": self.cost,
                 "bound": self.bound, "cpsat_status": self.cpsat_status, "time_s": self.time_s,
                 "reach_cuts": self.reach_cuts, "core": [[c, list(i), t] for c, i, t in self.core],
-                "core_solves": self.core_solves}
+                "core_solves": self.core_solves, "proof": self.proof, "final": self.final}
 
 
 def _floor_placements(room: RoomProblem, rs: RoomScene) -> list[Placement]:
@@ -78,17 +85,37 @@ def _floor_placements(room: RoomProblem, rs: RoomScene) -> list[Placement]:
 
 
 def _proof(room: RoomProblem, rs: RoomScene, params: LayoutParams, mode: str, workers: int, seed: int,
-           deadline: float | None = None) -> str:
-    """CP-SAT's status on the ``mode`` relaxation (``cpscene.layout.spec.build_spec``), within
-    ``params.time_limit_s`` and the ``deadline`` (a ``time.perf_counter`` value)."""
+           deadline: float | None = None, grid: float | None = None) -> str:
+    """CP-SAT's status on the ``mode`` relaxation (``cpscene.layout.spec.build_spec``) on ``grid``
+    (default: twice as fine as the layout's, so that the relaxation's rounding slack, a cell at
+    each end, halves), within ``params.time_limit_s`` and the ``deadline`` (a ``time.perf_counter``
+    value)."""
     from cpscene.layout.spec import build_spec
     from cpscene.models.layout import build_layout_model, solve_layout
 
     limit = params.time_limit_s if deadline is None else max(0.2, min(params.time_limit_s,
                                                                       deadline - time.perf_counter()))
-    # on a grid twice as fine as the layout's: the relaxation's rounding slack (a cell at each end) halves
-    return solve_layout(build_layout_model(build_spec(room, rs, grid_for(room, params) / 2, mode=mode)), limit,
-                        workers, seed).status
+    g = grid_for(room, params) / 2 if grid is None else grid
+    return solve_layout(build_layout_model(build_spec(room, rs, g, mode=mode)), limit, workers, seed).status
+
+
+#: the finest grid (m) of a proof, and the most cells of the room's bounding box on it: when the
+#: relaxation on the layout's half grid is not proven infeasible, it is tried again on this finer
+#: grid (the rounding slack shrinks with the cell; the model's intervals do not grow with it: a
+#: 1.35 x 3.8 m bathroom whose vanity and its clearance need 1.37 m across is proven on 5 mm
+#: in 0.2 s, not on 2.5 cm).
+PROOF_FINE_M = 0.005
+PROOF_FINE_CELLS = 400_000
+
+
+def proof_grids(room: RoomProblem, params: LayoutParams) -> tuple[float, ...]:
+    """The grids a proof of infeasibility tries, coarsest first: half the layout's, then the
+    finest with at most PROOF_FINE_CELLS cells (at least PROOF_FINE_M)."""
+    xs = [p[0] for p in room.polygon]
+    ys = [p[1] for p in room.polygon]
+    half = grid_for(room, params) / 2
+    fine = max(PROOF_FINE_M, math.sqrt((max(xs) - min(xs)) * (max(ys) - min(ys)) / PROOF_FINE_CELLS))
+    return (half,) if fine >= half * 0.75 else (half, fine)
 
 
 def _dominating(room: RoomProblem, token: str, instance_id: str, mode: str) -> tuple[str, ...]:
@@ -127,24 +154,28 @@ def _dominating(room: RoomProblem, token: str, instance_id: str, mode: str) -> t
 
 
 def find_core(room: RoomProblem, rs: RoomScene, params: LayoutParams, workers: int = 1, seed: int = 0,
-              deadline: float | None = None) -> tuple[Core, int, str]:
+              deadline: float | None = None) -> tuple[Core, int, str, float]:
     """A combination of the room's floor placements that no continuous layout holds, with its
     proof: the relaxation (``footprint`` first, then ``relaxed``) on which CP-SAT proves it
     infeasible; each entry names the placed instance and every instance that dominates it on that
     relaxation (:func:`_dominating`). A deletion filter drops a category, or lowers its count,
     only when the relaxation without it is proven infeasible again; it stops at the ``deadline``
     (a ``time.perf_counter`` value; the core is then larger, still proven). Returns the core
-    (empty when no relaxation is proven infeasible), the number of solves and the mode."""
+    (empty when no relaxation is proven infeasible), the number of solves, the mode and the grid
+    of the proofs (:func:`proof_grids`: the layout's half grid, else a finer one)."""
     keep = {p.category: p for p in _floor_placements(room, rs)}
     solves = 0
     mode = ""
-    for m in ("footprint", "relaxed"):
-        solves += 1
-        if _proof(room, rs, params, m, workers, seed, deadline) == "INFEASIBLE":
-            mode = m
-            break
+    grid = 0.0
+    for g in proof_grids(room, params):
+        for m in ("footprint", "relaxed"):
+            if mode or (deadline is not None and solves and time.perf_counter() >= deadline):
+                break
+            solves += 1
+            if _proof(room, rs, params, m, workers, seed, deadline, g) == "INFEASIBLE":
+                mode, grid = m, g
     if not mode:
-        return (), solves, ""
+        return (), solves, "", 0.0
     if params.minimise_cuts:
         for p in sorted(keep.values(), key=lambda p: (p.theta, p.category)):
             for t in range(0, p.theta):  # fewest copies first: drop the category, then one copy, ...
@@ -153,35 +184,41 @@ def find_core(room: RoomProblem, rs: RoomScene, params: LayoutParams, workers: i
                 trial = {**keep, p.category: dataclasses.replace(p, theta=t)}
                 sub = dataclasses.replace(rs, placements=tuple(trial.values()))
                 solves += 1
-                if _proof(room, sub, params, mode, workers, seed, deadline) == "INFEASIBLE":
+                if _proof(room, sub, params, mode, workers, seed, deadline, grid) == "INFEASIBLE":
                     if t == 0:
                         del keep[p.category]
                     else:
                         keep[p.category] = dataclasses.replace(p, theta=t)
                     break
     entries = {c: set(_dominating(room, c, str(p.instance_id), mode)) for c, p in keep.items() if p.theta > 0}
-    if len(entries) == 1:
-        # a core of one category: every other candidate of its slot that the relaxation also
-        # proves unplaceable (with the same count) joins the cut, each by its own proof; smallest
-        # first: a proven one brings every instance that dominates it, a placeable one clears
-        # every instance it dominates
-        ((c, cut),) = entries.items()
-        p = keep[c]
-        slot = next((sl for sl in room.categories if sl.category == c), None)
+    def slot_of(c: str) -> tuple[InstanceOption, ...]:
+        return next((sl.instances for sl in room.categories if sl.category == c), ())
+
+    if entries:
+        # one entry of the core (the one with the most candidates left out of it) takes in every
+        # other candidate of its slot that the relaxation also proves unplaceable together with
+        # the other entries' placed instances (with the same counts), each by its own proof;
+        # smallest first: a proven one brings every instance that dominates it, a placeable one
+        # clears every instance it dominates. Valid for the whole cut: the other entries hold only
+        # their placed instance and those dominating it, and every rule only gets harder for a
+        # larger footprint, entry by entry
+        c = max(sorted(entries), key=lambda k: sum(1 for i in slot_of(k) if i.id not in entries[k]))
+        cut = entries[c]
         cleared: set[str] = set()
-        for inst in sorted(slot.instances if slot is not None else (), key=lambda i: (i.width * i.depth, i.id)):
+        for inst in sorted(slot_of(c), key=lambda i: (i.width * i.depth, i.id)):
             if inst.id in cut or inst.id in cleared:
                 continue
             if deadline is not None and time.perf_counter() >= deadline:
                 break
-            sub = dataclasses.replace(rs, placements=(dataclasses.replace(p, instance_id=inst.id),))
+            sub = dataclasses.replace(rs, placements=tuple(dataclasses.replace(q, instance_id=inst.id) if k == c else q
+                                                           for k, q in keep.items()))
             solves += 1
-            if _proof(room, sub, params, mode, workers, seed, deadline) == "INFEASIBLE":
+            if _proof(room, sub, params, mode, workers, seed, deadline, grid) == "INFEASIBLE":
                 cut |= set(_dominating(room, c, inst.id, mode))
             else:
-                cleared |= {j.id for j in slot.instances if inst.id in _dominating(room, c, j.id, mode)}  # type: ignore[union-attr]
+                cleared |= {j.id for j in slot_of(c) if inst.id in _dominating(room, c, j.id, mode)}
     core = tuple(sorted((c, tuple(sorted(ids)), keep[c].theta) for c, ids in entries.items()))
-    return core, solves, mode
+    return core, solves, mode, grid
 
 
 def unproven_core(room: RoomProblem, rs: RoomScene) -> Core:
@@ -366,24 +403,25 @@ def _cpsat_room(room: RoomProblem, rs: RoomScene, params: LayoutParams, workers:
             continue
         if out.status == "INFEASIBLE":
             found: Core = ()
-            solves, mode = 0, ""
+            solves, mode, pg = 0, "", 0.0
             if core:
                 # a small core is a strong cut (it saves Benders rounds): the deletion filter gets
                 # at least CORE_MIN_S even in a room with less budget
-                found, solves, mode = find_core(room, rs, params, workers, seed,
+                found, solves, mode, pg = find_core(room, rs, params, workers, seed,
                                                 deadline=None if deterministic else t0 + max(budget, CORE_MIN_S))
             if not found and mode:  # proven with no placement left: the room's fixtures alone
-                return RoomArrangement(rid, "infeasible", (), f"the room's fixtures ({fixture_names(room)}) cannot be "
-                                       f"placed (CP-SAT proof on the {mode} relaxation)", cpsat_status=out.status,
-                                       time_s=elapsed(), reach_cuts=lm.cuts, core_solves=solves)
+                return RoomArrangement(rid, "infeasible", (), f"the room's fixtures ({fixture_names(room, rs.fixture_step)}) "
+                                       f"cannot be placed (CP-SAT proof on the {mode} relaxation, {pg * 100:g} cm grid)",
+                                       cpsat_status=out.status, time_s=elapsed(), reach_cuts=lm.cuts,
+                                       core_solves=solves, proof=mode)
             if not found:
                 return RoomArrangement(rid, "unknown", (), "the grid model is infeasible but its relaxation is not "
                                        "proven so (the layout may need a finer grid)", cpsat_status=out.status,
                                        time_s=elapsed(), reach_cuts=lm.cuts, core_solves=solves)
             names = ", ".join(f"{t} x {c} ({'/'.join(i[:3])}{'...' if len(i) > 3 else ''})" for c, i, t in found)
             return RoomArrangement(rid, "infeasible", (), f"{names} cannot be placed together (CP-SAT proof on the "
-                                   f"{mode} relaxation)", cpsat_status=out.status, time_s=elapsed(),
-                                   reach_cuts=lm.cuts, core=found, core_solves=solves)
+                                   f"{mode} relaxation, {pg * 100:g} cm grid)", cpsat_status=out.status, time_s=elapsed(),
+                                   reach_cuts=lm.cuts, core=found, core_solves=solves, proof=mode)
         if not out.poses and spec.items:
             return RoomArrangement(rid, "unknown", (), f"no layout within {elapsed():.1f} s ({out.status})",
                                    cpsat_status=out.status, time_s=elapsed(), reach_cuts=lm.cuts)
@@ -441,7 +479,7 @@ def _twin_key(room: RoomProblem, rs: RoomScene) -> tuple[str, tuple[float, float
     key = {"polygon": rel(room.polygon),
            "openings": [[o.kind, rel(o.segment), o.swing == room.room_id, o.sill] for o in room.openings],
            "placements": [[p.category, p.theta, p.instance_id] for p in rs.placements],
-           "fixtures": [f.instance_id for f in fixtures_for(room)]}
+           "fixtures": [f.instance_id for f in fixtures_for(room, rs.fixture_step)]}
     return json.dumps(key, sort_keys=True), (x0, y0)
 
 
@@ -508,87 +546,171 @@ def arrange_stage(problem: Problem, res: Result, params: SolveParams,
             return params.time_limit_s
         return min(params.time_limit_s, max(MIN_ROOM_S, (deadline - time.perf_counter()) / 2))
 
+    from cpscene.layout.fixtures import fixture_ladder, fixture_names
+
+    bounds0 = dict(bounds)  # the rooms' bounds before any cut (a fixture step restores them)
+    steps: list[dict[str, object]] = []  # the fixture steps, each with its proof
+
+    def late() -> bool:  # no new round after the deadline (the solve's wall clock)
+        return deadline is not None and time.perf_counter() >= deadline
+
+    def step_down(i: int, why: str) -> bool:
+        """Room ``i`` to its next fixture set (``fixture_ladder``), when it has one: its answer
+        is the instance stage's first one again (its cuts held for the larger set only)."""
+        nonlocal scene
+        room = problem.rooms[i]
+        rs = scene.room(room.room_id)
+        ladder = fixture_ladder(room)
+        if rs is None or rs.fixture_step + 1 >= len(ladder):
+            return False
+        step = rs.fixture_step + 1
+        first = res.scene.room(room.room_id) if res.scene is not None and cuts.get(room.room_id) else rs
+        new = dataclasses.replace(first or rs, fixture_step=step, poses=())
+        if cuts.pop(room.room_id, None) is not None and room.room_id in bounds0:
+            bounds[room.room_id] = bounds0[room.room_id]
+        unproven.discard(room.room_id)
+        scene = Scene(tuple(new if r.room_id == room.room_id else r for r in scene.rooms))
+        steps.append({"room_id": room.room_id, "step": step, "from": fixture_names(room, step - 1),
+                      "to": fixture_names(room, step), "proof": why})
+        return True
+
+    def resolve_room(i: int) -> bool:
+        """Room ``i``'s instance stage again with its cuts (per-room decomposition); whether it is
+        to be laid out again (a new answer, or the next fixture step)."""
+        nonlocal scene
+        rid = problem.rooms[i].room_id
+        sub = _solve_whole(room_subproblem(problem, i), params, instance_time(), None, stop_event,
+                           cuts={rid: cuts[rid]})
+        if sub.scene is None and sub.status == "infeasible" and rid not in unproven and step_down(
+                i, f"room {rid}: no placeable answer of its instance stage is left under {len(cuts.get(rid, ()))} "
+                   f"proven cut(s) with its fixtures ({fixture_names(problem.rooms[i], scene.room(rid).fixture_step)})"):  # type: ignore[union-attr]
+            return True  # laid out again at its next fixture step
+        if sub.scene is None:  # the room keeps its arrangement and says why
+            arrangements[rid] = dataclasses.replace(
+                arrangements[rid], final=sub.status == "infeasible" and rid not in unproven, reason=arrangements[rid].reason + f"; after {len(cuts[rid])} cut(s) the "
+                f"instance stage {'found none' if sub.status != 'infeasible' else 'has no answer outside them' if rid in unproven else 'has no placeable answer'}"
+                f" ({sub.status})")
+            return False
+        sub_statuses.append(sub.status)
+        step = scene.room(rid).fixture_step  # type: ignore[union-attr]
+        scene = Scene(tuple(dataclasses.replace(sub.scene.rooms[0], fixture_step=step) if r.room_id == rid
+                            else r for r in scene.rooms))
+        if sub.certified_lower_bound is not None and rid not in unproven:
+            bounds[rid] = max(0.0, sub.certified_lower_bound)
+        return True
+
+    rounds_of: dict[str, int] = {}  # Benders rounds per room (per-room decomposition)
     while pending:
+        # per-room decomposition: a room's proven rounds and fixture steps come at once, depth
+        # first, so that they run within the time left rather than after the other rooms' first
+        # layouts; an unproven round waits behind the rooms in the queue
         again: list[int] = []
-        keys = {i: _twin_key(problem.rooms[i], rs) for i in pending
-                if (rs := scene.room(problem.rooms[i].room_id)) is not None}
-        for pos, i in enumerate(pending):
+        refit: list[int] = []  # rooms laid out again at their next fixture step, not solved again
+        queue = list(pending)
+        deferred: set[int] = set()  # unproven rounds: re-solved when their turn comes, at the back
+        while queue:
+            i = queue.pop(0)
             room = problem.rooms[i]
+            if i in deferred:
+                deferred.discard(i)
+                if late():
+                    arrangements[room.room_id] = dataclasses.replace(
+                        arrangements[room.room_id], reason=arrangements[room.room_id].reason + "; the solve's time "
+                        f"limit ({params.time_limit_s:g} s) passed before its instance stage was solved again")
+                    continue
+                if not resolve_room(i):
+                    continue
             rs = scene.room(room.room_id)
             if rs is None:
                 continue
-            key, at = keys[i]
-            if key in done:
-                a, at0 = done[key]
-                arrangements[room.room_id] = _moved(a, room.room_id, at[0] - at0[0], at[1] - at0[1])
-                continue
-            budget = lp.room_budget_s
-            if deadline is not None:  # the rooms still to lay out (twins once) share the time left
-                todo = len({keys[k][0] for k in pending[pos:] if k in keys} - set(done))
-                budget = min(budget, max(MIN_ROOM_S, (deadline - time.perf_counter()) / max(1, todo)))
-            a = arrange_room(room, rs, lp, workers=workers, seed=params.seed, core=benders and lp.benders_rounds > 0,
-                             deterministic=params.deterministic, budget_s=budget)
+            key, at = _twin_key(room, rs)
+            if key in done:  # a twin: the same layout, moved, and the same cut or step
+                a0, at0 = done[key]
+                a = _moved(a0, room.room_id, at[0] - at0[0], at[1] - at0[1])
+            else:
+                budget = lp.room_budget_s
+                if deadline is not None:  # the rooms still to lay out (twins once) share the time left
+                    todo = len({_twin_key(problem.rooms[k], r)[0] for k in [i, *queue]
+                                if (r := scene.room(problem.rooms[k].room_id)) is not None} - set(done))
+                    budget = min(budget, max(MIN_ROOM_S, (deadline - time.perf_counter()) / max(1, todo)))
+                a = arrange_room(room, rs, lp, workers=workers, seed=params.seed,
+                                 core=benders and lp.benders_rounds > 0, deterministic=params.deterministic,
+                                 budget_s=budget)
+                done[key] = (a, at)
             arrangements[room.room_id] = a
-            done[key] = (a, at)
-            if benders and a.status == "infeasible" and a.core and rounds < lp.benders_rounds:
+            if a.status in ("solved", "sampled") or a.poses or (stop_event is not None and stop_event.is_set()):
+                continue
+            if late():
+                arrangements[room.room_id] = dataclasses.replace(
+                    a, reason=a.reason + f"; the solve's time limit ({params.time_limit_s:g} s) passed before a "
+                    "further round")
+                continue
+            nr = rounds_of.get(room.room_id, 0) if per_room else rounds
+            action = ""
+            if a.status == "infeasible" and not a.core and a.proof:
+                # the room's fixtures alone are proven not to fit: the next, smaller fixture set
+                action = "refit" if step_down(i, f"room {room.room_id}: {a.reason}") else ""
+                if not action:  # at its last fixture step: proven for the room
+                    arrangements[room.room_id] = dataclasses.replace(a, final=True)
+            elif benders and a.status == "infeasible" and a.core and nr < lp.benders_rounds:
                 cuts.setdefault(room.room_id, []).append(a.core)
-                log.append({"room_id": room.room_id, "round": rounds + 1, "proven": True,
+                log.append({"room_id": room.room_id, "round": nr + 1, "proven": True,
                             "core": [[c, list(i), t] for c, i, t in a.core],
                             "proof": f"room {room.room_id}: {a.reason} ({a.core_solves} layout solves in the "
                                      "deletion filter)"})
-                again.append(i)
-            elif (benders and lp.unproven_cuts and a.status in ("unknown", "unreachable") and not a.poses
-                  and rounds < lp.benders_rounds and (guess := unproven_core(room, rs))):
+                action = "again"
+            elif (benders and lp.unproven_cuts and a.status in ("unknown", "unreachable")
+                  and nr < lp.benders_rounds and (guess := unproven_core(room, rs))):
                 # no layout and no proof: the answer is cut without one, said so, and the room's
                 # bound stays the one before the cut
                 cuts.setdefault(room.room_id, []).append(guess)
                 unproven.add(room.room_id)
-                log.append({"room_id": room.room_id, "round": rounds + 1, "proven": False,
+                log.append({"room_id": room.room_id, "round": nr + 1, "proven": False,
                             "core": [[c, list(i), t] for c, i, t in guess],
                             "proof": f"none: room {room.room_id} got no layout ({a.status}: {a.reason}); the cut "
                                      "(these placements or larger instances) is a heuristic, not a proof"})
+                action = "unproven"
+            if action == "refit":
+                if per_room:
+                    queue.insert(0, i)
+                else:
+                    refit.append(i)
+            elif action == "again" and per_room:  # a proven cut: its round at once
+                rounds_of[room.room_id] = nr + 1
+                if resolve_room(i):
+                    queue.insert(0, i)
+            elif action == "unproven" and per_room:  # a heuristic cut: after the rooms waiting
+                rounds_of[room.room_id] = nr + 1
+                deferred.add(i)
+                queue.append(i)
+            elif action:
                 again.append(i)
-        if not again or (stop_event is not None and stop_event.is_set()):
+        if (not again and not refit) or (stop_event is not None and stop_event.is_set()):
             break
-        rounds += 1
-        pending_again = set(again)
-        if per_room:
-            for i in again:
-                rid = problem.rooms[i].room_id
-                sub = _solve_whole(room_subproblem(problem, i), params, instance_time(), None, stop_event,
-                                   cuts={rid: cuts[rid]})
-                if sub.scene is None:  # the room keeps its arrangement and says why
-                    pending_again.discard(i)
-                    arrangements[rid] = dataclasses.replace(
-                        arrangements[rid], reason=arrangements[rid].reason + f"; after {len(cuts[rid])} cut(s) the "
-                        f"instance stage {'found none' if sub.status != 'infeasible' else 'has no answer outside them' if rid in unproven else 'has no placeable answer'}"
-                        f" ({sub.status})")
-                    continue
-                sub_statuses.append(sub.status)
-                scene = Scene(tuple(sub.scene.rooms[0] if r.room_id == rid else r for r in scene.rooms))
-                if sub.certified_lower_bound is not None and rid not in unproven:
-                    bounds[rid] = max(0.0, sub.certified_lower_bound)
-                done = {k: v for k, v in done.items() if v[0].room_id != rid}
-        else:
+        if again:  # the whole house's instance stage again, with every cut
+            rounds += 1
             whole = _solve_whole(problem, params, instance_time(), None, stop_event, cuts=cuts)
             if whole.scene is None:
                 break
-            resolved, scene = whole, whole.scene
+            resolved = whole
+            scene = Scene(tuple(dataclasses.replace(r, fixture_step=old.fixture_step)
+                                if (old := scene.room(r.room_id)) is not None else r for r in whole.scene.rooms))
             sub_statuses = [whole.status]
             done = {}
-        pending = [i for i in again if i in pending_again]
+        pending = sorted(set(again) | set(refit))
     arranged = with_arrangements(scene, arrangements)
     report = {"rooms": {rid: a.to_json_dict() for rid, a in sorted(arrangements.items())},
-              "benders_cuts": log, "time_s": time.perf_counter() - t0,
+              "benders_cuts": log, "fixture_steps": steps, "time_s": time.perf_counter() - t0,
               "arranged": sum(1 for a in arrangements.values() if a.status == "solved"),
               "params": lp.to_dict()}
-    if not log:
+    if not log and not steps:
         return dataclasses.replace(res, scene=arranged, layout=report, time_s=res.time_s + report["time_s"])  # type: ignore[operator]
     base = resolved if resolved is not None else res
     ev = evaluate(problem, arranged)
     # an unproven cut may remove placeable answers: the bound from before it stays (whole-house
     # mode: the first instance stage's)
-    whole_lb = (res if unproven else base).certified_lower_bound or 0.0
+    # a fixture step drops the cuts proven with the larger set: the first bound again
+    whole_lb = (res if unproven or steps else base).certified_lower_bound or 0.0
     lb = min(sum(bounds.values()), ev.g) if per_room else min(whole_lb, ev.g)
     gap, rel = gaps(ev.g, lb)
     # the certificate's rule (cpscene.certificate): proven by the house's relative gap; the search is
@@ -597,7 +719,8 @@ def arrange_stage(problem: Problem, res: Result, params: SolveParams,
     status = status_of(rel, complete, params.rel_gap)
     notes = tuple(f"room {c['room_id']}: layout Benders cut {c['round']}"
                   f"{'' if c['proven'] else ' (unproven: no layout was found, no infeasibility proof)'}: {c['core']}"
-                  for c in log)
+                  for c in log) + tuple(f"room {st['room_id']}: fixture step {st['step']} ({st['from']} -> "
+                                        f"{st['to']}): {st['proof']}" for st in steps)
     return dataclasses.replace(
         base, scene=arranged, evaluation=ev, g_exact=ev.g, terms=dict(ev.terms), certified_lower_bound=lb,
         gap_abs=gap, gap_rel=rel, status=status, room_bounds=bounds, layout=report,
