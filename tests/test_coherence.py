@@ -17,7 +17,10 @@ from cpscene.synthetic import random_problem
 from cpscene.verify import evaluate
 
 EXACT = SolveParams(mode="instances", workers=1, deterministic=True, time_limit_s=30, rel_gap=0.0, abs_gap=0.0)
-COHERENT = Formulation().replace(**{"coherence.variant": "family", "coherence.strength": 0.5})
+#: G4 at the first weight, 1/3 (coherence-strong.toml): on the tiny fixtures an extra family then
+#: costs more than a room's G (the tests that need a soft coupling lower the strength)
+COHERENT = Formulation().replace(**{"coherence.variant": "family", "coherence.strength": 0.5,
+                                    "coherence.weight": 1.0 / 3.0})
 
 
 def test_instance_family_rule() -> None:

@@ -35,6 +35,7 @@ CHANGES: dict[str, dict[str, Any]] = {
     "paper-encodable": {"g3.variant": "paper", "g3.hue": "linear", "g3.distance": "hsv", "h.h2": "paper",
                         "g2.shift": False, "g3.fidelity": 0.0, "g3.hybrid": "literal"},
     "coherence": {"coherence.variant": "family"},
+    "coherence-strong": {"coherence.variant": "family", "coherence.weight": 1.0 / 3.0},
     "paper-g3-sign-no-fidelity": {"g3.variant": "paper", "g3.fidelity": 0.0, "g3.distance": "hsv"},
 }
 
