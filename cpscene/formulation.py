@@ -151,7 +151,7 @@ class CoherenceParams:
     #: weight of G4 in G (G = mu1 G1 + mu2 G2 + mu3 G3 + weight G4): fitted so that the S/M suite's
     #: cross-room same-family odds rise by the RoboTHOR apartments' odds ratio (docs/formulation.md,
     #: "G4"); the first weight, 1/3, is ``formulations/coherence-strong.toml``.
-    weight: float = 0.001
+    weight: float = 0.0003
 
 
 @dataclass(frozen=True)

@@ -115,12 +115,13 @@ def test_a_priced_room_brackets_its_exhaustive_priced_minimum(seed: int) -> None
 
 
 @pytest.mark.parametrize(("seed", "strength"), [(0, None), (1, None), (2, None), (0, 50.0), (1, 50.0), (2, 50.0),
-                                              (3, 5.0), (4, 5.0), (0, 0.005), (1, 0.005), (2, 0.002), (3, 0.002)])
+                                              (3, 5.0), (4, 5.0), (0, 0.005), (1, 0.005), (2, 0.002), (3, 0.002),
+                                              (4, 0.0005)])
 def test_the_consensus_bound_never_exceeds_the_coupled_optimum(seed: int, strength: float | None) -> None:
     """The consensus rounds run to the end (no gap tolerance) on the swapped fixtures: their bound
     is at most the exhaustive coupled optimum and at least L(0); every house they hand over is
-    verified. Strengths 50 and 5 make an extra family dearer than any room; 0.005 and 0.002 price it
-    at 8e-4 and 3e-4 of G, the order of coherence.toml's weight on the suite (6e-5 to 2.5e-4)."""
+    verified. Strengths 50 and 5 make an extra family dearer than any room; 0.005, 0.002 and 0.0005 price
+    it at 8e-4, 3e-4 and 8e-5 of G (coherence.toml's K on the suite: 1.9e-5 to 7.5e-5)."""
     p = swapped(seed)
     if strength is not None:
         p = dataclasses.replace(p, formulation=p.formulation.replace(**{"coherence.strength": strength}))
