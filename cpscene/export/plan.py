@@ -380,7 +380,8 @@ def _figure(problem: Problem, result: Any) -> Any:
     fig.suptitle(_title(problem, rv), fontsize=9, y=1 - 0.18 / fig_h, va="top")
     arranged = sum(1 for lay in layouts.values() if lay.arranged)
     sampled = sum(1 for lay in layouts.values() if lay.arranged and lay.arrangement != "solved")
-    how = "CP-SAT layout" + (f" ({sampled} room(s) SAMPLED: random sampling's verified layout)" if sampled else "")
+    how = "CP-SAT layout" + (f" ({sampled} room(s) SAMPLED: a heuristic's verified layout, random sampling or the "
+                              "constructive packing)" if sampled else "")
     if arranged == len(layouts):
         note, ink = f"Object positions: {how} of every room (thick edge = front). Colour = main finish.", "#225522"
     elif arranged:
