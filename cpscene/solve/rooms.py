@@ -410,6 +410,9 @@ def _solve_by_rooms(
                     results[i] = dataclasses.replace(results[i], explanation=(
                         *results[i].explanation, "a solved room's answer moved here beat this room's own"))
         emit()  # the answers the end of the plan found (annealed, moved) reach the callback too
+    except BaseException:
+        stop.set()  # an exception (or Ctrl-C) out of the plan stops the rooms still searching in threads
+        raise
     finally:
         if threads is not None:
             threads.shutdown(wait=True)
