@@ -214,12 +214,19 @@ def _polished(problem: Problem, scene: Scene) -> Scene:
         states = fp.states_from_scene(scene)
         if states is None:
             return scene
-        better = fp.scene(descend(fp, states))
-        ev, old = evaluate(problem, better), evaluate(problem, scene)
+        moved = descend(fp, states)
+
+        def total(sts: list[Any]) -> float:  # the exact G on index states (``_fast``, tested against verify)
+            return fp.total([fr.parts(st) for fr, st in zip(fp.rooms, sts, strict=True)])
+
+        if not total(moved) < total(states) - 1e-15:
+            return scene  # the descent found nothing: no scene to build and verify
+        better = fp.scene(moved)
+        feasible = evaluate(problem, better).feasible
     except Exception:  # noqa: BLE001 - a failing hint must never fail the solve
         logger.exception("polishing the hint failed; keeping it as it is")
         return scene
-    return better if ev.feasible and ev.g < old.g - 1e-15 else scene
+    return better if feasible else scene
 
 
 #: an answer CP-SAT did not improve on in time is the annealing baseline's (from the greedy

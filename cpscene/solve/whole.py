@@ -117,7 +117,7 @@ def _solve_whole(
                       explanation=(f"no answer found within the time limit ({out.status})",), **common)
     res = _certified_result(out, out.best.evaluation.g, im, fp, t0, params, common)
     if params.refine and (res.status == "optimal_within_gap" or out.recentred):
-        centre = evaluate(problem, hint).g if refine is not None and hint is not None else None
+        centre = refine.g_cap if refine is not None else None  # the hint's exact G
         res = _refine(problem, out, res, params, t0 + tl, on_incumbent, stop_event, fp, t0, common, centre,
                       cuts)
     if res.status != "proven_optimal" and res.gap_rel is not None:
